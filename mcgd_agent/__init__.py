@@ -1,0 +1,1 @@
+"""The MCGD graph-diffusion agent and its baselines, and the ``mcgd`` command."""

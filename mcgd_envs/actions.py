@@ -1,0 +1,65 @@
+"""Checking and clipping the actions users send, shared by every environment.
+
+Rule for out-of-range values: every action component is clipped to the action space's bounds
+``[-1, 1]`` before it reaches the physics. Non-finite values (NaN, inf) and wrong shapes raise
+:class:`InvalidActionError`, which names the problem and the expected form.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+
+class InvalidActionError(ValueError):
+    """Raised for actions of the wrong shape, with non-finite values, or for unknown agents."""
+
+
+def check_batch_actions(actions: np.ndarray, expected_shape: tuple[int, ...]) -> np.ndarray:
+    """Validates and clips an action array.
+
+    Args:
+        actions: array-like, expected shape ``expected_shape`` (e.g. ``(B, N, act_dim)``).
+        expected_shape: the shape the environment needs.
+
+    Returns:
+        float64 array of ``expected_shape`` with values clipped to ``[-1, 1]``.
+    """
+    array = np.asarray(actions, dtype=np.float64)
+    if array.shape != expected_shape:
+        raise InvalidActionError(
+            f"actions have shape {array.shape}, expected {expected_shape} "
+            "(worlds, agents, action dimensions); reshape them to match."
+        )
+    if not np.isfinite(array).all():
+        raise InvalidActionError(
+            "actions contain NaN or inf; send finite values in [-1, 1] "
+            "(out-of-range finite values are clipped)."
+        )
+    return np.clip(array, -1.0, 1.0)
+
+
+def stack_agent_actions(
+    actions: Mapping[str, np.ndarray], agents: Sequence[str], act_dim: int
+) -> np.ndarray:
+    """Turns a PettingZoo action dict into one validated ``(N, act_dim)`` array.
+
+    Agents missing from ``actions`` act with zeros (PettingZoo lets a dict omit agents);
+    names that are not agents of the environment raise :class:`InvalidActionError`.
+    """
+    unknown = [name for name in actions if name not in agents]
+    if unknown:
+        raise InvalidActionError(
+            f"unknown agent name(s) {unknown}; this environment's agents are {list(agents)}."
+        )
+    stacked = np.zeros((len(agents), act_dim), dtype=np.float64)
+    for index, name in enumerate(agents):
+        if name in actions:
+            action = np.asarray(actions[name], dtype=np.float64)
+            if action.shape != (act_dim,):
+                raise InvalidActionError(
+                    f"action of {name!r} has shape {action.shape}, expected ({act_dim},)."
+                )
+            stacked[index] = action
+    return check_batch_actions(stacked, (len(agents), act_dim))

@@ -1,0 +1,112 @@
+"""The table of environment ids, and the functions that build an environment from its id.
+
+Every task module (for example ``mcgd_envs.mpe.spread_v0``) exports ``parallel_env(**kwargs)``,
+``env(**kwargs)`` (AEC) and ``vector_env(num_envs, seed=None, **kwargs)``. The registry maps an
+id such as ``"mcgd/Spread-v0"`` to that module and to the keyword arguments the id fixes, and
+registers the id with Gymnasium so that ``gymnasium.make(id)`` returns the joint view
+(:class:`mcgd_envs.joint_env.JointEnv`).
+
+Modules are imported only when an environment is built, so ``import mcgd_envs`` stays cheap.
+"""
+
+from __future__ import annotations
+
+import difflib
+import importlib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType, ModuleType
+from typing import Any
+
+import gymnasium
+
+
+class UnknownEnvironmentError(ValueError):
+    """Raised for an environment id that is not registered."""
+
+
+@dataclass(frozen=True)
+class EnvSpec:
+    """One registered environment id.
+
+    Attributes:
+        env_id: the id users pass around, e.g. ``"mcgd/Spread-v0"``.
+        module: dotted path of the task module that builds it.
+        family: ``"mpe"`` or ``"mamujoco"``.
+        description: one line for ``mcgd envs``.
+        kwargs: keyword arguments the id fixes (e.g. ``{"shift": "dropout"}``); a caller's own
+            keyword arguments override them.
+    """
+
+    env_id: str
+    module: str
+    family: str
+    description: str
+    kwargs: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+
+
+_SPECS: dict[str, EnvSpec] = {}
+
+
+def register(spec: EnvSpec) -> None:
+    """Adds ``spec`` to the table and registers its id with Gymnasium (joint view)."""
+    _SPECS[spec.env_id] = spec
+    if spec.env_id not in gymnasium.registry:
+        gymnasium.register(
+            id=spec.env_id,
+            entry_point="mcgd_envs.joint_env:JointEnv",
+            kwargs={"env_id": spec.env_id},
+            disable_env_checker=False,
+        )
+
+
+def registered_ids() -> list[str]:
+    """All registered ids, in registration order."""
+    return list(_SPECS)
+
+
+def spec(env_id: str) -> EnvSpec:
+    """The spec of ``env_id``; raises :class:`UnknownEnvironmentError` with close matches."""
+    try:
+        return _SPECS[env_id]
+    except KeyError:
+        close = difflib.get_close_matches(env_id, _SPECS, n=3, cutoff=0.5)
+        hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+        raise UnknownEnvironmentError(
+            f"Unknown environment id {env_id!r}.{hint} Run 'mcgd envs' to list the registered ids."
+        ) from None
+
+
+def _module_and_kwargs(env_id: str, kwargs: Mapping[str, Any]) -> tuple[ModuleType, dict]:
+    env_spec = spec(env_id)
+    return importlib.import_module(env_spec.module), {**env_spec.kwargs, **kwargs}
+
+
+def make_parallel(env_id: str, **kwargs: Any):
+    """A PettingZoo ``ParallelEnv`` for ``env_id``.
+
+    >>> import mcgd_envs
+    >>> env = mcgd_envs.make_parallel("mcgd/Spread-v0")
+    """
+    module, merged = _module_and_kwargs(env_id, kwargs)
+    return module.parallel_env(**merged)
+
+
+def make_aec(env_id: str, **kwargs: Any):
+    """A PettingZoo ``AECEnv`` for ``env_id``."""
+    module, merged = _module_and_kwargs(env_id, kwargs)
+    return module.env(**merged)
+
+
+def vector_env(env_id: str, num_envs: int, seed: int | None = None, **kwargs: Any):
+    """A batch of ``num_envs`` worlds of ``env_id`` stepped with arrays.
+
+    World ``b`` is seeded with ``seed + b``: it follows exactly the trajectory of
+    ``make_parallel(env_id).reset(seed=seed + b)`` under the same actions, auto-resets included
+    (a later reset draws from the world's own generator, like ``reset()`` without a seed).
+    See :class:`mcgd_envs.vector.VectorEnv` for the interface.
+    """
+    if int(num_envs) < 1:
+        raise ValueError(f"num_envs must be at least 1, got {num_envs}.")
+    module, merged = _module_and_kwargs(env_id, kwargs)
+    return module.vector_env(num_envs=int(num_envs), seed=seed, **merged)
