@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import MappingProxyType
+
 from mcgd_envs.registry import EnvSpec, register
 
 BASE_TASKS: tuple[EnvSpec, ...] = (
@@ -43,5 +45,26 @@ BASE_TASKS: tuple[EnvSpec, ...] = (
     ),
 )
 
+SHIFTS = (
+    ("AttributeShift", "attribute", "agent attributes redrawn from Table 5's ranges"),
+    ("Dropout", "dropout", "one random agent drops out"),
+)
+
+
+def shifted_spec(base: EnvSpec, suffix: str, shift: str, summary: str) -> EnvSpec:
+    """``mcgd/<Task>-<suffix>-v0``: ``base`` with ``shift`` fixed."""
+    name, version = base.env_id.rsplit("-v", 1)
+    return EnvSpec(
+        f"{name}-{suffix}-v{version}",
+        base.module,
+        base.family,
+        f"{base.description}; {summary}",
+        MappingProxyType({"shift": shift}),
+    )
+
+
 for _task in BASE_TASKS:
     register(_task)
+for _task in BASE_TASKS:
+    for _suffix, _shift, _summary in SHIFTS:
+        register(shifted_spec(_task, _suffix, _shift, _summary))

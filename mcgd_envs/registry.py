@@ -15,7 +15,7 @@ import difflib
 import importlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from types import MappingProxyType, ModuleType
+from types import MappingProxyType
 from typing import Any
 
 import gymnasium
@@ -77,25 +77,52 @@ def spec(env_id: str) -> EnvSpec:
         ) from None
 
 
-def _module_and_kwargs(env_id: str, kwargs: Mapping[str, Any]) -> tuple[ModuleType, dict]:
+def _resolve(env_id: str, kwargs: Mapping[str, Any]):
+    """The task module, its keyword arguments, and the shift rule (or ``None``) for a call."""
     env_spec = spec(env_id)
-    return importlib.import_module(env_spec.module), {**env_spec.kwargs, **kwargs}
+    merged = {**env_spec.kwargs, **kwargs}
+    shift = merged.pop("shift", None)
+    options = merged.pop("shift_options", None) or {}
+    rule = None
+    if shift not in (None, "none"):
+        from mcgd_envs.wrappers.rules import make_rule
+
+        rule = make_rule(shift, **options)
+    elif options:
+        raise ValueError(
+            "shift_options were given without a shift; pass shift='attribute' or shift='dropout'."
+        )
+    return importlib.import_module(env_spec.module), merged, rule
 
 
 def make_parallel(env_id: str, **kwargs: Any):
     """A PettingZoo ``ParallelEnv`` for ``env_id``.
 
+    ``shift="attribute" | "dropout"`` (with ``shift_options``, the keyword arguments of
+    :class:`~mcgd_envs.wrappers.AttributeShift` / :class:`~mcgd_envs.wrappers.AgentDropout`)
+    wraps the env in that shift; the ``-AttributeShift-v0`` / ``-Dropout-v0`` ids fix it.
+
     >>> import mcgd_envs
-    >>> env = mcgd_envs.make_parallel("mcgd/Spread-v0")
+    >>> env = mcgd_envs.make_parallel("mcgd/Spread-v0", shift="dropout")
     """
-    module, merged = _module_and_kwargs(env_id, kwargs)
-    return module.parallel_env(**merged)
+    module, merged, rule = _resolve(env_id, kwargs)
+    env = module.parallel_env(**merged)
+    if rule is None:
+        return env
+    from mcgd_envs.wrappers.parallel import ShiftWrapper
+
+    return ShiftWrapper(env, rule)
 
 
 def make_aec(env_id: str, **kwargs: Any):
-    """A PettingZoo ``AECEnv`` for ``env_id``."""
-    module, merged = _module_and_kwargs(env_id, kwargs)
-    return module.env(**merged)
+    """A PettingZoo ``AECEnv`` for ``env_id`` (shifted ids: the shifted parallel env turned
+    into an AEC env by PettingZoo's ``parallel_to_aec``)."""
+    module, merged, rule = _resolve(env_id, kwargs)
+    if rule is None:
+        return module.env(**merged)
+    from pettingzoo.utils.conversions import parallel_to_aec
+
+    return parallel_to_aec(make_parallel(env_id, **kwargs))
 
 
 def vector_env(env_id: str, num_envs: int, seed: int | None = None, **kwargs: Any):
@@ -108,5 +135,10 @@ def vector_env(env_id: str, num_envs: int, seed: int | None = None, **kwargs: An
     """
     if int(num_envs) < 1:
         raise ValueError(f"num_envs must be at least 1, got {num_envs}.")
-    module, merged = _module_and_kwargs(env_id, kwargs)
-    return module.vector_env(num_envs=int(num_envs), seed=seed, **merged)
+    module, merged, rule = _resolve(env_id, kwargs)
+    env = module.vector_env(num_envs=int(num_envs), seed=seed, **merged)
+    if rule is None:
+        return env
+    from mcgd_envs.wrappers.vector import ShiftedVectorEnv
+
+    return ShiftedVectorEnv(env, rule)

@@ -1,0 +1,84 @@
+"""A shift carried out on every world of a :class:`~mcgd_envs.vector.VectorEnv`.
+
+Same semantics as the PettingZoo wrappers: world ``b``'s plan is drawn from
+``env.np_random[b]`` right after the world's own reset draws, so world ``b`` under a shift
+follows exactly the parallel env reset with ``seed + b`` under the same shift.
+
+``infos["shift"]`` is a list of ``B`` reports (one per world, for the episode the returned
+observation belongs to); ``infos["final_shift"]`` holds the report of the episode that just
+ended, where a world ended.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from mcgd_envs.vector import VectorEnv
+from mcgd_envs.wrappers.parallel import shift_report
+from mcgd_envs.wrappers.rules import ShiftPlan, ShiftRule
+
+
+class ShiftedVectorEnv:
+    """``env`` with ``rule`` planned for every episode of every world."""
+
+    def __init__(self, env: VectorEnv, rule: ShiftRule):
+        self.env = env
+        self.rule = rule
+        self._plans: list[ShiftPlan | None] = [None] * env.num_envs
+        self._reports: list[dict] = [{} for _ in range(env.num_envs)]
+        self._plan_steps = np.zeros(env.num_envs, dtype=np.int64)
+        self._steps = np.zeros(env.num_envs, dtype=np.int64)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.env, name)
+
+    def reset(self, seed: int | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        observations, infos = self.env.reset(seed=seed)
+        self._begin_episodes(np.arange(self.env.num_envs))
+        return observations, {
+            **infos,
+            "attributes": self.env.attributes,
+            "shift": list(self._reports),
+        }
+
+    def step(self, actions: np.ndarray):
+        if self._plans[0] is None:
+            raise RuntimeError("call reset() before step().")
+        self._apply(np.flatnonzero(self._steps == self._plan_steps))
+        observations, rewards, terminated, truncated, infos = self.env.step(actions)
+        self._steps += 1
+        ended = np.flatnonzero(terminated | truncated)
+        final_reports = [
+            self._reports[b] if b in set(ended) else None for b in range(self.env.num_envs)
+        ]
+        if len(ended):
+            self._begin_episodes(ended)
+        infos = {
+            **infos,
+            "attributes": self.env.attributes,
+            "shift": list(self._reports),
+            "final_shift": final_reports,
+        }
+        return observations, rewards, terminated, truncated, infos
+
+    def _begin_episodes(self, worlds: np.ndarray) -> None:
+        attributes = self.env.attributes
+        for b in worlds:
+            world_attributes = {name: values[b] for name, values in attributes.items()}
+            plan = self.rule.plan(self.env.np_random[b], world_attributes, self.env.possible_agents)
+            self._plans[b] = plan
+            self._reports[b] = shift_report(self.rule, plan)
+            self._plan_steps[b] = plan.step
+        self._steps[worlds] = 0
+        self._apply(worlds[self._plan_steps[worlds] == 0])
+
+    def _apply(self, worlds: np.ndarray) -> None:
+        if len(worlds) == 0:
+            return
+        names = self._plans[worlds[0]].values
+        self.env.set_attributes(
+            worlds,
+            **{name: np.stack([self._plans[b].values[name] for b in worlds]) for name in names},
+        )
