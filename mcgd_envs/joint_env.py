@@ -8,10 +8,14 @@
 * terminated: any agent terminated (agents of these tasks end together); truncated: the episode
   hit its time limit and did not terminate;
 * info: ``{"agents": per-agent infos, "rewards": per-agent rewards, "state": global state}``.
+
+As Gymnasium asks, every call returns fresh objects: observations and infos are copies, so data
+a user keeps is never changed by a later step.
 """
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import gymnasium
@@ -53,7 +57,8 @@ class JointEnv(gymnasium.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         observations, infos = self.parallel.reset(seed=seed, options=options)
-        return observations, {"agents": infos, "state": self.parallel.state()}
+        info = {"agents": infos, "state": self.parallel.state()}
+        return _fresh(observations), copy.deepcopy(info)
 
     def step(self, action: np.ndarray):
         joint = np.asarray(action)
@@ -68,10 +73,14 @@ class JointEnv(gymnasium.Env):
         truncated = any(truncations.values()) and not terminated
         reward = float(np.mean(list(rewards.values())))
         info = {"agents": infos, "rewards": rewards, "state": self.parallel.state()}
-        return observations, reward, terminated, truncated, info
+        return _fresh(observations), reward, terminated, truncated, copy.deepcopy(info)
 
     def render(self):
         return self.parallel.render()
 
     def close(self):
         self.parallel.close()
+
+
+def _fresh(observations: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    return {name: np.array(value) for name, value in observations.items()}
