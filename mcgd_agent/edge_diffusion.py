@@ -27,6 +27,7 @@ import math
 
 import torch
 
+from mcgd_agent.graph import select_agents
 from mcgd_agent.heat_kernel import HeatKernel
 from mcgd_agent.schedule import NoiseSchedule, Steps
 
@@ -127,7 +128,7 @@ class EdgeDiffusion:
             float ``(B, n, k, n)``, each slot's distribution over agents.
         """
         self._check_slots(clean_slots)
-        return self._rows(self.cumulative(steps), clean_slots)
+        return select_agents(self.cumulative(steps), clean_slots)
 
     def q_sample(
         self, clean_slots: torch.Tensor, steps: Steps, generator: torch.Generator | None = None
@@ -179,7 +180,7 @@ class EdgeDiffusion:
         self._check_clean_probabilities(clean_probabilities)
         later, earlier = self.schedule.stride(steps, earlier_steps, self.batch_size)
         # Q_{s->k} is symmetric, so its column x_k is its row x_k.
-        likelihood = self._rows(self.transition(earlier, later), noisy_slots)
+        likelihood = select_agents(self.transition(earlier, later), noisy_slots)
         prior = (clean_probabilities.to(likelihood.dtype) @ self.cumulative(earlier)).unsqueeze(2)
         joint = likelihood * prior
         return joint / joint.sum(-1, keepdim=True).clamp_min(torch.finfo(joint.dtype).tiny)
@@ -195,11 +196,6 @@ class EdgeDiffusion:
         """Slots ``x_s`` drawn from :meth:`posterior`; long ``(B, n, k)``."""
         probabilities = self.posterior(noisy_slots, clean_probabilities, steps, earlier_steps)
         return sample_categorical(probabilities, generator)
-
-    def _rows(self, matrices: torch.Tensor, slots: torch.Tensor) -> torch.Tensor:
-        """Row ``slots[b, i, m]`` of ``matrices[b]`` for every slot: ``(B, n, k, n)``."""
-        batch_index = torch.arange(self.batch_size, device=slots.device).reshape(-1, 1, 1)
-        return matrices[batch_index, slots]
 
     def _check_slots(self, slots: torch.Tensor) -> None:
         expected = (self.batch_size, self.num_agents)

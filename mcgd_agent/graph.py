@@ -107,6 +107,21 @@ def slots_to_adjacency(slots: torch.Tensor, num_agents: int) -> torch.Tensor:
     return adjacency * (1 - torch.eye(num_agents, device=slots.device))
 
 
+def select_agents(values: torch.Tensor, indices: torch.Tensor) -> torch.Tensor:
+    """The entries of ``values`` at per-graph agent indices: ``values[b, indices[b, ...]]``.
+
+    Args:
+        values: ``(B, n, ...)``, one entry per agent (an action, a matrix row).
+        indices: long ``(B, ...)``, values in ``0 .. n - 1``, e.g. neighbour slots ``(B, n, k)``.
+
+    Returns:
+        ``indices.shape + values.shape[2:]``.
+    """
+    extra_dims = (1,) * (indices.ndim - 1)
+    batch_index = torch.arange(values.shape[0], device=indices.device).reshape(-1, *extra_dims)
+    return values[batch_index, indices]
+
+
 def symmetrise(adjacency: torch.Tensor) -> torch.Tensor:
     """``max(E, E^T)`` of a batch of adjacencies ``(B, n, n)``: an edge either way counts."""
     return torch.maximum(adjacency, adjacency.transpose(-1, -2))

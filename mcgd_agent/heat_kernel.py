@@ -58,6 +58,11 @@ class HeatKernel:
             float ``(B, n, n)``: symmetric, non-negative, rows summing to 1.
         """
         time = torch.as_tensor(time, dtype=self.eigenvalues.dtype, device=self.eigenvalues.device)
+        if time.numel() not in (1, self.eigenvalues.shape[0]):
+            raise ValueError(
+                f"time must be one value or one per graph ({self.eigenvalues.shape[0]}), "
+                f"got shape {tuple(time.shape)}."
+            )
         if bool((time < 0).any()):
             raise ValueError(f"diffusion time must be >= 0, got {time.min().item():.4g}.")
         decay = torch.exp(self.eigenvalues * time.reshape(-1, 1))

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import torch
 
+from mcgd_agent.graph import select_agents
 from mcgd_agent.schedule import NoiseSchedule, Steps
 
 DEFAULT_SHRINKAGE = 0.5
@@ -80,8 +81,7 @@ class NodeDiffusion:
                 f"neighbours must have shape ({batch_size}, {num_agents}, k), "
                 f"got {tuple(neighbours.shape)}."
             )
-        batch_index = torch.arange(batch_size, device=actions.device).reshape(-1, 1, 1)
-        members = torch.cat([actions.unsqueeze(2), actions[batch_index, neighbours]], dim=2)
+        members = torch.cat([actions.unsqueeze(2), select_agents(actions, neighbours)], dim=2)
         centred = members - members.mean(dim=2, keepdim=True)
         spread = centred.transpose(-1, -2) @ centred / members.shape[2]
         trace = spread.diagonal(dim1=-2, dim2=-1).sum(-1)
@@ -161,10 +161,7 @@ class NodeDiffusion:
         Returns:
             ``mean`` float ``(B, n, d)`` and ``v`` float ``(B, 1, 1)``, the factor of ``Sigma_i``.
         """
-        _check_actions(noisy_actions)
-        later, earlier = self.schedule.stride(steps, earlier_steps, noisy_actions.shape[0])
-        alpha_bar_k = self._alpha_bar(later, noisy_actions)
-        alpha_bar_s = self._alpha_bar(earlier, noisy_actions)
+        alpha_bar_k, alpha_bar_s = self._stride_alpha_bars(noisy_actions, steps, earlier_steps)
         alpha = alpha_bar_k / alpha_bar_s
         clean_weight = alpha_bar_s.sqrt() * (1 - alpha) / (1 - alpha_bar_k)
         noisy_weight = alpha.sqrt() * (1 - alpha_bar_s) / (1 - alpha_bar_k)
@@ -212,13 +209,18 @@ class NodeDiffusion:
         Returns:
             float ``(B, n, d)``; at ``s = 0`` exactly ``predicted_clean``.
         """
-        _check_actions(noisy_actions)
-        later, earlier = self.schedule.stride(steps, earlier_steps, noisy_actions.shape[0])
-        alpha_bar_k = self._alpha_bar(later, noisy_actions)
-        alpha_bar_s = self._alpha_bar(earlier, noisy_actions)
+        alpha_bar_k, alpha_bar_s = self._stride_alpha_bars(noisy_actions, steps, earlier_steps)
         implied_noise = noisy_actions - alpha_bar_k.sqrt() * predicted_clean
         noise_weight = ((1 - alpha_bar_s) / (1 - alpha_bar_k)).sqrt()
         return alpha_bar_s.sqrt() * predicted_clean + noise_weight * implied_noise
+
+    def _stride_alpha_bars(
+        self, noisy_actions: torch.Tensor, steps: Steps, earlier_steps: Steps | None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """``alpha_bar_k`` and ``alpha_bar_s`` of a reverse step, each ``(B, 1, 1)``."""
+        _check_actions(noisy_actions)
+        later, earlier = self.schedule.stride(steps, earlier_steps, noisy_actions.shape[0])
+        return self._alpha_bar(later, noisy_actions), self._alpha_bar(earlier, noisy_actions)
 
     def _alpha_bar(self, steps: Steps, like: torch.Tensor) -> torch.Tensor:
         """``alpha_bar_k`` as ``(B, 1, 1)`` in the dtype and device of ``like``."""

@@ -9,6 +9,7 @@ from mcgd_agent.graph import (
     degree_matrix,
     generator_matrix,
     nearest_neighbours,
+    select_agents,
     similarity_matrix,
     slots_to_adjacency,
     symmetrise,
@@ -123,3 +124,11 @@ def test_generator_is_similarity_minus_degree_with_rows_summing_to_zero():
     torch.testing.assert_close(generator, similarity - degree)
     torch.testing.assert_close(generator.sum(-1), torch.zeros(3, 6, dtype=torch.float64))
     torch.testing.assert_close(generator, generator.mT)
+
+
+def test_select_agents_picks_each_graphs_own_entries():
+    values = torch.arange(2 * 3 * 2).reshape(2, 3, 2)
+    indices = torch.tensor([[[2, 0]], [[1, 1]]])
+    selected = select_agents(values, indices)
+    assert selected.shape == (2, 1, 2, 2)
+    assert selected.tolist() == [[[[4, 5], [0, 1]]], [[[8, 9], [8, 9]]]]

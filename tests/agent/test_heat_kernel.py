@@ -82,3 +82,5 @@ def test_invalid_generators_are_refused():
     kernel = HeatKernel(torch.tensor([[[-1.0, 1.0], [1.0, -1.0]]]))
     with pytest.raises(ValueError, match="must be >= 0"):
         kernel(-0.1)
+    with pytest.raises(ValueError, match="one per graph"):
+        kernel(torch.tensor([0.1, 0.2]))

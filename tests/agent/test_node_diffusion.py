@@ -19,6 +19,12 @@ def random_actions(batch_size, num_agents, action_dim, seed, dtype=torch.float64
     return actions, nearest_neighbours(observations, 2)
 
 
+def empirical_covariance(samples: torch.Tensor) -> torch.Tensor:
+    """Per-agent covariance over the draws of ``samples`` (draws, n, d): ``(n, d, d)``."""
+    centred = samples - samples.mean(0)
+    return torch.einsum("bni,bnj->nij", centred, centred) / (samples.shape[0] - 1)
+
+
 def test_covariance_has_trace_d_and_eigenvalues_at_least_rho():
     actions, neighbours = random_actions(8, 5, 3, seed=0)
     for shrinkage in [0.1, 0.5, 1.0]:
@@ -77,8 +83,7 @@ def test_forward_marginal_matches_monte_carlo(step):
     )
     alpha_bar = math.prod(1 - beta for beta in SCHEDULE.betas[:step].tolist())
     torch.testing.assert_close(noisy.mean(0), math.sqrt(alpha_bar) * actions[0], rtol=0, atol=0.02)
-    centred = noisy - noisy.mean(0)
-    empirical = torch.einsum("bni,bnj->nij", centred, centred) / (draws - 1)
+    empirical = empirical_covariance(noisy)
     torch.testing.assert_close(empirical, (1 - alpha_bar) * covariance[0], rtol=0, atol=0.05)
 
 
@@ -132,8 +137,7 @@ def test_ddpm_step_draws_posterior_noise_shaped_by_sigma():
         generator=torch.Generator().manual_seed(1),
     )
     torch.testing.assert_close(samples.mean(0), mean[0], rtol=0, atol=0.02)
-    centred = samples - samples.mean(0)
-    empirical = torch.einsum("bni,bnj->nij", centred, centred) / (draws - 1)
+    empirical = empirical_covariance(samples)
     torch.testing.assert_close(empirical, variance[0] * covariance[0], rtol=0, atol=0.03)
 
 
