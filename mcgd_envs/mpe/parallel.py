@@ -1,0 +1,202 @@
+"""The PettingZoo face of an MPE task: a thin parallel-API adapter over a batch of one world.
+
+Conventions shared by every task (``spread_v0``, ``tag_v0``, ``world_v0``):
+
+* agents: the learning agents only (Tag and World's prey is part of the environment);
+* action of every agent: ``Box(-1, 1, (2,), float32)``, the force direction and strength;
+  out-of-range values are clipped, wrong shapes and NaN raise
+  :class:`mcgd_envs.actions.InvalidActionError`; an agent missing from the dict acts with zeros;
+* observation: ``Box(-inf, inf, (obs_dim,), float32)``; state: the learners' observations
+  concatenated in ``possible_agents`` order;
+* episodes never terminate; they are truncated after ``max_cycles`` steps (25, as OMAR's runner);
+* ``infos[agent]["attributes"]`` holds the attributes in force (``{"speed": float64 (N,)}``),
+  one dict shared by all agents; Tag and World add ``infos[agent]["prey_reward"]`` after steps;
+* ``render_mode="rgb_array"`` gives ``(400, 400, 3)`` uint8 pictures drawn with numpy.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from pettingzoo import AECEnv, ParallelEnv
+from pettingzoo.utils.conversions import parallel_to_aec
+
+from mcgd_envs.actions import stack_agent_actions
+from mcgd_envs.mpe.render import draw_arena
+from mcgd_envs.mpe.scenario import Scenario
+from mcgd_envs.mpe.worlds import WorldBatch, check_speed_range, check_speeds
+
+ACT_DIM = 2
+DEFAULT_MAX_CYCLES = 25
+DEFAULT_SPEED_RANGE = (0.8, 1.0)
+
+
+def task_metadata(name: str) -> dict[str, Any]:
+    """The PettingZoo metadata dict of the task called ``name`` (e.g. ``"spread_v0"``)."""
+    return {
+        "name": name,
+        "render_modes": ["rgb_array"],
+        "is_parallelizable": True,
+        "render_fps": 10,
+    }
+
+
+def check_max_cycles(max_cycles: int) -> int:
+    """Validates a ``max_cycles=`` keyword (episode length in steps)."""
+    if int(max_cycles) != max_cycles or max_cycles < 1:
+        raise ValueError(f"max_cycles must be a positive integer, got {max_cycles!r}.")
+    return int(max_cycles)
+
+
+def observation_box(dim: int) -> spaces.Box:
+    """The ``Box(-inf, inf, (dim,), float32)`` of observations and states."""
+    return spaces.Box(-np.inf, np.inf, (dim,), np.float32)
+
+
+def action_box() -> spaces.Box:
+    """Every agent's ``Box(-1, 1, (2,), float32)``."""
+    return spaces.Box(-1.0, 1.0, (ACT_DIM,), np.float32)
+
+
+class MPEParallelEnv(ParallelEnv):
+    """An MPE task through PettingZoo's parallel API (see the module docstring).
+
+    Args:
+        scenario: the task.
+        max_cycles: steps per episode.
+        speed_range: bounds of the per-episode speed draw of every learning agent.
+        render_mode: ``None`` or ``"rgb_array"``.
+    """
+
+    metadata: dict[str, Any] = task_metadata("mpe")
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        max_cycles: int = DEFAULT_MAX_CYCLES,
+        speed_range: Sequence[float] = DEFAULT_SPEED_RANGE,
+        render_mode: str | None = None,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode {render_mode!r} is not supported; use None or one of "
+                f"{self.metadata['render_modes']}."
+            )
+        self.scenario = scenario
+        self.max_cycles = check_max_cycles(max_cycles)
+        self.render_mode = render_mode
+        self.possible_agents = list(scenario.learner_names)
+        self.agents: list[str] = []
+        self.observation_spaces = {
+            a: observation_box(scenario.obs_dim) for a in self.possible_agents
+        }
+        self.action_spaces = {a: action_box() for a in self.possible_agents}
+        self.state_space = observation_box(scenario.num_learners * scenario.obs_dim)
+        self._worlds = WorldBatch(scenario, 1, check_speed_range(speed_range))
+        self._np_random: np.random.Generator | None = None
+        self._cycles = 0
+        self._obs = np.zeros((1, scenario.num_learners, scenario.obs_dim), np.float32)
+        self._info = self._attribute_info()
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Box:
+        return self.action_spaces[agent]
+
+    @property
+    def np_random(self) -> np.random.Generator:
+        """The generator of resets and attribute draws, seeded by ``reset(seed)``."""
+        if self._np_random is None:
+            self._np_random, _ = seeding.np_random()
+        return self._np_random
+
+    @property
+    def attributes(self) -> dict[str, np.ndarray]:
+        """``{"speed": float64 (N,)}``: the learners' speed multipliers in force."""
+        return {"speed": self._worlds.speed[0].copy()}
+
+    def set_attributes(self, speed: np.ndarray) -> None:
+        """Sets the learners' speed multipliers (``(N,)``, finite, >= 0) from the next step on."""
+        values = check_speeds(speed, (self.scenario.num_learners,))
+        self._worlds.set_speed(np.array([0]), values[None])
+        self._info = self._attribute_info()
+
+    def _attribute_info(self) -> dict[str, Any]:
+        return {"attributes": self.attributes}
+
+    def reset(
+        self, seed: int | None = None, options: dict | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, dict]]:
+        """Starts an episode; ``options`` is accepted and unused."""
+        if seed is not None:
+            self._np_random, _ = seeding.np_random(seed)
+        self._worlds.reset_worlds([0], [self.np_random])
+        self._cycles = 0
+        self.agents = self.possible_agents[:]
+        self._obs = self._worlds.observe()
+        self._info = self._attribute_info()
+        return dict(zip(self.agents, self._obs[0])), dict.fromkeys(self.agents, self._info)
+
+    def step(self, actions: dict[str, np.ndarray]):
+        if not self.agents:
+            raise RuntimeError("the episode is over (or never started); call reset() first.")
+        names = self.agents
+        batch = stack_agent_actions(actions, names, ACT_DIM)
+        rewards, prey_reward = self._worlds.step(batch[None])
+        self._obs = self._worlds.observe()
+        self._cycles += 1
+        truncated = self._cycles >= self.max_cycles
+        info = self._info
+        if prey_reward is not None:
+            info = {**info, "prey_reward": float(prey_reward[0])}
+        result = (
+            dict(zip(names, self._obs[0])),
+            dict(zip(names, rewards[0].tolist())),
+            dict.fromkeys(names, False),
+            dict.fromkeys(names, truncated),
+            dict.fromkeys(names, info),
+        )
+        if truncated:
+            self.agents = []
+        return result
+
+    def state(self) -> np.ndarray:
+        """float32 ``(N * obs_dim,)``: the learners' current observations, concatenated."""
+        return self._obs.reshape(-1)
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gymnasium.logger.warn(
+                "render() called without a render_mode; pass render_mode='rgb_array'."
+            )
+            return None
+        bodies = self.scenario.bodies
+        return draw_arena(
+            self._worlds.positions[0], bodies.sizes, self.scenario.colors, bodies.num_agents
+        )
+
+    def close(self) -> None:
+        """Nothing to release: rendering keeps no window."""
+
+
+def pettingzoo_constructors(
+    raw_env: type[MPEParallelEnv],
+) -> tuple[Callable[..., AECEnv], Callable[..., MPEParallelEnv]]:
+    """The module-level ``env(**kwargs)`` (AEC, order-enforced) and ``parallel_env(**kwargs)``
+    of a task whose parallel class is ``raw_env``."""
+
+    def env(**kwargs: Any) -> AECEnv:
+        """The task through PettingZoo's AEC API (``parallel_to_aec`` of the parallel env)."""
+        return parallel_to_aec(raw_env(**kwargs))
+
+    def parallel_env(**kwargs: Any) -> MPEParallelEnv:
+        """The task through PettingZoo's parallel API."""
+        return raw_env(**kwargs)
+
+    return env, parallel_env
