@@ -1,0 +1,125 @@
+"""``B`` worlds of a multi-agent MuJoCo task behind :class:`mcgd_envs.vector.VectorEnv`.
+
+World ``b`` is seeded with ``seed + b`` and follows exactly the trajectory of the PettingZoo
+environment reset with ``seed + b`` under the same actions (same physics, same reset noise,
+auto-resets drawing from the world's own generator). Observations, states and rewards are
+returned as ``float32`` (the physics runs in ``float64``; the values are the PettingZoo
+environment's, rounded once). With ``threads=2`` the two halves of the worlds are stepped at the
+same time on two cores.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+
+from mcgd_envs.actions import check_batch_actions
+from mcgd_envs.mamujoco.parallel_env import MAX_EPISODE_STEPS
+from mcgd_envs.mamujoco.tasks import Task
+from mcgd_envs.mamujoco.worlds import MujocoWorlds
+
+
+class MaMuJoCoVectorEnv:
+    """``num_envs`` worlds of ``task`` stepped with arrays, a :class:`mcgd_envs.vector.VectorEnv`.
+
+    Args:
+        task: the task.
+        num_envs: number of worlds ``B``.
+        seed: world ``b``'s generator is seeded with ``seed + b`` (``None``: unpredictable).
+        threads: 1 or 2 (default) threads stepping the worlds.
+
+    >>> import mcgd_envs
+    >>> batch = mcgd_envs.vector_env("mcgd/HalfCheetah-2x3-v0", num_envs=16, seed=0)
+    >>> obs, infos = batch.reset()
+    """
+
+    def __init__(self, task: Task, num_envs: int, seed: int | None = None, threads: int = 2):
+        if int(num_envs) < 1:
+            raise ValueError(f"num_envs must be at least 1, got {num_envs}.")
+        self.num_envs = int(num_envs)
+        self._worlds = MujocoWorlds(task, self.num_envs, threads=threads)
+        maps = self._worlds.maps
+        self.possible_agents = task.agents
+        self.obs_dim = maps.observation.shape[1]
+        self.act_dim = maps.actuators.shape[1]
+        self.state_dim = len(maps.state)
+        self.single_observation_space = spaces.Box(-np.inf, np.inf, (self.obs_dim,), np.float32)
+        self.single_action_space = spaces.Box(-1.0, 1.0, (self.act_dim,), np.float32)
+        self._action_shape = (self.num_envs, len(self.possible_agents), self.act_dim)
+        self.np_random = self._generators(seed)
+        self._steps = np.zeros(self.num_envs, dtype=np.int64)
+        self._reset_once = False
+
+    @property
+    def attributes(self) -> dict[str, np.ndarray]:
+        """``power float64 (B, N)``, ``density float64 (B,)``, ``friction float64 (B,)``."""
+        return {name: value.copy() for name, value in self._worlds.attributes.snapshot.items()}
+
+    def set_attributes(self, worlds: np.ndarray, **values: np.ndarray) -> None:
+        """Sets ``power (W, N)``, ``density (W,)`` and/or ``friction (W,)`` of ``worlds (W,)``."""
+        self._worlds.attributes.set(worlds, **values)
+
+    def reset(self, seed: int | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Resets every world; ``seed`` reseeds world ``b`` with ``seed + b``.
+
+        Returns:
+            ``obs float32 (B, N, obs_dim)`` and ``{"attributes": ...}``.
+        """
+        if seed is not None:
+            self.np_random = self._generators(seed)
+        self._worlds.reset(range(self.num_envs), self.np_random)
+        self._steps[:] = 0
+        self._reset_once = True
+        observations = self._worlds.observations().astype(np.float32)
+        return observations, {"attributes": self._worlds.attributes.snapshot}
+
+    def step(self, actions: np.ndarray):
+        """Steps every world with ``actions (B, N, act_dim)``; ended worlds reset in the same step.
+
+        Returns:
+            ``obs float32 (B, N, obs_dim)``, ``rewards float32 (B, N)``, ``terminated bool (B,)``,
+            ``truncated bool (B,)`` (the 1000-step limit), and infos with ``final_obs float32
+            (B, N, obs_dim)``, ``final_state float32 (B, state_dim)`` and ``attributes``.
+
+        Raises:
+            InvalidActionError: for a wrong shape or non-finite values.
+        """
+        if not self._reset_once:
+            raise RuntimeError("step() needs reset() first.")
+        agent_actions = check_batch_actions(actions, self._action_shape)
+        team_rewards, terminated = self._worlds.step(agent_actions)
+        self._steps += 1
+        truncated = self._steps >= MAX_EPISODE_STEPS
+        final_obs = self._worlds.observations().astype(np.float32)
+        final_state = self._worlds.states().astype(np.float32)
+        ended = np.flatnonzero(terminated | truncated)
+        obs = final_obs
+        if len(ended):
+            self._worlds.reset(ended, self.np_random)
+            self._steps[ended] = 0
+            obs = final_obs.copy()
+            obs[ended] = self._worlds.observations()[ended]
+        rewards = np.repeat(team_rewards.astype(np.float32)[:, None], len(self.possible_agents), 1)
+        infos = {
+            "final_obs": final_obs,
+            "final_state": final_state,
+            "attributes": self._worlds.attributes.snapshot,
+        }
+        return obs, rewards, terminated, truncated, infos
+
+    def state(self) -> np.ndarray:
+        """Global states, ``float32 (B, state_dim)``."""
+        if not self._reset_once:
+            raise RuntimeError("state() needs reset() first.")
+        return self._worlds.states().astype(np.float32)
+
+    def close(self) -> None:
+        """Stops the stepping thread."""
+        self._worlds.close()
+
+    def _generators(self, seed: int | None) -> list[np.random.Generator]:
+        seeds = [None if seed is None else seed + world for world in range(self.num_envs)]
+        return [seeding.np_random(world_seed)[0] for world_seed in seeds]

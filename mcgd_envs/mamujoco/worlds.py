@@ -1,0 +1,212 @@
+"""The engine shared by the PettingZoo and the vector environments: ``B`` worlds of one task.
+
+Each world owns an ``MjModel`` (its physical attributes may differ) copied from one compiled
+model, and an ``MjData``. A step writes the controls, calls ``mujoco.mj_step(model, data,
+frame_skip)`` (and ``mj_rnePostConstraint`` where contact forces are used, as Gymnasium does),
+and copies ``qpos``, ``qvel`` and the clipped contact forces into one row of the physics matrix;
+observations and states are then single gathers (:mod:`mcgd_envs.mamujoco.index_maps`).
+Resets draw the same noise as Gymnasium's ``MujocoEnv``: ``qpos0 + U(-0.1, 0.1)`` and
+``0.1 * N(0, 1)`` velocities, from the world's generator.
+"""
+
+from __future__ import annotations
+
+import copy
+import functools
+import os
+import weakref
+from collections.abc import Iterable, Sequence
+
+import gymnasium
+import mujoco
+import numpy as np
+
+from mcgd_envs.mamujoco.attributes import PhysicalAttributes
+from mcgd_envs.mamujoco.index_maps import PhysicsLayout, build_index_maps
+from mcgd_envs.mamujoco.tasks import Task
+from mcgd_envs.mamujoco.worker_thread import WorkerThread
+
+ASSETS_DIR = os.path.join(os.path.dirname(gymnasium.__file__), "envs", "mujoco", "assets")
+RESET_NOISE_SCALE = 0.1  # Gymnasium's default for HalfCheetah-v5 and Ant-v5
+CONTACT_FORCE_RANGE = (-1.0, 1.0)  # Ant-v5's default, also MaMuJoCo's observation clip
+
+
+def load_model(xml_file: str) -> mujoco.MjModel:
+    """A fresh copy of ``xml_file`` from Gymnasium's installed MuJoCo assets.
+
+    Each file is compiled once per process (MuJoCo prints its ``settotalmass`` deprecation
+    warning for ``half_cheetah.xml`` then, not for every environment) and copied after that.
+    """
+    return copy.copy(_compiled_model(xml_file))
+
+
+@functools.cache
+def _compiled_model(xml_file: str) -> mujoco.MjModel:
+    return mujoco.MjModel.from_xml_path(os.path.join(ASSETS_DIR, xml_file))
+
+
+class MujocoWorlds:
+    """``num_worlds`` copies of ``task``'s robot, stepped with arrays.
+
+    Args:
+        task: the task.
+        num_worlds: ``B``.
+        threads: 1 steps every world in the calling thread; 2 steps the second half of the
+            worlds in a worker thread at the same time (``mj_step`` runs without the GIL).
+
+    Attributes:
+        models, datas: one ``MjModel`` and ``MjData`` per world.
+        layout, maps: the physics-vector layout and the index maps.
+        physics: ``float64 (B, layout.size)``, each world's physics vector after its last
+            reset or step.
+        attributes: the physical attributes of every world.
+        dt: seconds per step (``timestep * frame_skip``).
+    """
+
+    def __init__(self, task: Task, num_worlds: int, threads: int = 1):
+        if threads not in (1, 2):
+            raise ValueError(f"threads must be 1 or 2, got {threads}.")
+        robot = task.robot
+        model = load_model(robot.xml_file)
+        self.task = task
+        self.models = [model] + [copy.copy(model) for _ in range(num_worlds - 1)]
+        self.datas = [mujoco.MjData(world_model) for world_model in self.models]
+        self.layout = PhysicsLayout(model.nq, model.nv, model.nbody, robot.contact_forces)
+        self.maps = build_index_maps(task, self.layout, model.nu)
+        self.attributes = PhysicalAttributes(self.models, self.maps.actuators)
+        self.dt = model.opt.timestep * robot.frame_skip
+        self.physics = np.zeros((num_worlds, self.layout.size))
+        # Gathers from the flat matrix: one 1-D fancy index is much cheaper than physics[:, index].
+        self._flat_physics = self.physics.reshape(-1)
+        row_offsets = np.arange(num_worlds) * self.layout.size
+        self._flat_observation_index = row_offsets[:, None, None] + self.maps.observation
+        self._flat_state_index = row_offsets[:, None] + self.maps.state
+        self._forward = np.zeros(num_worlds)
+        self._ctrl_order = _unless_identity(self.maps.ctrl_order)
+        self._ctrl_scale = _ctrl_scale(model)
+        self._init_qpos = model.qpos0.copy()
+        self._init_qvel = np.zeros(model.nv)
+        self._rules = robot.rules
+        self._frame_skip = robot.frame_skip
+        joint_state = self.physics[:, : self.layout.joint_state_size]
+        contact = self.physics[:, self.layout.joint_state_size :]
+        nq = model.nq
+        # Per world: model, data, data.ctrl, and its rows of physics: joint state, qpos, qvel,
+        # contact forces, looked up once to keep attribute access out of the step loop.
+        self._world_views = [
+            (
+                self.models[b],
+                self.datas[b],
+                self.datas[b].ctrl,
+                joint_state[b],
+                joint_state[b, :nq],
+                joint_state[b, nq:],
+                contact[b],
+            )
+            for b in range(num_worlds)
+        ]
+        self._split = num_worlds // 2 if threads == 2 else 0
+        self._worker = WorkerThread(self._step_second_half) if self._split else None
+        if self._worker is not None:
+            weakref.finalize(self, self._worker.close)
+
+    def reset(self, worlds: Iterable[int], generators: Sequence[np.random.Generator]) -> None:
+        """Resets ``worlds``, world ``b`` drawing its noise from ``generators[b]``."""
+        nq, nv = self.layout.nq, self.layout.nv
+        for world in worlds:
+            model, data = self.models[world], self.datas[world]
+            rng = generators[world]
+            mujoco.mj_resetData(model, data)
+            noise = RESET_NOISE_SCALE
+            data.qpos[:] = self._init_qpos + rng.uniform(low=-noise, high=noise, size=nq)
+            data.qvel[:] = self._init_qvel + noise * rng.standard_normal(nv)
+            mujoco.mj_forward(model, data)
+            self._record(world)
+
+    def step(self, agent_actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Steps every world.
+
+        Args:
+            agent_actions: validated actions in ``[-1, 1]``, ``float64 (B, N, act_dim)``.
+
+        Returns:
+            Team rewards ``float64 (B,)`` and terminations ``bool (B,)`` (new arrays).
+        """
+        num_worlds = len(self.models)
+        ctrl = agent_actions.reshape(num_worlds, -1)
+        if self._ctrl_order is not None:
+            ctrl = ctrl[:, self._ctrl_order]
+        if self._ctrl_scale is not None:
+            center, half_range = self._ctrl_scale
+            ctrl = center + half_range * ctrl
+        self._step_ctrl = ctrl
+        self._step_rewards = np.empty(num_worlds)
+        self._step_terminated = np.empty(num_worlds, dtype=bool)
+        if self._worker is None:
+            self._step_worlds(0, num_worlds)
+        else:
+            self._worker.start()
+            self._step_worlds(0, self._split)
+            self._worker.wait()
+        return self._step_rewards, self._step_terminated
+
+    def observations(self) -> np.ndarray:
+        """Every agent's observation, ``float64 (B, N, obs_dim)`` (a new array)."""
+        return self._flat_physics[self._flat_observation_index]
+
+    def states(self) -> np.ndarray:
+        """Global states, ``float64 (B, state_dim)`` (a new array)."""
+        return self._flat_physics[self._flat_state_index]
+
+    def close(self) -> None:
+        """Stops the worker thread, if any."""
+        if self._worker is not None:
+            self._worker.close()
+
+    def _step_second_half(self) -> None:
+        self._step_worlds(self._split, len(self.models))
+
+    def _step_worlds(self, start: int, stop: int) -> None:
+        frame_skip, dt, rules = self._frame_skip, self.dt, self._rules
+        ctrl, forward = self._step_ctrl, self._forward
+        rewards, terminated = self._step_rewards, self._step_terminated
+        contact_forces = self.layout.contact_forces
+        for world in range(start, stop):
+            model, data, data_ctrl, joint_state, _, _, contact = self._world_views[world]
+            world_ctrl = ctrl[world]
+            data_ctrl[:] = world_ctrl
+            x_before = forward[world]
+            mujoco.mj_step(model, data, frame_skip)
+            if contact_forces:
+                mujoco.mj_rnePostConstraint(model, data)
+            self._record(world)
+            rewards[world], terminated[world] = rules.outcome(
+                x_before, forward[world], dt, world_ctrl, joint_state, contact
+            )
+
+    def _record(self, world: int) -> None:
+        """Copies world ``world``'s joint state and clipped contact forces into ``physics``."""
+        _, data, _, _, qpos, qvel, contact = self._world_views[world]
+        qpos[:] = data.qpos  # numpy copies keep the GIL: no hand-over to the other thread here
+        qvel[:] = data.qvel
+        if self.layout.contact_forces:
+            low, high = CONTACT_FORCE_RANGE  # np.minimum/np.maximum: np.clip, but faster
+            np.maximum(np.minimum(data.cfrc_ext.reshape(-1), high, out=contact), low, out=contact)
+        self._forward[world] = self._rules.forward_position(data)
+
+
+def _unless_identity(order: np.ndarray) -> np.ndarray | None:
+    """``order``, or ``None`` where it is ``0, 1, ..., n - 1`` (nothing to reorder)."""
+    return None if np.array_equal(order, np.arange(len(order))) else order
+
+
+def _ctrl_scale(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(center, half_range)`` mapping ``[-1, 1]`` onto each actuator's ``ctrlrange``.
+
+    ``None`` where every range is ``[-1, 1]`` (HalfCheetah, Ant): the map is the identity.
+    """
+    low, high = model.actuator_ctrlrange.T
+    center, half_range = (high + low) / 2.0, (high - low) / 2.0
+    if np.all(center == 0.0) and np.all(half_range == 1.0):
+        return None
+    return center, half_range
