@@ -29,7 +29,8 @@ class VectorEnv(Protocol):
         single_action_space: one agent's action space, ``Box(-1, 1, (act_dim,), float32)``.
         np_random: one ``numpy.random.Generator`` per world; world ``b``'s reset noise and its
             attribute draws come from ``np_random[b]``.
-        attributes: the physical attributes in force, name -> array with leading dim ``B``
+        attributes: the physical attributes in force for the coming step (after any auto-reset,
+            the new episode's), name -> array with leading dim ``B``
             (``speed`` ``(B, N)`` for MPE; ``power`` ``(B, N)``, ``density`` ``(B,)``,
             ``friction`` ``(B,)`` for MuJoCo, all multipliers of the standard value).
     """

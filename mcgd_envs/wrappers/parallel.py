@@ -21,7 +21,8 @@ def shift_report(rule: ShiftRule, plan: ShiftPlan) -> dict:
 class ShiftWrapper(BaseParallelWrapper):
     """Carries out a :class:`~mcgd_envs.wrappers.rules.ShiftRule` in a parallel env: at every
     reset the rule plans the episode from the env's own generator, and the planned attributes
-    are put in force before the planned step."""
+    are put in force for the planned step (at reset for step 0, else right after the step
+    before), so ``attributes`` read between steps are always those of the coming step."""
 
     def __init__(self, env, rule: ShiftRule):
         super().__init__(env)
@@ -42,9 +43,9 @@ class ShiftWrapper(BaseParallelWrapper):
     def step(self, actions):
         if self._plan is None:
             raise RuntimeError("call reset() before step().")
-        self._apply_if_due()
         observations, rewards, terminations, truncations, infos = self.env.step(actions)
         self._step += 1
+        self._apply_if_due()
         return observations, rewards, terminations, truncations, self._annotate(infos)
 
     def _apply_if_due(self) -> None:

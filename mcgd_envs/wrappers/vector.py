@@ -4,6 +4,9 @@ Same semantics as the PettingZoo wrappers: world ``b``'s plan is drawn from
 ``env.np_random[b]`` right after the world's own reset draws, so world ``b`` under a shift
 follows exactly the parallel env reset with ``seed + b`` under the same shift.
 
+Planned attributes are put in force for their step (at reset for step 0, else right after the
+step before), so ``attributes`` read between steps are those of the coming step.
+
 ``infos["shift"]`` is a list of ``B`` reports (one per world, for the episode the returned
 observation belongs to); ``infos["final_shift"]`` holds the report of the episode that just
 ended, where a world ended.
@@ -46,10 +49,11 @@ class ShiftedVectorEnv:
     def step(self, actions: np.ndarray):
         if self._plans[0] is None:
             raise RuntimeError("call reset() before step().")
-        self._apply(np.flatnonzero(self._steps == self._plan_steps))
         observations, rewards, terminated, truncated, infos = self.env.step(actions)
         self._steps += 1
-        ended = np.flatnonzero(terminated | truncated)
+        ended_mask = terminated | truncated
+        self._apply(np.flatnonzero((self._steps == self._plan_steps) & ~ended_mask))
+        ended = np.flatnonzero(ended_mask)
         final_reports = [
             self._reports[b] if b in set(ended) else None for b in range(self.env.num_envs)
         ]
