@@ -1,0 +1,143 @@
+"""Quality levels of the shipped behaviour policies, chosen from the snapshots of a training run.
+
+* MPE (as OMAR): ``expert`` - the best snapshot; ``medium`` - the first snapshot reaching half
+  of the expert's return gain over uniform random actions; ``medium-replay`` - every snapshot up
+  to medium, in training order, rolled out with the training exploration noise (our stand-in for
+  "the replay buffer until medium"); ``random`` - uniform actions, no policy file.
+* MuJoCo (as OG-MARL, whose Poor / Medium / Good lie at about 10 %, 25 % and 100 % of the gain of
+  its Good policy over random): ``good``, ``medium``, ``poor``; each rolled out with Gaussian
+  action noise of std 0.2.
+
+The shipped policies live in ``data_tools/behavior/policies/<task>/`` with a ``levels.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+import mcgd_envs
+from mcgd_envs.rollout import run_episodes
+
+POLICY_ROOT = Path(__file__).parent / "policies"
+
+LEVEL_GAINS = {
+    "mpe": {"expert": 1.0, "medium": 0.5},
+    "mamujoco": {"good": 1.0, "medium": 0.25, "poor": 0.1},
+}
+"""Fraction of the best snapshot's return gain over random that each trained level reaches."""
+
+ROLLOUT_NOISE = {"mpe": 0.1, "mamujoco": 0.2}
+"""Gaussian action-noise std used when a level generates data (medium-replay uses the run's own
+exploration noise)."""
+
+RANDOM_LEVEL = "random"
+REPLAY_LEVEL = "medium-replay"
+
+
+def task_slug(env_id: str) -> str:
+    """Folder name of a task's policies: ``"mcgd/HalfCheetah-2x3-v0"`` -> ``"halfcheetah-2x3"``."""
+    base = env_id.split("/")[-1].rsplit("-v", 1)[0]
+    return base.lower()
+
+
+def levels_of(env_id: str) -> tuple[str, ...]:
+    """Every quality level the suite defines for ``env_id``'s family."""
+    family = mcgd_envs.spec(env_id).family
+    extra = (REPLAY_LEVEL, RANDOM_LEVEL) if family == "mpe" else ()
+    return (*LEVEL_GAINS[family], *extra)
+
+
+@dataclass(frozen=True)
+class SnapshotRecord:
+    """One evaluated snapshot of a run: its file, step and mean evaluation return."""
+
+    path: Path
+    step: int
+    return_mean: float
+
+
+def read_snapshots(run_dir: Path) -> list[SnapshotRecord]:
+    """The snapshots of a run in training order, with their logged evaluation returns."""
+    records = []
+    for line in (Path(run_dir) / "progress.jsonl").read_text().splitlines():
+        entry = json.loads(line)
+        path = Path(run_dir) / "snapshots" / f"step_{entry['step']:09d}.pt"
+        records.append(SnapshotRecord(path, int(entry["step"]), float(entry["return_mean"])))
+    if not records:
+        raise ValueError(f"{run_dir} has no evaluated snapshots yet; train it longer.")
+    return records
+
+
+def random_return(env_id: str, episodes: int, seed: int) -> float:
+    """Mean team return of uniform random actions over ``episodes`` episodes."""
+    env = mcgd_envs.vector_env(env_id, episodes)
+    rng = np.random.default_rng(seed)
+    shape = (episodes, len(env.possible_agents), env.act_dim)
+    results = run_episodes(env, lambda obs, states: rng.uniform(-1, 1, shape), seed=seed)
+    return float(results.returns.mean())
+
+
+def choose_levels(
+    records: list[SnapshotRecord], family: str, random_mean: float
+) -> dict[str, SnapshotRecord]:
+    """Picks, for every trained level, the first snapshot reaching its share of the gain."""
+    best = max(records, key=lambda record: record.return_mean)
+    gain = best.return_mean - random_mean
+    chosen = {}
+    for level, fraction in LEVEL_GAINS[family].items():
+        if fraction == 1.0:
+            chosen[level] = best
+            continue
+        threshold = random_mean + fraction * gain
+        chosen[level] = next(r for r in records if r.return_mean >= threshold)
+    return chosen
+
+
+def export_levels(run_dir: Path, destination: Path | None = None, episodes: int = 50) -> Path:
+    """Copies the chosen snapshots of ``run_dir`` into the task's policy folder, with
+    ``levels.json`` (steps, returns, the random reference). Returns the folder."""
+    config = json.loads((Path(run_dir) / "config.json").read_text())
+    env_id = config["env_id"]
+    family = mcgd_envs.spec(env_id).family
+    records = read_snapshots(run_dir)
+    random_mean = random_return(env_id, episodes, seed=config["seed"])
+    chosen = choose_levels(records, family, random_mean)
+    folder = Path(destination or POLICY_ROOT / task_slug(env_id))
+    folder.mkdir(parents=True, exist_ok=True)
+    summary = {"env_id": env_id, "random_return": random_mean, "training": config, "levels": {}}
+    for level, record in chosen.items():
+        shutil.copyfile(record.path, folder / f"{level}.pt")
+        summary["levels"][level] = {
+            "file": f"{level}.pt",
+            "step": record.step,
+            "eval_return": record.return_mean,
+        }
+    if family == "mpe":
+        replay_dir = folder / "replay"
+        replay_dir.mkdir(exist_ok=True)
+        replay = [r for r in records if r.step <= chosen["medium"].step]
+        for record in replay:
+            shutil.copyfile(record.path, replay_dir / record.path.name)
+        summary["levels"][REPLAY_LEVEL] = {
+            "files": [f"replay/{r.path.name}" for r in replay],
+            "noise_std": config["exploration_noise"],
+        }
+    (folder / "levels.json").write_text(json.dumps(summary, indent=2))
+    return folder
+
+
+def shipped_levels(env_id: str) -> dict:
+    """The ``levels.json`` of ``env_id``'s shipped policies; clear error if none are shipped."""
+    path = POLICY_ROOT / task_slug(env_id) / "levels.json"
+    if not path.exists():
+        raise FileNotFoundError(
+            f"no behaviour policies are shipped for {env_id}; train them with "
+            f"'mcgd data train-behavior {env_id} --out RUN' and export with "
+            f"'mcgd data export-behavior RUN'."
+        )
+    return json.loads(path.read_text())

@@ -1,0 +1,59 @@
+"""A trained behaviour policy loaded from a snapshot, as dataset generation runs it."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from data_tools.behavior.networks import Actors, actor_inputs
+
+
+class BehaviorPolicy:
+    """Frozen MATD3 actors with optional Gaussian action noise.
+
+    >>> policy = BehaviorPolicy.load(path, noise_std=0.2)
+    >>> actions = policy.act(observations, states, rng)   # (B, N, act_dim) in [-1, 1]
+    """
+
+    def __init__(self, snapshot: dict, noise_std: float = 0.0, fingerprint: str = ""):
+        sizes = snapshot["sizes"]
+        self.centralised = bool(snapshot["config"]["centralised_actor"])
+        in_dim = sizes["state_dim"] if self.centralised else sizes["obs_dim"]
+        self.actors = Actors(
+            sizes["num_agents"], in_dim, sizes["act_dim"], snapshot["config"]["hidden_dim"]
+        )
+        self.actors.load_state_dict(snapshot["actors"])
+        self.actors.requires_grad_(False)
+        self.noise_std = float(noise_std)
+        self.fingerprint = fingerprint
+        self.eval_return = float(snapshot.get("eval_return_mean", float("nan")))
+
+    @classmethod
+    def load(cls, path: Path, noise_std: float = 0.0) -> BehaviorPolicy:
+        """Reads a snapshot file; ``fingerprint`` is the SHA-256 of its bytes."""
+        data = Path(path).read_bytes()
+        snapshot = torch.load(path, weights_only=False, map_location="cpu")
+        return cls(snapshot, noise_std, hashlib.sha256(data).hexdigest())
+
+    @torch.no_grad()
+    def act(
+        self, observations: np.ndarray, states: np.ndarray, rng: np.random.Generator | None = None
+    ) -> np.ndarray:
+        """Actions ``(B, N, act_dim)`` for ``observations (B, N, obs_dim)``, ``states (B, S)``.
+
+        With ``noise_std > 0``, ``rng`` draws the Gaussian noise (required then).
+        """
+        inputs = actor_inputs(
+            torch.as_tensor(observations, dtype=torch.float32),
+            torch.as_tensor(states, dtype=torch.float32),
+            self.centralised,
+        )
+        actions = self.actors(inputs).numpy().astype(np.float64)
+        if self.noise_std > 0.0:
+            if rng is None:
+                raise ValueError("a noisy behaviour policy needs an rng to draw its noise from.")
+            actions = np.clip(actions + rng.normal(0.0, self.noise_std, actions.shape), -1, 1)
+        return actions

@@ -1,0 +1,64 @@
+"""Command-line options generated from a config dataclass, one option per field, its help the
+field's docstring (as CleanRL does), so that configs and CLIs never drift apart."""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import dataclasses
+import inspect
+import textwrap
+from typing import Any, TypeVar
+
+Config = TypeVar("Config")
+
+_PARSERS = {"int": int, "float": float, "str": str}
+
+
+def field_docs(config_class: type) -> dict[str, str]:
+    """Maps each field of ``config_class`` to the docstring written under it."""
+    tree = ast.parse(textwrap.dedent(inspect.getsource(config_class)))
+    body = tree.body[0].body
+    docs = {}
+    for statement, following in zip(body, body[1:]):
+        if (
+            isinstance(statement, ast.AnnAssign)
+            and isinstance(following, ast.Expr)
+            and isinstance(following.value, ast.Constant)
+        ):
+            docs[statement.target.id] = " ".join(str(following.value.value).split())
+    return docs
+
+
+def add_config_arguments(
+    parser: argparse.ArgumentParser, config_class: type, skip: tuple[str, ...] = ()
+) -> None:
+    """Adds ``--field-name`` for every field of ``config_class`` not in ``skip``."""
+    docs = field_docs(config_class)
+    for field in dataclasses.fields(config_class):
+        if field.name in skip:
+            continue
+        flag = "--" + field.name.replace("_", "-")
+        help_text = f"{docs.get(field.name, '')} (default: {field.default})"
+        if field.type == "bool":
+            parser.add_argument(
+                flag, action=argparse.BooleanOptionalAction, default=None, help=help_text
+            )
+        else:
+            parser.add_argument(
+                flag,
+                type=_PARSERS[field.type],
+                default=None,
+                help=help_text,
+                metavar=field.type.upper(),
+            )
+
+
+def config_from_arguments(base: Config, args: argparse.Namespace, **fixed: Any) -> Config:
+    """``base`` with every option the user gave (not ``None``) and ``fixed`` applied."""
+    given = {
+        field.name: getattr(args, field.name)
+        for field in dataclasses.fields(base)
+        if getattr(args, field.name, None) is not None
+    }
+    return dataclasses.replace(base, **{**given, **fixed})
