@@ -48,8 +48,8 @@ class ScriptedEvader:
             obstacle.
     """
 
-    WALL_START = 0.7
-    WALL_WEIGHT = 2.0
+    WALL_START = 0.6
+    WALL_WEIGHT = 5.0
     OBSTACLE_MARGIN = 0.15
     OBSTACLE_WEIGHT = 2.0
 
