@@ -1,1 +1,37 @@
-"""Offline datasets: the HDF5 format, generation from behaviour policies, and loading."""
+"""Offline datasets: the HDF5 format, generation from behaviour policies, and loading.
+
+>>> import data_tools
+>>> dataset = data_tools.load("spread-expert.h5", env_id="mcgd/Spread-v0")  # doctest: +SKIP
+>>> report = data_tools.validate("spread-expert.h5")  # doctest: +SKIP
+
+The format is specified in ``docs/dataset-format.md``; :class:`DatasetWriter` writes it.
+"""
+
+from data_tools.dataset import OfflineDataset, load
+from data_tools.errors import (
+    CorruptDatasetError,
+    DatasetError,
+    EnvMismatchError,
+    MissingKeyError,
+    SchemaError,
+    UnsupportedFormatVersionError,
+)
+from data_tools.omar import import_omar
+from data_tools.validation import ValidationReport, validate
+from data_tools.writer import DatasetWriter, write_dataset
+
+__all__ = [
+    "CorruptDatasetError",
+    "DatasetError",
+    "DatasetWriter",
+    "EnvMismatchError",
+    "MissingKeyError",
+    "OfflineDataset",
+    "SchemaError",
+    "UnsupportedFormatVersionError",
+    "ValidationReport",
+    "import_omar",
+    "load",
+    "validate",
+    "write_dataset",
+]

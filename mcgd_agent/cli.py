@@ -6,6 +6,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from data_tools import commands as data_commands
 from mcgd_envs import commands as env_commands
 
 
@@ -15,6 +16,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     subparsers = parser.add_subparsers(dest="command", required=True)
     env_commands.add_commands(subparsers)
+    data_commands.add_commands(subparsers)
     return parser
 
 

@@ -1,0 +1,77 @@
+"""``mcgd data``: inspecting, validating and importing dataset files.
+
+Bad input raises a :class:`~data_tools.errors.DatasetError` (a ``ValueError``), which the
+``mcgd`` entry point prints as one line with a non-zero exit code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from data_tools.card import dataset_card
+from data_tools.dataset import load
+from data_tools.omar import import_omar
+from data_tools.schema import QUALITIES
+from data_tools.validation import validate
+
+
+def _info(args: argparse.Namespace) -> int:
+    with load(args.file, in_memory=False, env_id=args.env) as dataset:
+        print(dataset_card(dataset))
+    return 0
+
+
+def _validate(args: argparse.Namespace) -> int:
+    report = validate(args.file, env_id=args.env)
+    print(f"OK {report.path}: {report.summary()}")
+    return 0
+
+
+def _import_omar(args: argparse.Namespace) -> int:
+    path = import_omar(
+        args.directory,
+        args.output,
+        env_id=args.env,
+        quality=args.quality,
+        episode_length=args.episode_length,
+        agents=args.agents.split(",") if args.agents else None,
+        ref_returns=(args.ref_random, args.ref_expert),
+        overwrite=args.overwrite,
+    )
+    print(f"OK {path}: {validate(path).summary()}")
+    return 0
+
+
+def add_commands(subparsers: argparse._SubParsersAction) -> None:
+    """Mounts ``mcgd data`` and its subcommands on the ``mcgd`` command."""
+    data = subparsers.add_parser("data", help="offline datasets: inspect, validate, import")
+    commands = data.add_subparsers(dest="data_command", required=True)
+
+    info = commands.add_parser("info", help="print a dataset card")
+    info.add_argument("file", help="dataset file (.h5)")
+    info.add_argument("--env", help="fail unless the file holds this environment id")
+    info.set_defaults(handler=_info)
+
+    check = commands.add_parser("validate", help="check every part of a dataset file")
+    check.add_argument("file", help="dataset file (.h5)")
+    check.add_argument("--env", help="fail unless the file holds this environment id")
+    check.set_defaults(handler=_validate)
+
+    omar = commands.add_parser("import-omar", help="convert an OMAR dataset folder")
+    omar.add_argument("directory", help="folder with obs_i/acs_i/rews_i/next_obs_i/dones_i.npy")
+    omar.add_argument("-o", "--output", required=True, help="dataset file to write (.h5)")
+    omar.add_argument("--env", required=True, help="environment id, e.g. mcgd/Spread-v0")
+    omar.add_argument("--quality", required=True, choices=QUALITIES, help="data quality")
+    omar.add_argument(
+        "--episode-length", type=int, default=25, help="steps per episode (default 25)"
+    )
+    omar.add_argument("--agents", help="comma-separated agent names (default agent_0,...)")
+    omar.add_argument(
+        "--ref-random", type=float, default=math.nan, help="random policy's team return"
+    )
+    omar.add_argument(
+        "--ref-expert", type=float, default=math.nan, help="expert policy's team return"
+    )
+    omar.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    omar.set_defaults(handler=_import_omar)

@@ -1,0 +1,156 @@
+"""A dataset's file-level attributes: what was recorded, how, and the reference returns.
+
+:class:`DatasetMetadata` converts to and from the HDF5 file attributes listed in
+``docs/dataset-format.md``; mappings and lists are stored as JSON strings.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
+from types import MappingProxyType
+from typing import Any
+
+from data_tools.errors import (
+    REGENERATE_HINT,
+    MissingKeyError,
+    SchemaError,
+    UnsupportedFormatVersionError,
+)
+from data_tools.schema import FORMAT_NAME, FORMAT_VERSION, QUALITIES, SUPPORTED_FORMAT_VERSIONS
+
+_JSON_ATTRIBUTES = ("env_kwargs", "behavior_policy", "agents")
+
+
+@dataclass(frozen=True)
+class DatasetMetadata:
+    """The file attributes of one dataset.
+
+    Attributes:
+        env_id: the environment id the data comes from, e.g. ``"mcgd/Spread-v0"``.
+        agents: the ``N`` agent names, in the order of the agent axis of every array.
+        quality: one of :data:`data_tools.schema.QUALITIES`.
+        behavior_policy: how the actions were chosen (name, algorithm, checkpoint
+            fingerprint, noise, ...); free-form, JSON-serialisable.
+        seed: the generation seed, ``-1`` if unknown.
+        env_kwargs: keyword arguments the environment was built with (JSON-serialisable).
+        ref_random_return: team return of a random policy, NaN if unknown.
+        ref_expert_return: team return of an expert policy, NaN if unknown.
+        created_by: the command line that wrote the file.
+        package_version: version of the package that wrote the file.
+        format_version: layout version, :data:`data_tools.schema.FORMAT_VERSION` when written.
+        num_episodes: ``E``; 0 until the writer closes.
+        num_transitions: ``T``; 0 until the writer closes.
+    """
+
+    env_id: str
+    agents: tuple[str, ...]
+    quality: str
+    behavior_policy: Mapping[str, Any]
+    seed: int
+    env_kwargs: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    ref_random_return: float = math.nan
+    ref_expert_return: float = math.nan
+    created_by: str = ""
+    package_version: str = "unknown"
+    format_version: int = FORMAT_VERSION
+    num_episodes: int = 0
+    num_transitions: int = 0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.env_id, str) or not self.env_id:
+            raise ValueError(f"env_id must be a non-empty string, got {self.env_id!r}.")
+        if self.quality not in QUALITIES:
+            raise ValueError(f"quality must be one of {QUALITIES}, got {self.quality!r}.")
+        agents = tuple(str(name) for name in self.agents)
+        if not agents or len(set(agents)) != len(agents):
+            raise ValueError(f"agents must be distinct names, at least one; got {list(agents)}.")
+        object.__setattr__(self, "agents", agents)
+        for name in ("env_kwargs", "behavior_policy"):
+            value = getattr(self, name)
+            if not isinstance(value, Mapping):
+                raise ValueError(f"{name} must be a mapping, got {type(value).__name__}.")
+            object.__setattr__(self, name, MappingProxyType(dict(value)))
+        for name in ("ref_random_return", "ref_expert_return"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+        for name in ("seed", "format_version", "num_episodes", "num_transitions"):
+            object.__setattr__(self, name, int(getattr(self, name)))
+
+    def with_counts(self, num_episodes: int, num_transitions: int) -> DatasetMetadata:
+        """A copy with the episode and transition counts set."""
+        return replace(self, num_episodes=int(num_episodes), num_transitions=int(num_transitions))
+
+    def to_attrs(self) -> dict[str, Any]:
+        """The HDF5 file attributes: ``format`` first, mappings and lists as JSON."""
+        attrs: dict[str, Any] = {"format": FORMAT_NAME}
+        for item in fields(self):
+            value = getattr(self, item.name)
+            if item.name in _JSON_ATTRIBUTES:
+                value = _to_json(item.name, value)
+            attrs[item.name] = value
+        return attrs
+
+    @classmethod
+    def from_attrs(cls, attrs: Mapping[str, Any], path: str | os.PathLike) -> DatasetMetadata:
+        """Parses file attributes, checking the format name and version first.
+
+        Raises:
+            MissingKeyError: an attribute is absent.
+            UnsupportedFormatVersionError: ``format_version`` is not supported.
+            SchemaError: the format name is another, or an attribute is malformed.
+        """
+        fmt = _required(attrs, "format", path)
+        if fmt != FORMAT_NAME:
+            raise SchemaError(
+                path, f"has format {fmt!r}, not {FORMAT_NAME!r}: it is not an mcgd offline dataset."
+            )
+        version = _required(attrs, "format_version", path)
+        if not _is_int(version) or int(version) not in SUPPORTED_FORMAT_VERSIONS:
+            supported = ", ".join(map(str, SUPPORTED_FORMAT_VERSIONS))
+            raise UnsupportedFormatVersionError(
+                path,
+                f"has format_version {version}; this reader supports {supported}. "
+                + REGENERATE_HINT,
+            )
+        values = {}
+        for item in fields(cls):
+            value = _required(attrs, item.name, path)
+            if item.name in _JSON_ATTRIBUTES:
+                value = _from_json(item.name, value, path)
+            values[item.name] = value
+        try:
+            return cls(**values)
+        except (TypeError, ValueError) as error:
+            raise SchemaError(path, f"has malformed attributes: {error}") from None
+
+
+def _required(attrs: Mapping[str, Any], name: str, path: str | os.PathLike) -> Any:
+    if name not in attrs:
+        raise MissingKeyError(path, f"has no file attribute {name!r}. " + REGENERATE_HINT)
+    value = attrs[name]
+    return value.decode() if isinstance(value, bytes) else value
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) or (hasattr(value, "dtype") and value.dtype.kind in "iu")
+
+
+def _to_json(name: str, value: Any) -> str:
+    plain = list(value) if name == "agents" else dict(value)
+    try:
+        return json.dumps(plain, sort_keys=True, allow_nan=True)
+    except TypeError as error:
+        raise ValueError(
+            f"{name} must hold only JSON values (str, int, float, bool, None, lists, dicts): "
+            f"{error}"
+        ) from None
+
+
+def _from_json(name: str, text: Any, path: str | os.PathLike) -> Any:
+    try:
+        return json.loads(text)
+    except (TypeError, json.JSONDecodeError):
+        raise SchemaError(path, f"has attribute {name!r} that is not valid JSON.") from None

@@ -1,0 +1,383 @@
+"""Writing datasets: complete episodes are appended in batches; the file appears only on success.
+
+The writer fills a temporary file beside the target (``.<name>.tmp-<pid>``) and renames it onto
+the target when :meth:`DatasetWriter.close` succeeds. An exception (``KeyboardInterrupt``
+included) inside its ``with`` block deletes the temporary file, so no file that looks complete
+ever exists unless every episode was written:
+
+>>> with DatasetWriter("spread.h5", env_id="mcgd/Spread-v0", agents=names, obs_dim=18,
+...                    act_dim=2, state_dim=54, quality="random",
+...                    behavior_policy={"name": "uniform"}, seed=0) as writer:  # doctest: +SKIP
+...     writer.append_episodes(lengths=[25, 25], observations=obs, ...)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.metadata
+import math
+import os
+import shlex
+import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from data_tools import checks
+from data_tools.errors import DatasetError, SchemaError
+from data_tools.metadata import DatasetMetadata
+from data_tools.schema import (
+    ATTRIBUTES_GROUP,
+    EPISODES_GROUP,
+    MAX_CHUNK_ROWS,
+    SHIFT_GROUP,
+    Field,
+    Layout,
+    chunk_rows,
+    storage_options,
+)
+
+ArrayLike = Any
+
+
+class _BufferedArray:
+    """One resizable HDF5 array filled in whole chunks.
+
+    Rows are buffered until a full chunk is available, so every chunk is compressed once.
+    The array is created at the first write, with its chunk length clipped to the rows known
+    then: a file smaller than one chunk gets one chunk of exactly its size.
+    """
+
+    def __init__(self, file: h5py.File, name: str, row_field: Field, compression: str) -> None:
+        self._file, self._name, self._field, self._compression = file, name, row_field, compression
+        self._chunk = chunk_rows(row_field.row_shape, row_field.dtype, MAX_CHUNK_ROWS)
+        self._pending: list[np.ndarray] = []
+        self._pending_rows = 0
+        self._array: h5py.Dataset | None = None
+
+    def append(self, rows: np.ndarray) -> None:
+        self._pending.append(rows)
+        self._pending_rows += len(rows)
+        if self._pending_rows >= self._chunk:
+            self._write(self._pending_rows - self._pending_rows % self._chunk)
+
+    def finish(self) -> None:
+        if self._pending_rows:
+            self._write(self._pending_rows)
+
+    def _write(self, count: int) -> None:
+        data = np.concatenate(self._pending)
+        if self._array is None:
+            options = storage_options(
+                self._field.row_shape, self._field.dtype, len(data), self._compression
+            )
+            self._array = self._file.create_dataset(self._name, **options)
+        old = len(self._array)
+        self._array.resize(old + count, axis=0)
+        self._array[old:] = data[:count]
+        self._pending = [data[count:]]
+        self._pending_rows = len(data) - count
+
+
+class DatasetWriter:
+    """Writes one dataset file from batches of complete episodes.
+
+    Args:
+        path: target file, conventionally ``*.h5``; its folder must exist.
+        env_id: environment id, e.g. ``"mcgd/Spread-v0"``.
+        agents: the ``N`` agent names, in the order of every array's agent axis.
+        obs_dim, act_dim, state_dim: per-agent observation, per-agent action, state sizes.
+        quality: one of :data:`data_tools.schema.QUALITIES`.
+        behavior_policy: JSON-serialisable description of the behaviour policy.
+        seed: generation seed (``-1`` if unknown).
+        env_kwargs: JSON-serialisable keyword arguments of the environment.
+        attribute_shapes: attribute name -> per-step shape, ``(N,)`` or ``()``.
+        ref_returns: ``(random, expert)`` reference team returns; NaN where unknown.
+        created_by: the command line to record; defaults to this process's ``sys.argv``.
+        compression: ``"gzip"`` (default, level 4 with byte shuffle), ``"lzf"`` or ``"none"``.
+        overwrite: replace an existing file at ``path`` (on success only).
+
+    Raises:
+        DatasetError: ``path`` exists and ``overwrite`` is false.
+        FileNotFoundError: the folder of ``path`` does not exist.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        env_id: str,
+        agents: Sequence[str],
+        obs_dim: int,
+        act_dim: int,
+        state_dim: int,
+        quality: str,
+        behavior_policy: Mapping[str, Any],
+        seed: int,
+        env_kwargs: Mapping[str, Any] | None = None,
+        attribute_shapes: Mapping[str, tuple[int, ...]] | None = None,
+        ref_returns: tuple[float, float] = (math.nan, math.nan),
+        created_by: str | None = None,
+        compression: str = "gzip",
+        overwrite: bool = False,
+    ) -> None:
+        self.path = Path(path)
+        self.layout = Layout(len(agents), obs_dim, act_dim, state_dim, attribute_shapes or {})
+        self.metadata = DatasetMetadata(
+            env_id=env_id,
+            agents=tuple(agents),
+            quality=quality,
+            behavior_policy=behavior_policy,
+            seed=seed,
+            env_kwargs=env_kwargs or {},
+            ref_random_return=ref_returns[0],
+            ref_expert_return=ref_returns[1],
+            created_by=shlex.join(sys.argv) if created_by is None else created_by,
+            package_version=_package_version(),
+        )
+        self.metadata.to_attrs()  # fails now, not at close, on values JSON cannot hold
+        if not self.path.parent.is_dir():
+            raise FileNotFoundError(
+                f"Folder '{self.path.parent}' does not exist; create it before writing "
+                f"'{self.path}'."
+            )
+        if self.path.exists() and not overwrite:
+            raise DatasetError(self.path, "already exists; choose another path or overwrite it.")
+        self.temp_path = self.path.with_name(f".{self.path.name}.tmp-{os.getpid()}")
+        self._file: h5py.File | None = h5py.File(self.temp_path, "w")
+        self._compression = compression
+        self._fields = {**self.layout.transition_fields(), **self.layout.episode_fields()}
+        self._arrays = {
+            name: _BufferedArray(self._file, name, row_field, compression)
+            for name, row_field in self._fields.items()
+        }
+        self._shift_names: set[str] | None = None
+        self.num_episodes = 0
+        self.num_transitions = 0
+
+    def __enter__(self) -> DatasetWriter:
+        return self
+
+    def __exit__(self, exc_type, exc, traceback) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+    def append_episodes(
+        self,
+        *,
+        lengths: ArrayLike,
+        observations: ArrayLike,
+        actions: ArrayLike,
+        rewards: ArrayLike,
+        terminations: ArrayLike,
+        truncations: ArrayLike,
+        states: ArrayLike,
+        final_observations: ArrayLike,
+        final_states: ArrayLike,
+        team_rewards: ArrayLike | None = None,
+        attributes: Mapping[str, ArrayLike] | None = None,
+        seeds: ArrayLike | None = None,
+        shift: Mapping[str, ArrayLike] | None = None,
+    ) -> None:
+        """Appends ``E`` complete episodes, ``T_b = sum(lengths)`` transitions, episode-major.
+
+        Args:
+            lengths: int ``(E,)``, each at least 1.
+            observations: ``(T_b, N, obs_dim)``; ``observations[t]`` is what the agents saw
+                before acting ``actions[t]``.
+            actions: ``(T_b, N, act_dim)``.
+            rewards: per-agent rewards ``(T_b, N)``.
+            terminations, truncations: bool ``(T_b,)``; at least one of them set at each
+                episode's last step, neither anywhere else.
+            states: global states ``(T_b, state_dim)`` before each step.
+            final_observations: ``(E, N, obs_dim)``, the observation after each episode's
+                last step.
+            final_states: ``(E, state_dim)``, the state after each episode's last step.
+            team_rewards: ``(T_b,)``; defaults to the mean over agents of ``rewards`` (equal to
+                the shared reward where all agents share one).
+            attributes: every name of ``attribute_shapes`` -> ``(T_b, N)`` or ``(T_b,)``.
+            seeds: int ``(E,)`` reset seeds that reproduce the episodes; ``-1`` if unknown
+                (the default).
+            shift: per-episode shift metadata, name -> ``(E, ...)`` numbers or bools (e.g.
+                ``dropout_agent``); the first batch fixes the names, dtypes and shapes.
+
+        Raises:
+            SchemaError: a shape, dtype, flag or boundary is wrong, or a value is NaN or inf.
+        """
+        if self._file is None:
+            raise DatasetError(self.path, "is already closed; open a new DatasetWriter.")
+        length = self._checked_lengths(lengths)
+        rows, episodes = int(length.sum()), len(length)
+        batch = {"rewards": self._checked("rewards", rewards, rows)}
+        if team_rewards is None:
+            team_rewards = batch["rewards"].mean(axis=1, dtype=np.float64)
+        transitions = {
+            "observations": observations,
+            "actions": actions,
+            "team_rewards": team_rewards,
+            "terminations": terminations,
+            "truncations": truncations,
+            "states": states,
+            **self._attribute_inputs(attributes),
+        }
+        for name, value in transitions.items():
+            batch[name] = self._checked(name, value, rows)
+        start = np.concatenate(([0], np.cumsum(length[:-1]))).astype(np.int64)
+        self._raise_if(
+            checks.done_flag_problem(batch["terminations"], batch["truncations"], start, length)
+        )
+        per_episode = {
+            "start": start + self.num_transitions,
+            "length": length,
+            "seed": np.full(episodes, -1) if seeds is None else seeds,
+            "return": checks.episode_sums(batch["team_rewards"], start),
+            "agent_returns": checks.episode_sums(batch["rewards"], start),
+            "final_observations": final_observations,
+            "final_states": final_states,
+        }
+        for name, value in per_episode.items():
+            path = f"{EPISODES_GROUP}/{name}"
+            batch[path] = self._checked(path, value, episodes, leading_axis="episodes")
+        batch.update(self._checked_shift(shift or {}, episodes))
+        for name, rows_of_batch in batch.items():
+            self._arrays[name].append(rows_of_batch)
+        self.num_episodes += episodes
+        self.num_transitions += rows
+
+    def close(self) -> Path:
+        """Writes the remaining rows and the attributes, then renames the file onto ``path``.
+
+        Returns:
+            the path of the finished file.
+
+        Raises:
+            DatasetError: no episode was appended (nothing is written).
+        """
+        if self._file is None:
+            return self.path
+        if self.num_episodes == 0:
+            self.abort()
+            raise DatasetError(
+                self.path, "received no episodes; nothing was written. Append episodes first."
+            )
+        try:
+            for array in self._arrays.values():
+                array.finish()
+            attrs = self.metadata.with_counts(self.num_episodes, self.num_transitions).to_attrs()
+            self._file.attrs.update(attrs)
+            self._file.close()
+            self._file = None
+            _fsync(self.temp_path)
+            os.replace(self.temp_path, self.path)
+        except BaseException:
+            self.abort()
+            raise
+        return self.path
+
+    def abort(self) -> None:
+        """Discards everything written: closes and deletes the temporary file."""
+        if self._file is not None:
+            with contextlib.suppress(Exception):
+                self._file.close()
+            self._file = None
+        with contextlib.suppress(FileNotFoundError):
+            os.remove(self.temp_path)
+
+    def _raise_if(self, problem: str | None) -> None:
+        if problem is not None:
+            raise SchemaError(self.path, f"cannot take this batch: {problem}.")
+
+    def _checked(
+        self, name: str, value: ArrayLike, rows: int, *, leading_axis: str = "transitions"
+    ) -> np.ndarray:
+        row_field = self._fields[name]
+        array = np.asarray(value)
+        self._raise_if(checks.shape_problem(name, array.shape, rows, row_field, leading_axis))
+        self._raise_if(checks.dtype_problem(name, array.dtype, row_field, exact=False))
+        self._raise_if(checks.finite_problem(name, array))
+        with np.errstate(over="ignore"):
+            stored = array.astype(row_field.dtype, copy=False)
+        problem = checks.finite_problem(name, stored)
+        self._raise_if(problem and f"{problem}: values beyond the range of {row_field.dtype}")
+        return stored
+
+    def _checked_lengths(self, lengths: ArrayLike) -> np.ndarray:
+        length = np.asarray(lengths)
+        if length.ndim != 1 or length.size == 0 or length.dtype.kind not in "iu":
+            self._raise_if(f"lengths {length!r}; pass a non-empty 1-D int array, one per episode")
+        self._raise_if(checks.boundary_problem(np.cumsum(length) - length, length, length.sum()))
+        return length.astype(np.int64)
+
+    def _attribute_inputs(self, attributes: Mapping[str, ArrayLike] | None) -> dict[str, Any]:
+        given, declared = set(attributes or {}), set(self.layout.attribute_shapes)
+        if given != declared:
+            self._raise_if(
+                f"attributes {sorted(given)}, but the writer was opened with attribute_shapes "
+                f"for {sorted(declared)}"
+            )
+        return {f"{ATTRIBUTES_GROUP}/{name}": value for name, value in (attributes or {}).items()}
+
+    def _checked_shift(self, shift: Mapping[str, ArrayLike], episodes: int) -> dict[str, Any]:
+        arrays = {f"{SHIFT_GROUP}/{name}": np.asarray(value) for name, value in shift.items()}
+        if self._shift_names is None:
+            for name, array in arrays.items():
+                if array.dtype.kind not in "biuf":
+                    self._raise_if(f"{name} of dtype {array.dtype}; shift arrays hold numbers")
+                self._fields[name] = Field(array.shape[1:], array.dtype)
+                self._arrays[name] = _BufferedArray(
+                    self._file, name, self._fields[name], self._compression
+                )
+            self._shift_names = set(arrays)
+        if set(arrays) != self._shift_names:
+            self._raise_if(
+                f"shift arrays {sorted(arrays)}, but the first batch had "
+                f"{sorted(self._shift_names)}"
+            )
+        return {
+            name: self._checked(name, array, episodes, leading_axis="episodes")
+            for name, array in arrays.items()
+        }
+
+
+def write_dataset(
+    path: str | os.PathLike, episodes: Mapping[str, ArrayLike], **writer_options: Any
+) -> Path:
+    """Writes one dataset from one batch of episodes, with sizes read off the arrays.
+
+    Args:
+        path: target file.
+        episodes: the keyword arguments of :meth:`DatasetWriter.append_episodes`.
+        **writer_options: :class:`DatasetWriter` options except the sizes (``obs_dim``,
+            ``act_dim``, ``state_dim``, ``attribute_shapes``), which come from ``episodes``.
+
+    Returns:
+        the path of the finished file.
+    """
+    observations = np.asarray(episodes["observations"])
+    attributes = episodes.get("attributes") or {}
+    sizes = {
+        "obs_dim": observations.shape[-1],
+        "act_dim": np.shape(episodes["actions"])[-1],
+        "state_dim": np.shape(episodes["states"])[-1],
+        "attribute_shapes": {name: np.shape(value)[1:] for name, value in attributes.items()},
+    }
+    with DatasetWriter(path, **sizes, **writer_options) as writer:
+        writer.append_episodes(**episodes)
+    return writer.path
+
+
+def _package_version() -> str:
+    try:
+        return importlib.metadata.version("mcgd-suite")
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def _fsync(path: Path) -> None:
+    with open(path, "rb") as handle:
+        os.fsync(handle.fileno())

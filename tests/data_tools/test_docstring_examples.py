@@ -1,0 +1,12 @@
+import doctest
+
+import pytest
+
+from data_tools import checks, errors, schema
+
+
+@pytest.mark.parametrize("module", [errors, schema, checks])
+def test_docstring_examples_hold(module):
+    result = doctest.testmod(module, raise_on_error=False)
+    assert result.attempted > 0
+    assert result.failed == 0
