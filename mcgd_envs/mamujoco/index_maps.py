@@ -126,6 +126,11 @@ def state_index(task: Task, layout: PhysicsLayout) -> np.ndarray:
 
 def build_index_maps(task: Task, layout: PhysicsLayout, num_actuators: int) -> IndexMaps:
     """All maps of ``task``; checks that the partition drives every actuator exactly once."""
+    if len({len(part) for part in task.partition}) != 1:
+        raise ValueError(
+            f"task {task.name!r}: agents drive {[len(part) for part in task.partition]} joints; "
+            "batched actions need every agent to drive the same number."
+        )
     actuators = np.asarray(
         [[task.robot.joint(name).actuator for name in part] for part in task.partition],
         dtype=np.intp,

@@ -54,6 +54,11 @@ class MaMuJoCoVectorEnv:
         self._reset_once = False
 
     @property
+    def models(self) -> list:
+        """One ``mujoco.MjModel`` per world (change attributes through :meth:`set_attributes`)."""
+        return self._worlds.models
+
+    @property
     def attributes(self) -> dict[str, np.ndarray]:
         """``power float64 (B, N)``, ``density float64 (B,)``, ``friction float64 (B,)``."""
         return {name: value.copy() for name, value in self._worlds.attributes.snapshot.items()}

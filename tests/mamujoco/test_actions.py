@@ -1,0 +1,78 @@
+"""Actions: validation errors name the problem; out-of-range values are clipped; missing
+agents act with zeros; the partition routes each agent's action to its own actuators."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import mcgd_envs
+from mcgd_envs.actions import InvalidActionError
+
+from .helpers import AGENT_ACTUATORS, random_actions, stacked
+
+HALFCHEETAH = "mcgd/HalfCheetah-2x3-v0"
+
+
+def fresh(env_id=HALFCHEETAH, seed=0):
+    env = mcgd_envs.make_parallel(env_id)
+    env.reset(seed=seed)
+    return env
+
+
+def test_wrong_shape_is_rejected():
+    env = fresh()
+    with pytest.raises(InvalidActionError, match=r"'agent_0' has shape \(2,\), expected \(3,\)"):
+        env.step({"agent_0": np.zeros(2, np.float32), "agent_1": np.zeros(3, np.float32)})
+
+
+def test_non_finite_values_are_rejected():
+    env = fresh()
+    with pytest.raises(InvalidActionError, match="NaN or inf"):
+        env.step({"agent_0": np.array([0.0, np.nan, 0.0]), "agent_1": np.zeros(3)})
+
+
+def test_unknown_agent_is_rejected():
+    env = fresh()
+    with pytest.raises(InvalidActionError, match=r"unknown agent name\(s\) \['agent_7'\]"):
+        env.step({"agent_7": np.zeros(3)})
+
+
+def test_out_of_range_actions_are_clipped_to_the_bounds():
+    clipped, bounded = fresh(), fresh()
+    actions = {"agent_0": np.array([5.0, -3.0, 0.5]), "agent_1": np.array([1.5, 0.0, -9.0])}
+    result = clipped.step(actions)
+    expected = bounded.step({name: np.clip(a, -1, 1) for name, a in actions.items()})
+    np.testing.assert_array_equal(clipped.data.ctrl, [1.0, -1.0, 0.5, 1.0, 0.0, -1.0])
+    np.testing.assert_array_equal(
+        stacked(result[0], clipped.possible_agents), stacked(expected[0], bounded.possible_agents)
+    )
+    assert result[1] == expected[1]
+
+
+def test_missing_agents_act_with_zeros():
+    partial, explicit = fresh(), fresh()
+    action = np.array([0.3, -0.2, 0.9], np.float32)
+    partial.step({"agent_1": action})
+    explicit.step({"agent_0": np.zeros(3, np.float32), "agent_1": action})
+    np.testing.assert_array_equal(partial.state(), explicit.state())
+
+
+@pytest.mark.parametrize("env_id", list(AGENT_ACTUATORS))
+def test_each_agent_drives_its_own_actuators(env_id):
+    env = fresh(env_id)
+    agent_actuators = np.array(AGENT_ACTUATORS[env_id])
+    values = np.linspace(-0.9, 0.9, agent_actuators.size).reshape(agent_actuators.shape)
+    env.step(dict(zip(env.agents, values)))
+    np.testing.assert_array_equal(env.data.ctrl[agent_actuators], values)
+
+
+def test_stepping_without_a_running_episode_is_an_error():
+    env = mcgd_envs.make_parallel(HALFCHEETAH)
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step({})
+    env = fresh("mcgd/Ant-2x4-v0")
+    env.data.qpos[2] = 1.5  # unhealthy: the episode terminates on this step
+    env.step({})
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step(random_actions(env, np.random.default_rng(0)))

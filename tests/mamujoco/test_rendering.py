@@ -1,0 +1,88 @@
+"""``render_mode="rgb_array"``: pictures of the robot where OpenGL works, else a clear error."""
+
+from __future__ import annotations
+
+import functools
+
+import mujoco
+import numpy as np
+import pytest
+from pettingzoo.test import render_test
+
+import mcgd_envs
+from mcgd_envs.mamujoco.rendering import RenderingUnavailableError
+
+from .helpers import MODULES, random_actions
+
+
+@functools.cache
+def rendering_unavailable_reason() -> str | None:
+    """``None`` where MuJoCo can render off-screen, else the error naming the fix."""
+    env = mcgd_envs.make_parallel(
+        "mcgd/HalfCheetah-2x3-v0", render_mode="rgb_array", width=8, height=8
+    )
+    env.reset(seed=0)
+    try:
+        env.render()
+    except RenderingUnavailableError as error:
+        return str(error)
+    finally:
+        env.close()
+    return None
+
+
+def needs_rendering():
+    reason = rendering_unavailable_reason()
+    if reason is not None:
+        pytest.skip(reason)
+
+
+@pytest.mark.parametrize("module", MODULES, ids=lambda m: m.__name__.rsplit(".", 1)[1])
+def test_pettingzoo_render_test(module):
+    needs_rendering()
+    # render_test first builds a "human" env to read the modes; only rgb_array is offered.
+    render_test(lambda render_mode=None: module.env(render_mode="rgb_array", width=64, height=48))
+
+
+@pytest.mark.parametrize("env_id", ["mcgd/HalfCheetah-2x3-v0", "mcgd/Ant-2x4-v0"])
+def test_picture_shows_the_robot_and_follows_it(env_id):
+    needs_rendering()
+    env = mcgd_envs.make_parallel(env_id, render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0)
+    first = env.render()
+    assert first.shape == (120, 160, 3) and first.dtype == np.uint8
+    # The robot (orange-brown) sits at the centre of the picture: the camera tracks the torso.
+    centre = first[40:80, 50:110].astype(int)
+    robot_like = (centre[..., 0] > centre[..., 2] + 40).mean()
+    assert robot_like > 0.05
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        env.step(random_actions(env, rng))
+        if not env.agents:
+            break
+    assert not np.array_equal(env.render(), first)
+    env.close()
+
+
+def test_without_a_render_mode_render_warns_and_returns_none():
+    env = mcgd_envs.make_parallel("mcgd/HalfCheetah-2x3-v0")
+    env.reset(seed=0)
+    with pytest.warns(UserWarning, match="render_mode='rgb_array'"):
+        assert env.render() is None
+
+
+def test_unsupported_render_mode_is_rejected():
+    with pytest.raises(ValueError, match="use None or 'rgb_array'"):
+        mcgd_envs.make_parallel("mcgd/Ant-2x4-v0", render_mode="human")
+
+
+def test_missing_opengl_gives_an_error_naming_the_fix(monkeypatch):
+    def no_context(*args, **kwargs):
+        raise RuntimeError("an OpenGL platform library has not been loaded")
+
+    monkeypatch.setattr(mujoco, "Renderer", no_context)
+    env = mcgd_envs.make_parallel("mcgd/HalfCheetah-2x3-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    with pytest.raises(RenderingUnavailableError, match="apt-get install -y libosmesa6") as error:
+        env.render()
+    assert "MUJOCO_GL=osmesa" in str(error.value)
