@@ -1,7 +1,7 @@
 """The particle physics shared by every MPE task, vectorised over a batch of worlds.
 
 The rules are those of OMAR's fork of the multi-agent particle environments
-(``multiagent/core.py``), applied to arrays shaped ``(B, n_entities, 2)``:
+(``multiagent/core.py``), applied to B worlds at once:
 
 * every entity is a disc of mass 1; agents (the movable entities) come first in the entity
   table, landmarks after them and never move;
@@ -11,10 +11,12 @@ The rules are those of OMAR's fork of the multi-agent particle environments
 * one step, velocity first: ``v *= 1 - DAMPING``; ``v += force * DT``; clip ``|v|`` to the
   agent's maximum speed (where it has one); ``p += v * DT``.
 
-The state of B worlds is one *kinematics* buffer, float64 ``(B, 2E + 1, 2)``: rows ``0..E-1``
+The state of B worlds is one *kinematics* buffer, float64 ``(2E + 1, 2, B)``: rows ``0..E-1``
 hold the entities' positions, rows ``E..2E-1`` their velocities (zero for landmarks), and the
-last row is always zero. Everything that reads the state gathers fixed rows of it with
-:class:`Offsets`, so one step is a fixed, short sequence of whole-batch array operations.
+last row is always zero; axis 1 is (x, y). The world axis comes last so that gathering rows
+(:class:`Offsets`) copies contiguous blocks of B numbers; ``kinematics[:E].transpose(2, 0, 1)``
+is the usual ``(B, n_entities, 2)`` view of the positions. One step is a fixed, short sequence of
+whole-batch array operations, with no Python loop over worlds or entity pairs.
 
 Units: positions in arena units (the arena spans about ``[-1, 1]^2``), velocities in units per
 second, ``DT`` in seconds.
@@ -36,32 +38,36 @@ CONTACT_MARGIN = 1e-3
 """Softness ``k`` of the contact penetration, arena units."""
 
 
+def norms(vectors: np.ndarray) -> np.ndarray:
+    """``sqrt(x^2 + y^2)`` of world-last 2-vectors ``(..., 2, B)`` -> ``(..., B)``; the
+    arithmetic of OMAR's ``np.sqrt(np.sum(np.square(v)))``."""
+    x, y = vectors[..., 0, :], vectors[..., 1, :]
+    return np.sqrt(x * x + y * y)
+
+
 class Offsets:
     """The 2-vectors ``buffer[targets] - buffer[origins]`` for fixed row index arrays.
 
     Args:
-        targets, origins: int arrays of one shape ``S``: rows of a ``(B, R, 2)`` buffer.
+        targets, origins: int arrays of one shape ``S``: rows of a ``(R, 2, B)`` buffer.
     """
 
     def __init__(self, targets: np.ndarray, origins: np.ndarray) -> None:
-        targets, origins = np.asarray(targets, np.intp), np.asarray(origins, np.intp)
-        if targets.shape != origins.shape:
-            raise ValueError(f"targets {targets.shape} and origins {origins.shape} differ")
-        self.shape = targets.shape
-        # Columns of the buffer flattened to (B, 2R): row r holds x at 2r and y at 2r + 1.
-        self._target_columns = (2 * targets.reshape(-1, 1) + [0, 1]).ravel()
-        self._origin_columns = (2 * origins.reshape(-1, 1) + [0, 1]).ravel()
+        self.targets = np.asarray(targets, np.intp)
+        self.origins = np.asarray(origins, np.intp)
+        if self.targets.shape != self.origins.shape:
+            shapes = f"targets {self.targets.shape} and origins {self.origins.shape}"
+            raise ValueError(f"{shapes} differ; give one origin row per target row.")
 
     def __call__(self, buffer: np.ndarray) -> np.ndarray:
-        """float64 ``(B, *S, 2)`` offsets in the worlds of ``buffer`` (contiguous ``(B, R, 2)``)."""
-        flat = buffer.reshape(len(buffer), -1)
-        offsets = np.take(flat, self._target_columns, axis=1)
-        offsets -= np.take(flat, self._origin_columns, axis=1)
-        return offsets.reshape(len(buffer), *self.shape, 2)
+        """float64 ``(*S, 2, B)`` offsets in the worlds of ``buffer``."""
+        offsets = buffer[self.targets]
+        offsets -= buffer[self.origins]
+        return offsets
 
     def lengths(self, buffer: np.ndarray) -> np.ndarray:
-        """float64 ``(B, *S)`` Euclidean lengths of the offsets."""
-        return np.sqrt(np.sum(np.square(self(buffer)), axis=-1))
+        """float64 ``(*S, B)`` Euclidean lengths of the offsets."""
+        return norms(self(buffer))
 
 
 @dataclass(frozen=True)
@@ -99,11 +105,10 @@ class ContactPairs:
     """The entity pairs that can push each other: both collide, at least one is an agent.
 
     Attributes:
-        offsets: gathers ``p_first - p_second`` of every pair, ``(B, P, 2)``.
-        min_dist: float64 ``(P,)`` sum of the two radii.
-        incidence: float64 ``(2P, 2A)``: maps the flattened pair forces (acting on ``first``)
-            to the summed force on every agent, ``+1`` for ``first`` and ``-1`` for a movable
-            ``second``, per coordinate.
+        offsets: gathers ``p_first - p_second`` of every pair, ``(P, 2, B)``.
+        min_dist: float64 ``(P, 1, 1)`` sum of the two radii.
+        incidence: float64 ``(A, P)``: +1 where the agent is the pair's first entity, -1 where
+            it is the (movable) second one; the force on every agent is ``incidence @ forces``.
     """
 
     offsets: Offsets
@@ -116,21 +121,21 @@ class ContactPairs:
         keep = bodies.colliding[first] & bodies.colliding[second] & (first < bodies.num_agents)
         first, second = first[keep], second[keep]
         pairs = np.arange(len(first))
-        signs = np.zeros((len(first), bodies.num_agents))
-        signs[pairs, first] = 1.0
+        incidence = np.zeros((bodies.num_agents, len(first)))
+        incidence[first, pairs] = 1.0
         movable = second < bodies.num_agents
-        signs[pairs[movable], second[movable]] = -1.0
-        incidence = np.kron(signs, np.eye(2))
-        return cls(Offsets(first, second), bodies.sizes[first] + bodies.sizes[second], incidence)
+        incidence[second[movable], pairs[movable]] = -1.0
+        min_dist = (bodies.sizes[first] + bodies.sizes[second])[:, None, None]
+        return cls(Offsets(first, second), min_dist, incidence)
 
     def forces(self, kinematics: np.ndarray) -> np.ndarray:
-        """The summed soft contact force on every agent, float64 ``(B, A, 2)``."""
+        """The summed soft contact force on every agent, float64 ``(A, 2, B)``."""
         delta = self.offsets(kinematics)
-        dist = np.sqrt(np.sum(np.square(delta), axis=-1))[..., None]
-        penetration = np.logaddexp(0.0, (self.min_dist[:, None] - dist) / CONTACT_MARGIN)
+        dist = norms(delta)[:, None]
+        penetration = np.logaddexp(0.0, (self.min_dist - dist) / CONTACT_MARGIN)
         pair_force = CONTACT_FORCE * delta / dist * (penetration * CONTACT_MARGIN)
-        batch = len(kinematics)
-        return (pair_force.reshape(batch, -1) @ self.incidence).reshape(batch, -1, 2)
+        # einsum sums without BLAS, whose threads stall on small products shared across cores.
+        return np.einsum("ap,pcb->acb", self.incidence, pair_force)
 
 
 def advance(
@@ -143,26 +148,26 @@ def advance(
     """Moves every world one step, in place.
 
     Args:
-        kinematics: float64 ``(B, 2E + 1, 2)`` state buffer, updated in place.
-        action_force: float64 ``(B, A, 2)`` force the agents' actions apply.
+        kinematics: float64 ``(2E + 1, 2, B)`` state buffer, updated in place.
+        action_force: float64 ``(A, 2, B)`` force the agents' actions apply.
         bodies: the entity table.
-        max_speed: float64 ``(B, A)`` speed limit of every agent, or ``None`` for no limit.
-        mobile: float64 ``(B, A, 1)`` 1 for agents that may move and 0 for immobile ones, whose
+        max_speed: float64 ``(A, B)`` speed limit of every agent, or ``None`` for no limit.
+        mobile: float64 ``(A, 1, B)`` 1 for agents that may move and 0 for immobile ones, whose
             velocity is held at zero whatever pushes them; ``None`` when every agent may move.
     """
     agents, entities = bodies.num_agents, bodies.num_entities
     force = action_force
     if bodies.contacts.min_dist.size:
         force = force + bodies.contacts.forces(kinematics)
-    velocity = kinematics[:, entities : entities + agents] * (1.0 - DAMPING) + force * DT
+    velocity = kinematics[entities : entities + agents] * (1.0 - DAMPING) + force * DT
     if max_speed is not None:
-        speed = np.sqrt(np.square(velocity[..., 0]) + np.square(velocity[..., 1]))
+        speed = norms(velocity)
         too_fast = speed > max_speed
         if too_fast.any():
-            velocity[too_fast] = (
-                velocity[too_fast] / speed[too_fast][:, None] * max_speed[too_fast][:, None]
-            )
+            over = too_fast[:, None]
+            np.divide(velocity, speed[:, None], out=velocity, where=over)
+            np.multiply(velocity, max_speed[:, None], out=velocity, where=over)
     if mobile is not None:
         velocity *= mobile
-    kinematics[:, entities : entities + agents] = velocity
-    kinematics[:, :agents] += velocity * DT
+    kinematics[entities : entities + agents] = velocity
+    kinematics[:agents] += velocity * DT

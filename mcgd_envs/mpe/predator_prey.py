@@ -128,14 +128,12 @@ class PredatorPreyScenario(Scenario):
         )
 
     def observe(self, kinematics: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        predators = self.predator_layout.gather(kinematics)
-        prey = self.prey_layout.gather(kinematics)[:, 0]
-        return predators, prey
+        return self.predator_layout.gather(kinematics), self.prey_layout.gather(kinematics)[0]
 
     def rewards(self, kinematics: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         distances = self._chase_pairs.lengths(kinematics)
-        spread = DISTANCE_WEIGHT * distances.sum(axis=1)
-        catches = self.catch_reward * (distances < self.catch_distance).sum(axis=1)
-        predator = np.repeat((catches - spread)[:, None], NUM_PREDATORS, axis=1)
-        prey = spread - catches - self.bound_weight * bound_penalty(kinematics[:, PREY]).sum(axis=1)
-        return predator, prey
+        spread = DISTANCE_WEIGHT * distances.sum(axis=0)
+        catches = self.catch_reward * (distances < self.catch_distance).sum(axis=0)
+        predator = np.repeat((catches - spread)[None], NUM_PREDATORS, axis=0)
+        bound = bound_penalty(kinematics[PREY]).sum(axis=0)
+        return predator, spread - catches - self.bound_weight * bound

@@ -2,11 +2,12 @@
 
 A :class:`Scenario` turns arrays of B worlds into observations and rewards; it keeps no state
 of the worlds (Tag and World hold their prey policy). The worlds' state lives in the
-kinematics buffer of :mod:`mcgd_envs.mpe.physics`, float64 ``(B, 2E + 1, 2)``: positions,
-velocities, and a zero row. Every observation entry of the MPE tasks is either an absolute
-2-vector (own velocity, own position, another agent's velocity) or an offset between two
-positions, so an observation is ``buffer[targets] - buffer[origins]`` for index arrays fixed
-once per task (:class:`ObservationLayout`); absolute entries subtract the zero row.
+kinematics buffer of :mod:`mcgd_envs.mpe.physics`, float64 ``(2E + 1, 2, B)``: positions,
+velocities and a zero row, the world axis last (as in every array a scenario returns). Every
+observation entry of the MPE tasks is either an absolute 2-vector (own velocity, own position,
+another agent's velocity) or an offset between two positions, so an observation is
+``buffer[targets] - buffer[origins]`` for index arrays fixed once per task
+(:class:`ObservationLayout`); absolute entries subtract the zero row.
 """
 
 from __future__ import annotations
@@ -72,8 +73,8 @@ class ObservationLayout:
         self._offsets = Offsets(table[..., 0], table[..., 1])
 
     def gather(self, kinematics: np.ndarray) -> np.ndarray:
-        """float64 ``(B, n_observers, dim)`` observations of the worlds in ``kinematics``."""
-        return self._offsets(kinematics).reshape(len(kinematics), self.num_observers, self.dim)
+        """float64 ``(n_observers, dim, B)`` observations of the worlds in ``kinematics``."""
+        return self._offsets(kinematics).reshape(self.num_observers, self.dim, -1)
 
 
 class Scenario(ABC):
@@ -111,11 +112,11 @@ class Scenario(ABC):
         """Observations of B worlds.
 
         Args:
-            kinematics: float64 ``(B, 2E + 1, 2)`` buffer (see the module docstring).
+            kinematics: float64 ``(2E + 1, 2, B)`` buffer (see the module docstring).
 
         Returns:
-            learner observations float64 ``(B, N, obs_dim)`` and the prey's observations
-            float64 ``(B, prey_obs_dim)`` (``None`` for tasks without prey).
+            learner observations float64 ``(N, obs_dim, B)`` and the prey's observations
+            float64 ``(prey_obs_dim, B)`` (``None`` for tasks without prey).
         """
 
     @abstractmethod
@@ -123,9 +124,9 @@ class Scenario(ABC):
         """Rewards after a step.
 
         Args:
-            kinematics: float64 ``(B, 2E + 1, 2)`` buffer.
+            kinematics: float64 ``(2E + 1, 2, B)`` buffer.
 
         Returns:
-            learner rewards float64 ``(B, N)`` and the prey's reward float64 ``(B,)``
+            learner rewards float64 ``(N, B)`` and the prey's reward float64 ``(B,)``
             (``None`` for tasks without prey).
         """

@@ -63,19 +63,20 @@ class SpreadScenario(Scenario):
             np.concatenate([np.tile(landmarks, NUM_AGENTS), second]),
         )
         self._touch_distance = 2 * AGENT_SIZE
-        # (pairs, agents) 0/1: which agents each agent pair involves.
-        self._pair_members = np.zeros((len(first), NUM_AGENTS))
-        self._pair_members[np.arange(len(first)), first] = 1.0
-        self._pair_members[np.arange(len(first)), second] = 1.0
+        # (agents, pairs) 0/1: which agent pairs each agent belongs to.
+        self._pair_members = np.zeros((NUM_AGENTS, len(first)))
+        self._pair_members[first, np.arange(len(first))] = 1.0
+        self._pair_members[second, np.arange(len(first))] = 1.0
 
     def observe(self, kinematics: np.ndarray) -> tuple[np.ndarray, None]:
         return self._layout.gather(kinematics), None
 
     def rewards(self, kinematics: np.ndarray) -> tuple[np.ndarray, None]:
         distances = self._reward_pairs.lengths(kinematics)
-        to_landmarks = distances[:, : NUM_AGENTS * NUM_AGENTS].reshape(-1, NUM_AGENTS, NUM_AGENTS)
-        nearest = to_landmarks.min(axis=1)
-        coverage = np.minimum(1.0 / nearest, MAX_LANDMARK_REWARD).sum(axis=1)
-        touching = distances[:, NUM_AGENTS * NUM_AGENTS :] < self._touch_distance
-        collisions = touching @ self._pair_members
-        return coverage[:, None] - COLLISION_PENALTY * collisions, None
+        split = NUM_AGENTS * NUM_AGENTS
+        to_landmarks = distances[:split].reshape(NUM_AGENTS, NUM_AGENTS, -1)
+        nearest = to_landmarks.min(axis=0)
+        coverage = np.minimum(1.0 / nearest, MAX_LANDMARK_REWARD).sum(axis=0)
+        touching = (distances[split:] < self._touch_distance).astype(np.float64)
+        collisions = np.einsum("ap,pb->ab", self._pair_members, touching)
+        return coverage - COLLISION_PENALTY * collisions, None

@@ -77,7 +77,7 @@ class WorldScenario(PredatorPreyScenario):
             np.repeat(agents, NUM_FORESTS).reshape(-1, NUM_FORESTS),
             np.tile(forests, len(agents)).reshape(-1, NUM_FORESTS),
         )
-        self._forest_reach = (self.bodies.sizes[agents] + FOREST_SIZE)[:, None]
+        self._forest_reach = (self.bodies.sizes[agents] + FOREST_SIZE)[:, None, None]
         self._prey_food = Offsets(np.full(NUM_FOOD, PREY), self.food)
         self._food_reach = PREY_SIZE + FOOD_SIZE
         # The other agents of every observer, in observation order, and where their offsets sit.
@@ -89,31 +89,27 @@ class WorldScenario(PredatorPreyScenario):
         predators, prey = super().observe(kinematics)
         inside = self._agent_forest.lengths(kinematics) < self._forest_reach
         if self.forest_hiding:
-            predators, prey = self._hide(predators, prey, inside)
+            self._hide(predators, prey, inside)
         in_forest = np.where(inside, 1.0, -1.0)
         return (
-            np.concatenate([predators, in_forest[:, :NUM_PREDATORS]], axis=-1),
-            np.concatenate([prey, in_forest[:, PREY]], axis=-1),
+            np.concatenate([predators, in_forest[:NUM_PREDATORS]], axis=1),
+            np.concatenate([prey, in_forest[PREY]], axis=0),
         )
 
-    def _hide(
-        self, predators: np.ndarray, prey: np.ndarray, inside: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Zeroes what observers cannot see; ``inside`` is bool ``(B, 4, forests)``."""
-        same_forest = (inside[:, :, None, :] & inside[:, None, :, :]).any(axis=-1)
-        outside = ~inside.any(axis=-1)
-        visible = same_forest | (outside[:, :, None] & outside[:, None, :])
-        sees = np.take_along_axis(visible, self._others[None].repeat(len(inside), 0), axis=2)
+    def _hide(self, predators: np.ndarray, prey: np.ndarray, inside: np.ndarray) -> None:
+        """Zeroes, in place, what observers cannot see; ``inside`` is bool ``(4, forests, B)``."""
+        same_forest = (inside[:, None] & inside[None, :]).any(axis=2)
+        outside = ~inside.any(axis=1)
+        visible = same_forest | (outside[:, None] & outside[None, :])
+        sees = visible[np.arange(len(inside))[:, None], self._others]  # (observer, other, B)
         columns = slice(self._others_start, self._prey_velocity_start)
-        predators, prey = predators.copy(), prey.copy()
-        predators[..., columns] *= sees[:, :NUM_PREDATORS].repeat(2, axis=-1)
+        predators[:, columns] *= sees[:NUM_PREDATORS].repeat(2, axis=1)
         prey_velocity = slice(self._prey_velocity_start, self._prey_velocity_start + 2)
-        predators[..., prey_velocity] *= sees[:, :NUM_PREDATORS, -1:]
-        prey[:, columns] *= sees[:, PREY].repeat(2, axis=-1)
-        return predators, prey
+        predators[:, prey_velocity] *= sees[:NUM_PREDATORS, -1:]
+        prey[columns] *= sees[PREY].repeat(2, axis=0)
 
     def rewards(self, kinematics: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         predator, prey = super().rewards(kinematics)
         food = self._prey_food.lengths(kinematics)
-        prey = prey + FOOD_REWARD * (food < self._food_reach).sum(axis=1)
-        return predator, prey + FOOD_DISTANCE_WEIGHT * food.min(axis=1)
+        prey = prey + FOOD_REWARD * (food < self._food_reach).sum(axis=0)
+        return predator, prey + FOOD_DISTANCE_WEIGHT * food.min(axis=0)

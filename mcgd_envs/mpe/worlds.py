@@ -61,8 +61,8 @@ class WorldBatch:
         speed_range: bounds of the standard speed draw.
 
     Attributes:
-        kinematics: float64 ``(B, 2E + 1, 2)``; ``positions`` and ``velocities`` are its views
-            ``(B, E, 2)``.
+        kinematics: float64 ``(2E + 1, 2, B)`` state buffer (:mod:`mcgd_envs.mpe.physics`);
+            ``positions`` and ``velocities`` are its ``(B, E, 2)`` views.
         speed: float64 ``(B, N)`` speed multipliers of the learning agents (read-only view).
     """
 
@@ -77,9 +77,9 @@ class WorldBatch:
         self.speed_range = speed_range
         bodies = scenario.bodies
         entities, agents = bodies.num_entities, bodies.num_agents
-        self.kinematics = np.zeros((num_worlds, 2 * entities + 1, 2))
-        self.positions = self.kinematics[:, :entities]
-        self.velocities = self.kinematics[:, entities : 2 * entities]
+        self.kinematics = np.zeros((2 * entities + 1, 2, num_worlds))
+        self.positions = self.kinematics[:entities].transpose(2, 0, 1)
+        self.velocities = self.kinematics[entities : 2 * entities].transpose(2, 0, 1)
         # Speed multipliers of every agent: learners first, scripted agents fixed at 1.
         self._agent_speed = np.ones((num_worlds, agents))
         self._prey_obs: np.ndarray | None = None
@@ -98,11 +98,13 @@ class WorldBatch:
         self._update_dynamics()
 
     def _update_dynamics(self) -> None:
+        """Derives the world-last per-agent factors of :func:`advance` from the speeds."""
         bodies = self.scenario.bodies
-        self._force_scale = (bodies.force_scale * self._agent_speed)[..., None]
-        self._max_speed = None if bodies.max_speed is None else bodies.max_speed * self._agent_speed
-        immobile = self._agent_speed == 0.0
-        self._mobile = (~immobile)[..., None].astype(np.float64) if immobile.any() else None
+        speed = self._agent_speed.T  # (A, B)
+        self._force_scale = (bodies.force_scale[:, None] * speed)[:, None]
+        self._max_speed = None if bodies.max_speed is None else bodies.max_speed[:, None] * speed
+        immobile = speed == 0.0
+        self._mobile = (~immobile)[:, None].astype(np.float64) if immobile.any() else None
 
     def reset_worlds(
         self, worlds: Sequence[int], generators: Sequence[np.random.Generator]
@@ -134,8 +136,8 @@ class WorldBatch:
         prepares the prey's observation for its next action."""
         learners, prey = self.scenario.observe(self.kinematics)
         if prey is not None:
-            self._prey_obs = prey.astype(np.float32)
-        return learners.astype(np.float32)
+            self._prey_obs = prey.T.astype(np.float32, order="C")
+        return learners.transpose(2, 0, 1).astype(np.float32, order="C")
 
     def prey_observations(self) -> np.ndarray:
         """float32 ``(B, prey_obs_dim)`` observations the prey acts on next."""
@@ -153,14 +155,16 @@ class WorldBatch:
             learner rewards float64 ``(B, N)`` and prey rewards float64 ``(B,)`` (or ``None``).
             Call :meth:`observe` for the new observations.
         """
+        agent_actions = actions.transpose(1, 2, 0)  # world-last (N, 2, B)
         prey_policy = self.scenario.prey_policy
         if prey_policy is not None:
             prey = _checked_prey_actions(prey_policy(self.prey_observations()), len(actions))
-            actions = np.concatenate([actions, prey[:, None]], axis=1)
+            agent_actions = np.concatenate([agent_actions, prey.T[None]], axis=0)
         bodies = self.scenario.bodies
-        force = actions * self._force_scale
+        force = agent_actions * self._force_scale
         advance(self.kinematics, force, bodies, self._max_speed, self._mobile)
-        return self.scenario.rewards(self.kinematics)
+        learners, prey_reward = self.scenario.rewards(self.kinematics)
+        return learners.T, prey_reward
 
 
 def _checked_prey_actions(actions: np.ndarray, batch: int) -> np.ndarray:

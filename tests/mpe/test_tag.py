@@ -8,7 +8,7 @@ import pytest
 from mcgd_envs.mpe.predator_prey import bound_penalty
 from mcgd_envs.mpe.tag import TagScenario
 
-from .kinematics import kinematics_of
+from .kinematics import kinematics_of, observe, rewards
 
 OBSTACLES = [[0.6, 0.6], [-0.6, 0.6]]
 
@@ -33,7 +33,7 @@ def test_observation_layouts_of_predators_and_prey(scenario):
     velocities = np.zeros((6, 2))
     velocities[:4] = [[0.1, 0.0], [0.2, 0.0], [0.3, 0.0], [0.0, -1.2]]
     buffer = kinematics_of(np.vstack([agents, OBSTACLES]), velocities)
-    predators, prey = scenario.observe(buffer)
+    predators, prey = observe(scenario, buffer)
     obstacles = np.array(OBSTACLES)
     expected_predator_2 = np.concatenate(
         [
@@ -74,7 +74,7 @@ def test_chase_rewards_count_every_touching_predator(scenario):
     # Predators 0 and 1 touch the prey (centre distance < 0.125), predator 2 does not.
     prey = np.array([0.95, 0.0])
     agents = np.array([prey + [0.1, 0.0], prey + [0.0, 0.1], prey + [-0.5, 0.0], prey])
-    predators, prey_reward = scenario.rewards(kinematics_of(np.vstack([agents, OBSTACLES])))
+    predators, prey_reward = rewards(scenario, kinematics_of(np.vstack([agents, OBSTACLES])))
     shaping = 0.1 * (0.1 + 0.1 + 0.5)
     np.testing.assert_allclose(predators, [[20.0 - shaping] * 3])
     np.testing.assert_allclose(prey_reward, [shaping - 20.0 - 0.5])

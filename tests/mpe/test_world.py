@@ -6,7 +6,7 @@ import numpy as np
 
 from mcgd_envs.mpe.world import WorldScenario
 
-from .kinematics import kinematics_of
+from .kinematics import kinematics_of, observe, rewards
 
 OBSTACLE = [[0.0, -0.7]]
 FOOD = [[0.5, 0.5], [-0.5, 0.5]]
@@ -32,14 +32,14 @@ def in_forest_states():
 
 
 def test_in_forest_flags_close_every_observation():
-    predators, prey = WorldScenario().observe(in_forest_states()[0])
+    predators, prey = observe(WorldScenario(), in_forest_states()[0])
     np.testing.assert_array_equal(predators[0, :, -2:], [[1, -1], [-1, 1], [-1, -1]])
     np.testing.assert_array_equal(prey[0, -2:], [1, -1])
 
 
 def test_without_hiding_everyone_sees_everyone_as_in_omar():
     buffer, agents = in_forest_states()
-    predators, prey = WorldScenario().observe(buffer)
+    predators, prey = observe(WorldScenario(), buffer)
     landmarks = np.array(LANDMARKS)
     expected = np.concatenate(
         [
@@ -57,7 +57,7 @@ def test_without_hiding_everyone_sees_everyone_as_in_omar():
 
 def test_forest_hiding_zeroes_agents_outside_the_observers_forest():
     buffer, agents = in_forest_states()
-    predators, prey = WorldScenario(forest_hiding=True).observe(buffer)
+    predators, prey = observe(WorldScenario(forest_hiding=True), buffer)
     others = slice(14, 20)
     # Predator 2 (outside) sees nobody in a forest: all three offsets and the prey velocity vanish.
     np.testing.assert_array_equal(predators[0, 2, others], 0.0)
@@ -75,7 +75,7 @@ def test_prey_earns_food_touches_and_food_distance():
     scenario = WorldScenario()
     prey = np.array([0.5, 0.45])  # touches food 0 (distance 0.05 < 0.075)
     agents = [[-0.9, -0.9], [-0.8, -0.9], [-0.9, -0.8], prey]
-    predators, prey_reward = scenario.rewards(kinematics_of(np.vstack([agents, LANDMARKS])))
+    predators, prey_reward = rewards(scenario, kinematics_of(np.vstack([agents, LANDMARKS])))
     distances = np.linalg.norm(np.array(agents[:3]) - prey, axis=1)
     np.testing.assert_allclose(predators, [[-0.1 * distances.sum()] * 3])
     np.testing.assert_allclose(prey_reward, [0.1 * distances.sum() + 2.0 + 0.05 * 0.05])
