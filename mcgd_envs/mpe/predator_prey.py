@@ -34,6 +34,8 @@ PREDATOR_MAX_SPEED, PREY_MAX_SPEED = 1.0, 1.3
 DISTANCE_WEIGHT = 0.1
 AGENT_SPAWN, LANDMARK_SPAWN = 1.0, 0.9
 BOUND_START, BOUND_CAP = 0.9, 10.0
+OWN_STATE_COLUMNS = 4
+"""Every observation starts with the observer's own velocity and position."""
 
 
 def bound_penalty(coordinates: np.ndarray) -> np.ndarray:
@@ -115,7 +117,7 @@ class PredatorPreyScenario(Scenario):
     def default_prey_policy(self) -> ScriptedEvader:
         """The scripted evader, told where the prey's observation holds what."""
         obstacles = [lm for lm in self.landmarks if self.bodies.colliding[lm]]
-        landmark_start = 4
+        landmark_start = OWN_STATE_COLUMNS
         predator_start = landmark_start + 2 * len(self.landmarks)
         return ScriptedEvader(
             predator_columns=slice(predator_start, predator_start + 2 * NUM_PREDATORS),
@@ -132,8 +134,8 @@ class PredatorPreyScenario(Scenario):
 
     def rewards(self, kinematics: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         distances = self._chase_pairs.lengths(kinematics)
-        spread = DISTANCE_WEIGHT * distances.sum(axis=0)
+        shaping = DISTANCE_WEIGHT * distances.sum(axis=0)
         catches = self.catch_reward * (distances < self.catch_distance).sum(axis=0)
-        predator = np.repeat((catches - spread)[None], NUM_PREDATORS, axis=0)
+        predator = np.repeat((catches - shaping)[None], NUM_PREDATORS, axis=0)
         bound = bound_penalty(kinematics[PREY]).sum(axis=0)
-        return predator, spread - catches - self.bound_weight * bound
+        return predator, shaping - catches - self.bound_weight * bound

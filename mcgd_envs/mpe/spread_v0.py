@@ -29,31 +29,24 @@ Arguments: ``max_cycles=25``, ``speed_range=(0.8, 1.0)``, ``render_mode=None | "
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from typing import Any
 
-from mcgd_envs.mpe.parallel import (
-    DEFAULT_MAX_CYCLES,
-    DEFAULT_SPEED_RANGE,
-    MPEParallelEnv,
-    pettingzoo_constructors,
-    task_metadata,
-)
+from mcgd_envs.mpe.parallel import MPEParallelEnv, pettingzoo_constructors, task_metadata
 from mcgd_envs.mpe.spread import SpreadScenario
 from mcgd_envs.mpe.vector import MPEVectorEnv
 
 
 class raw_env(MPEParallelEnv):  # noqa: N801  (PettingZoo's name for the base class)
-    """Spread through PettingZoo's parallel API."""
+    """Spread through PettingZoo's parallel API; ``options`` are :class:`MPEParallelEnv`'s
+    (``max_cycles``, ``speed_range``, ``render_mode``)."""
 
     metadata = task_metadata("spread_v0")
 
     def __init__(
         self,
-        max_cycles: int = DEFAULT_MAX_CYCLES,
-        speed_range: Sequence[float] = DEFAULT_SPEED_RANGE,
-        render_mode: str | None = None,
+        **options: Any,
     ) -> None:
-        super().__init__(SpreadScenario(), max_cycles, speed_range, render_mode)
+        super().__init__(SpreadScenario(), **options)
 
 
 env, parallel_env = pettingzoo_constructors(raw_env)
@@ -62,8 +55,8 @@ env, parallel_env = pettingzoo_constructors(raw_env)
 def vector_env(
     num_envs: int,
     seed: int | None = None,
-    max_cycles: int = DEFAULT_MAX_CYCLES,
-    speed_range: Sequence[float] = DEFAULT_SPEED_RANGE,
+    **options: Any,
 ) -> MPEVectorEnv:
-    """``num_envs`` Spread worlds stepped with arrays; world ``b`` seeded with ``seed + b``."""
-    return MPEVectorEnv(SpreadScenario(), num_envs, seed, max_cycles, speed_range)
+    """``num_envs`` Spread worlds stepped with arrays, world ``b`` seeded with ``seed + b``;
+    ``options`` are :class:`MPEVectorEnv`'s (``max_cycles``, ``speed_range``)."""
+    return MPEVectorEnv(SpreadScenario(), num_envs, seed, **options)

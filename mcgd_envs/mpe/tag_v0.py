@@ -32,34 +32,27 @@ Arguments: ``max_cycles=25``, ``speed_range=(0.8, 1.0)``, ``prey_policy=None``,
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from os import PathLike
+from typing import Any
 
-from mcgd_envs.mpe.parallel import (
-    DEFAULT_MAX_CYCLES,
-    DEFAULT_SPEED_RANGE,
-    MPEParallelEnv,
-    pettingzoo_constructors,
-    task_metadata,
-)
+from mcgd_envs.mpe.parallel import MPEParallelEnv, pettingzoo_constructors, task_metadata
 from mcgd_envs.mpe.prey import PreyPolicy
 from mcgd_envs.mpe.tag import TagScenario
 from mcgd_envs.mpe.vector import MPEVectorEnv
 
 
 class raw_env(MPEParallelEnv):  # noqa: N801  (PettingZoo's name for the base class)
-    """Tag through PettingZoo's parallel API."""
+    """Tag through PettingZoo's parallel API; ``options`` are :class:`MPEParallelEnv`'s
+    (``max_cycles``, ``speed_range``, ``render_mode``)."""
 
     metadata = task_metadata("tag_v0")
 
     def __init__(
         self,
-        max_cycles: int = DEFAULT_MAX_CYCLES,
-        speed_range: Sequence[float] = DEFAULT_SPEED_RANGE,
         prey_policy: PreyPolicy | str | PathLike | None = None,
-        render_mode: str | None = None,
+        **options: Any,
     ) -> None:
-        super().__init__(TagScenario(prey_policy), max_cycles, speed_range, render_mode)
+        super().__init__(TagScenario(prey_policy), **options)
 
 
 env, parallel_env = pettingzoo_constructors(raw_env)
@@ -68,9 +61,9 @@ env, parallel_env = pettingzoo_constructors(raw_env)
 def vector_env(
     num_envs: int,
     seed: int | None = None,
-    max_cycles: int = DEFAULT_MAX_CYCLES,
-    speed_range: Sequence[float] = DEFAULT_SPEED_RANGE,
     prey_policy: PreyPolicy | str | PathLike | None = None,
+    **options: Any,
 ) -> MPEVectorEnv:
-    """``num_envs`` Tag worlds stepped with arrays; world ``b`` seeded with ``seed + b``."""
-    return MPEVectorEnv(TagScenario(prey_policy), num_envs, seed, max_cycles, speed_range)
+    """``num_envs`` Tag worlds stepped with arrays, world ``b`` seeded with ``seed + b``;
+    ``options`` are :class:`MPEVectorEnv`'s (``max_cycles``, ``speed_range``)."""
+    return MPEVectorEnv(TagScenario(prey_policy), num_envs, seed, **options)

@@ -26,7 +26,12 @@ from os import PathLike
 import numpy as np
 
 from mcgd_envs.mpe.physics import Offsets
-from mcgd_envs.mpe.predator_prey import NUM_PREDATORS, PREY, PredatorPreyScenario
+from mcgd_envs.mpe.predator_prey import (
+    NUM_PREDATORS,
+    OWN_STATE_COLUMNS,
+    PREY,
+    PredatorPreyScenario,
+)
 from mcgd_envs.mpe.prey import PreyPolicy
 
 PREY_SIZE = 0.045
@@ -82,7 +87,7 @@ class WorldScenario(PredatorPreyScenario):
         self._food_reach = PREY_SIZE + FOOD_SIZE
         # The other agents of every observer, in observation order, and where their offsets sit.
         self._others = np.array([[j for j in agents if j != i] for i in agents])
-        self._others_start = 4 + 2 * len(self.landmarks)
+        self._others_start = OWN_STATE_COLUMNS + 2 * len(self.landmarks)
         self._prey_velocity_start = self._others_start + 2 * NUM_PREDATORS
 
     def observe(self, kinematics: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

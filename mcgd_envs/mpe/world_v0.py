@@ -38,36 +38,28 @@ Arguments: ``max_cycles=25``, ``speed_range=(0.8, 1.0)``, ``prey_policy=None``,
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from os import PathLike
+from typing import Any
 
-from mcgd_envs.mpe.parallel import (
-    DEFAULT_MAX_CYCLES,
-    DEFAULT_SPEED_RANGE,
-    MPEParallelEnv,
-    pettingzoo_constructors,
-    task_metadata,
-)
+from mcgd_envs.mpe.parallel import MPEParallelEnv, pettingzoo_constructors, task_metadata
 from mcgd_envs.mpe.prey import PreyPolicy
 from mcgd_envs.mpe.vector import MPEVectorEnv
 from mcgd_envs.mpe.world import WorldScenario
 
 
 class raw_env(MPEParallelEnv):  # noqa: N801  (PettingZoo's name for the base class)
-    """World through PettingZoo's parallel API."""
+    """World through PettingZoo's parallel API; ``options`` are :class:`MPEParallelEnv`'s
+    (``max_cycles``, ``speed_range``, ``render_mode``)."""
 
     metadata = task_metadata("world_v0")
 
     def __init__(
         self,
-        max_cycles: int = DEFAULT_MAX_CYCLES,
-        speed_range: Sequence[float] = DEFAULT_SPEED_RANGE,
         prey_policy: PreyPolicy | str | PathLike | None = None,
         forest_hiding: bool = False,
-        render_mode: str | None = None,
+        **options: Any,
     ) -> None:
-        scenario = WorldScenario(prey_policy, forest_hiding)
-        super().__init__(scenario, max_cycles, speed_range, render_mode)
+        super().__init__(WorldScenario(prey_policy, forest_hiding), **options)
 
 
 env, parallel_env = pettingzoo_constructors(raw_env)
@@ -76,11 +68,10 @@ env, parallel_env = pettingzoo_constructors(raw_env)
 def vector_env(
     num_envs: int,
     seed: int | None = None,
-    max_cycles: int = DEFAULT_MAX_CYCLES,
-    speed_range: Sequence[float] = DEFAULT_SPEED_RANGE,
     prey_policy: PreyPolicy | str | PathLike | None = None,
     forest_hiding: bool = False,
+    **options: Any,
 ) -> MPEVectorEnv:
-    """``num_envs`` World worlds stepped with arrays; world ``b`` seeded with ``seed + b``."""
-    scenario = WorldScenario(prey_policy, forest_hiding)
-    return MPEVectorEnv(scenario, num_envs, seed, max_cycles, speed_range)
+    """``num_envs`` World worlds stepped with arrays, world ``b`` seeded with ``seed + b``;
+    ``options`` are :class:`MPEVectorEnv`'s (``max_cycles``, ``speed_range``)."""
+    return MPEVectorEnv(WorldScenario(prey_policy, forest_hiding), num_envs, seed, **options)
