@@ -51,6 +51,11 @@ NEXT_KEYS: Mapping[str, tuple[str, str]] = {
 }
 """Derived key -> (stored array it is read from, episode-table array used at episode ends)."""
 BATCH_KEYS: tuple[str, ...] = (*STORED_KEYS, *NEXT_KEYS, "attributes")
+DERIVED_STATES: Mapping[str, str] = {
+    "states": "observations",
+    "next_states": "next_observations",
+}
+"""Where states come from in a file whose states are its observations laid end to end."""
 
 RowFetcher = Callable[[str, np.ndarray], np.ndarray]
 """``fetch(path, indices)`` -> rows ``indices`` of the stored array at ``path``."""
@@ -173,7 +178,7 @@ class OfflineDataset:
             keys: subset of :data:`BATCH_KEYS` (default all).
         """
         indices = rng.integers(0, self.num_transitions, size=int(batch_size))
-        return self.gather(indices, keys)
+        return self._assemble(indices, self._checked_keys(keys), self._fetch_rows)
 
     def gather(self, indices: np.ndarray, keys: Sequence[str] | None = None) -> dict[str, Any]:
         """The transitions at ``indices`` (int ``(K,)``, any order, repeats allowed)."""
@@ -244,6 +249,8 @@ class OfflineDataset:
                 "was loaded with in_memory=False, so whole arrays are not in memory; use "
                 "iter_chunks() or sample(), or load it with in_memory=True.",
             )
+        if name == "states" and self.layout.states_are_observations:
+            return self._arrays["observations"].reshape(self.num_transitions, -1)
         return self._arrays[name]
 
     def _all_rows(self, key: str) -> np.ndarray:
@@ -260,7 +267,7 @@ class OfflineDataset:
 
     def _fetch_rows(self, name: str, indices: np.ndarray) -> np.ndarray:
         if self._arrays is not None:
-            return np.take(self._arrays[name], indices, axis=0)
+            return self._arrays[name].take(indices, axis=0)
         with reading_errors_as_corrupt(self.path):
             return gather_rows(self._open_file()[name], indices)
 
@@ -285,14 +292,26 @@ class OfflineDataset:
     def _assemble(
         self, indices: np.ndarray, keys: tuple[str, ...], fetch: RowFetcher
     ) -> dict[str, Any]:
+        if not self.layout.states_are_observations:
+            return self._assemble_stored(indices, keys, fetch)
+        wanted = {DERIVED_STATES.get(key, key) for key in keys}
+        batch = self._assemble_stored(indices, tuple(k for k in BATCH_KEYS if k in wanted), fetch)
+        for key, source in DERIVED_STATES.items():
+            if key in keys:
+                batch[key] = batch[source].reshape(len(indices), -1).copy()
+        return {key: batch[key] for key in keys}
+
+    def _assemble_stored(
+        self, indices: np.ndarray, keys: tuple[str, ...], fetch: RowFetcher
+    ) -> dict[str, Any]:
         batch: dict[str, Any] = {}
         if any(key in NEXT_KEYS for key in keys):
-            following, is_last, episode = self.episodes.successors(indices)
+            following, is_last, last_episode = self.episodes.successors(indices)
         for next_key, (name, final_name) in NEXT_KEYS.items():
             if next_key in keys:
                 rows = fetch(name, np.concatenate([indices, following]))
                 current, after = rows[: len(indices)], rows[len(indices) :]
-                after[is_last] = getattr(self.episodes, final_name)[episode[is_last]]
+                after[is_last] = getattr(self.episodes, final_name)[last_episode]
                 batch[next_key] = after
                 if name in keys:
                     batch[name] = current

@@ -53,6 +53,13 @@ class EpisodeTable:
         """The episode holding each transition index, int64 of the shape of ``indices``."""
         return np.searchsorted(self.start, indices, side="right") - 1
 
+    @cached_property
+    def following(self) -> np.ndarray:
+        """int64 ``(T,)``: ``t + 1`` inside an episode, ``t`` itself at an episode's last step."""
+        following = np.arange(1, int(self.ends[-1]) + 2, dtype=np.int64)
+        following[self.ends] = self.ends
+        return following
+
     def successors(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """What follows each transition.
 
@@ -60,13 +67,12 @@ class EpisodeTable:
             indices: int ``(K,)`` transition indices.
 
         Returns:
-            ``(following, is_last, episode)``: ``following`` int64 ``(K,)`` is ``indices + 1``
-            inside an episode and ``indices`` itself at an episode's last step (a valid row to
-            read and then overwrite); ``is_last`` bool ``(K,)`` marks those last steps, whose
-            successor is ``final_observations[episode]``; ``episode`` int64 ``(K,)``.
+            ``(following, is_last, last_episode)``: ``following`` int64 ``(K,)`` is
+            ``indices + 1`` inside an episode and ``indices`` itself at an episode's last step
+            (a valid row to read and then overwrite); ``is_last`` bool ``(K,)`` marks those last
+            steps; ``last_episode`` int64 ``(is_last.sum(),)`` is the episode of each of them,
+            whose successor is ``final_observations[last_episode]``.
         """
-        indices = np.asarray(indices, dtype=np.int64)
-        episode = self.episode_of(indices)
-        is_last = indices == self.ends[episode]
-        following = np.where(is_last, indices, indices + 1)
-        return following, is_last, episode
+        following = self.following[indices]
+        is_last = following == indices
+        return following, is_last, self.episode_of(indices[is_last])

@@ -44,6 +44,8 @@ class DatasetMetadata:
         format_version: layout version, :data:`data_tools.schema.FORMAT_VERSION` when written.
         num_episodes: ``E``; 0 until the writer closes.
         num_transitions: ``T``; 0 until the writer closes.
+        states_are_observations: states are not stored but are the concatenated observations
+            (see :class:`data_tools.schema.Layout`); stored as the integer 0 or 1.
     """
 
     env_id: str
@@ -59,6 +61,7 @@ class DatasetMetadata:
     format_version: int = FORMAT_VERSION
     num_episodes: int = 0
     num_transitions: int = 0
+    states_are_observations: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.env_id, str) or not self.env_id:
@@ -78,10 +81,22 @@ class DatasetMetadata:
             object.__setattr__(self, name, float(getattr(self, name)))
         for name in ("seed", "format_version", "num_episodes", "num_transitions"):
             object.__setattr__(self, name, int(getattr(self, name)))
+        if int(self.states_are_observations) not in (0, 1):
+            raise ValueError(
+                f"states_are_observations must be 0 or 1, got {self.states_are_observations}."
+            )
+        object.__setattr__(self, "states_are_observations", bool(self.states_are_observations))
 
-    def with_counts(self, num_episodes: int, num_transitions: int) -> DatasetMetadata:
-        """A copy with the episode and transition counts set."""
-        return replace(self, num_episodes=int(num_episodes), num_transitions=int(num_transitions))
+    def finished(
+        self, num_episodes: int, num_transitions: int, states_are_observations: bool
+    ) -> DatasetMetadata:
+        """A copy with what is known once every episode is written."""
+        return replace(
+            self,
+            num_episodes=int(num_episodes),
+            num_transitions=int(num_transitions),
+            states_are_observations=bool(states_are_observations),
+        )
 
     def to_attrs(self) -> dict[str, Any]:
         """The HDF5 file attributes: ``format`` first, mappings and lists as JSON."""
@@ -90,6 +105,8 @@ class DatasetMetadata:
             value = getattr(self, item.name)
             if item.name in _JSON_ATTRIBUTES:
                 value = _to_json(item.name, value)
+            elif isinstance(value, bool):
+                value = int(value)
             attrs[item.name] = value
         return attrs
 

@@ -60,7 +60,7 @@ def read_structure(file: h5py.File, path: str | os.PathLike) -> FileStructure:
     for name, count in (("num_transitions", num_transitions), ("num_episodes", num_episodes)):
         if getattr(metadata, name) != count:
             _fail(path, f"attribute {name} = {getattr(metadata, name)} but {count} stored")
-    episodes = _episode_table(file, num_episodes, path)
+    episodes = _episode_table(file, layout, num_episodes, path)
     _fail_if(path, checks.boundary_problem(episodes.start, episodes.length, num_transitions))
     terminations, truncations = file["terminations"][()], file["truncations"][()]
     _fail_if(
@@ -83,25 +83,31 @@ def read_structure(file: h5py.File, path: str | os.PathLike) -> FileStructure:
 
 
 def _layout(file: h5py.File, metadata: DatasetMetadata, path: str | os.PathLike) -> Layout:
-    observations = _array(file, "observations", path)
-    actions = _array(file, "actions", path)
-    states = _array(file, "states", path)
-    for array, ndim, axes in (
-        (observations, 3, "transitions, agents, obs_dim"),
-        (actions, 3, "transitions, agents, act_dim"),
-        (states, 2, "transitions, state_dim"),
-    ):
-        if array.ndim != ndim:
-            _fail(path, f"{array.name.lstrip('/')} of shape {array.shape}, expected ({axes})")
-    num_agents = observations.shape[1]
+    derived = metadata.states_are_observations
+    arrays = (
+        {"observations": 3, "actions": 3}
+        if derived
+        else {"observations": 3, "actions": 3, "states": 2}
+    )
+    shapes = {}
+    for name, ndim in arrays.items():
+        shapes[name] = _array(file, name, path).shape
+        if len(shapes[name]) != ndim:
+            _fail(path, f"{name} of shape {shapes[name]}, expected {ndim} dimensions")
+    if derived and ("states" in file or f"{EPISODES_GROUP}/final_states" in file):
+        _fail(path, "stored states although its attribute states_are_observations is 1")
+    _, num_agents, obs_dim = shapes["observations"]
     if num_agents != len(metadata.agents):
         _fail(path, f"observations for {num_agents} agents but {len(metadata.agents)} agent names")
     group = file.get(ATTRIBUTES_GROUP, {})
-    shapes = {}
-    for name in group:
-        shapes[name] = _array(file, f"{ATTRIBUTES_GROUP}/{name}", path).shape[1:]
+    attribute_shapes = {
+        name: _array(file, f"{ATTRIBUTES_GROUP}/{name}", path).shape[1:] for name in group
+    }
+    state_dim = num_agents * obs_dim if derived else shapes["states"][1]
     try:
-        return Layout(num_agents, observations.shape[2], actions.shape[2], states.shape[1], shapes)
+        return Layout(
+            num_agents, obs_dim, shapes["actions"][2], state_dim, attribute_shapes, derived
+        )
     except ValueError as error:
         raise SchemaError(path, f"has {error} " + REGENERATE_HINT) from None
 
@@ -119,8 +125,15 @@ def _check_arrays(
         _fail_if(path, checks.dtype_problem(name, array.dtype, row_field, exact=True))
 
 
-def _episode_table(file: h5py.File, num_episodes: int, path: str | os.PathLike) -> EpisodeTable:
+def _episode_table(
+    file: h5py.File, layout: Layout, num_episodes: int, path: str | os.PathLike
+) -> EpisodeTable:
     group = file[EPISODES_GROUP]
+    final_observations = group["final_observations"][()]
+    if layout.states_are_observations:
+        final_states = final_observations.reshape(num_episodes, layout.state_dim)
+    else:
+        final_states = group["final_states"][()]
     shift = {}
     if "shift" in group:
         for name, array in group["shift"].items():
@@ -136,8 +149,8 @@ def _episode_table(file: h5py.File, num_episodes: int, path: str | os.PathLike) 
         seed=group["seed"][()],
         returns=group["return"][()],
         agent_returns=group["agent_returns"][()],
-        final_observations=group["final_observations"][()],
-        final_states=group["final_states"][()],
+        final_observations=final_observations,
+        final_states=final_states,
         shift=shift,
     )
     for name in ("returns", "agent_returns", "final_observations", "final_states"):

@@ -8,7 +8,7 @@ number of transitions, ``E`` of episodes, ``N`` of agents.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Any, NamedTuple
 
@@ -52,6 +52,9 @@ class Layout:
         state_dim: global state size.
         attribute_shapes: attribute name -> per-step shape, ``(N,)`` for per-agent attributes
             (speed, power) or ``()`` for world ones (density, friction).
+        states_are_observations: the state is the agents' observations laid end to end
+            (``state_dim = N * obs_dim``, the MPE convention), so ``states`` and
+            ``episodes/final_states`` are not stored but read from the observations.
     """
 
     num_agents: int
@@ -61,6 +64,7 @@ class Layout:
     attribute_shapes: Mapping[str, tuple[int, ...]] = field(
         default_factory=lambda: MappingProxyType({})
     )
+    states_are_observations: bool = False
 
     def __post_init__(self) -> None:
         for name, shape in self.attribute_shapes.items():
@@ -72,11 +76,20 @@ class Layout:
         for name in ("num_agents", "obs_dim", "act_dim", "state_dim"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}.")
+        if self.states_are_observations and self.state_dim != self.num_agents * self.obs_dim:
+            raise ValueError(
+                f"state_dim {self.state_dim} is not num_agents * obs_dim = "
+                f"{self.num_agents * self.obs_dim}, so states cannot be the observations."
+            )
         shapes = {name: tuple(shape) for name, shape in sorted(self.attribute_shapes.items())}
         object.__setattr__(self, "attribute_shapes", MappingProxyType(shapes))
 
+    def with_states_from_observations(self, derived: bool) -> Layout:
+        """A copy with :attr:`states_are_observations` set to ``derived``."""
+        return replace(self, states_are_observations=bool(derived))
+
     def transition_fields(self) -> dict[str, Field]:
-        """Path -> field of every per-transition array (leading dim ``T``)."""
+        """Path -> field of every stored per-transition array (leading dim ``T``)."""
         n, f32, flag = self.num_agents, np.dtype(np.float32), np.dtype(bool)
         fields = {
             "observations": Field((n, self.obs_dim), f32, ("agents", "obs_dim")),
@@ -87,15 +100,18 @@ class Layout:
             "truncations": Field((), flag),
             "states": Field((self.state_dim,), f32, ("state_dim",)),
         }
+        if self.states_are_observations:
+            del fields["states"]
         for name, shape in self.attribute_shapes.items():
             fields[f"{ATTRIBUTES_GROUP}/{name}"] = Field(shape, f32, ("agents",) if shape else ())
         return fields
 
     def episode_fields(self) -> dict[str, Field]:
-        """Path -> field of every per-episode array (leading dim ``E``), shift arrays excluded."""
+        """Path -> field of every stored per-episode array (leading dim ``E``), shift arrays
+        excluded."""
         n, i64, f64 = self.num_agents, np.dtype(np.int64), np.dtype(np.float64)
         f32 = np.dtype(np.float32)
-        return {
+        fields = {
             f"{EPISODES_GROUP}/start": Field((), i64),
             f"{EPISODES_GROUP}/length": Field((), i64),
             f"{EPISODES_GROUP}/seed": Field((), i64),
@@ -106,6 +122,9 @@ class Layout:
             ),
             f"{EPISODES_GROUP}/final_states": Field((self.state_dim,), f32, ("state_dim",)),
         }
+        if self.states_are_observations:
+            del fields[f"{EPISODES_GROUP}/final_states"]
+        return fields
 
 
 def chunk_rows(row_shape: tuple[int, ...], dtype: np.dtype, rows_available: int) -> int:

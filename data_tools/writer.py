@@ -19,7 +19,7 @@ import math
 import os
 import shlex
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +42,12 @@ from data_tools.schema import (
 
 ArrayLike = Any
 
+DERIVABLE_STATES = {
+    "states": "observations",
+    f"{EPISODES_GROUP}/final_states": f"{EPISODES_GROUP}/final_observations",
+}
+"""State array -> the observation array it equals, laid end to end, in MPE files."""
+
 
 class _BufferedArray:
     """One resizable HDF5 array filled in whole chunks.
@@ -63,6 +69,14 @@ class _BufferedArray:
         self._pending_rows += len(rows)
         if self._pending_rows >= self._chunk:
             self._write(self._pending_rows - self._pending_rows % self._chunk)
+
+    def blocks(self) -> Iterator[np.ndarray]:
+        """Every row appended so far, in order, in blocks (read back from the file, then the
+        buffer)."""
+        if self._array is not None:
+            for start in range(0, len(self._array), self._chunk):
+                yield self._array[start : start + self._chunk]
+        yield from self._pending
 
     def finish(self) -> None:
         if self._pending_rows:
@@ -155,6 +169,7 @@ class DatasetWriter:
             for name, row_field in self._fields.items()
         }
         self._shift_names: set[str] | None = None
+        self._states_are_observations: bool | None = None  # settled by the first batch
         self.num_episodes = 0
         self.num_transitions = 0
 
@@ -244,8 +259,10 @@ class DatasetWriter:
             path = f"{EPISODES_GROUP}/{name}"
             batch[path] = self._checked(path, value, episodes, leading_axis="episodes")
         batch.update(self._checked_shift(shift or {}, episodes))
+        self._settle_state_storage(batch)
         for name, rows_of_batch in batch.items():
-            self._arrays[name].append(rows_of_batch)
+            if not (self._states_are_observations and name in DERIVABLE_STATES):
+                self._arrays[name].append(rows_of_batch)
         self.num_episodes += episodes
         self.num_transitions += rows
 
@@ -268,7 +285,9 @@ class DatasetWriter:
         try:
             for array in self._arrays.values():
                 array.finish()
-            attrs = self.metadata.with_counts(self.num_episodes, self.num_transitions).to_attrs()
+            attrs = self.metadata.finished(
+                self.num_episodes, self.num_transitions, self._states_are_observations
+            ).to_attrs()
             self._file.attrs.update(attrs)
             self._file.close()
             self._file = None
@@ -287,6 +306,24 @@ class DatasetWriter:
             self._file = None
         with contextlib.suppress(FileNotFoundError):
             os.remove(self.temp_path)
+
+    def _settle_state_storage(self, batch: dict[str, np.ndarray]) -> None:
+        """Stores states only where they differ from the concatenated observations.
+
+        The first batch decides; if a later batch breaks the equality, the states of the
+        earlier batches are written out from their observations and storage continues normally.
+        """
+        derived = all(
+            _same_bits(batch[state], batch[observation])
+            for state, observation in DERIVABLE_STATES.items()
+        )
+        if self._states_are_observations is None:
+            self._states_are_observations = derived
+        elif self._states_are_observations and not derived:
+            for state, observation in DERIVABLE_STATES.items():
+                for block in self._arrays[observation].blocks():
+                    self._arrays[state].append(block.reshape(len(block), -1))
+            self._states_are_observations = False
 
     def _raise_if(self, problem: str | None) -> None:
         if problem is not None:
@@ -369,6 +406,14 @@ def write_dataset(
     with DatasetWriter(path, **sizes, **writer_options) as writer:
         writer.append_episodes(**episodes)
     return writer.path
+
+
+def _same_bits(states: np.ndarray, observations: np.ndarray) -> bool:
+    """Whether ``states (K, S)`` hold exactly the bits of ``observations (K, N, D)``, S = N * D."""
+    if states.shape[1:] != (int(np.prod(observations.shape[1:])),):
+        return False
+    laid_out = np.ascontiguousarray(observations).reshape(states.shape)
+    return np.array_equal(np.ascontiguousarray(states).view(np.uint32), laid_out.view(np.uint32))
 
 
 def _package_version() -> str:

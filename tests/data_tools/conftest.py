@@ -86,8 +86,13 @@ def open_writer() -> Callable[..., DatasetWriter]:
     """``open_writer(path, **overrides)``: a writer for ``make_episodes`` batches."""
 
     def open_(path, **overrides) -> DatasetWriter:
-        shapes = {"speed": (len(AGENTS),), "friction": ()}
-        return DatasetWriter(path, **SIZES, attribute_shapes=shapes, **_writer_options(**overrides))
+        options = {
+            **SIZES,
+            "attribute_shapes": {"speed": (len(AGENTS),), "friction": ()},
+            **_writer_options(),
+            **overrides,
+        }
+        return DatasetWriter(path, **options)
 
     return open_
 

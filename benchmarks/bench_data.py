@@ -1,0 +1,201 @@
+"""Size, load time and sampling speed of the dataset format on a realistic file.
+
+The file holds uniform-random Spread episodes of 25 steps, generated with
+``data_tools.generate.generate`` (kept at ``--file`` and reused when it already holds
+``--episodes`` episodes; 40,000 episodes = 1,000,000 transitions, OMAR's size). It is
+rewritten with every compression to compare size, write time and full-load time. Sampling
+rates count transitions per second: ``OfflineDataset.sample`` in memory and on disk, against
+naive h5py fancy indexing (sorted unique indices, one read per array) on the same file; then
+chunk streaming and the torch DataLoader.
+
+Run from the repository root: ``python -m benchmarks.bench_data [--episodes 4000]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from benchmarks.timing import median_rate, print_table
+from data_tools import DatasetWriter, load
+from data_tools.dataset import OfflineDataset
+from data_tools.generate import generate
+from data_tools.schema import COMPRESSIONS
+
+ENV_ID = "mcgd/Spread-v0"
+BATCH_SIZE = 256
+SAMPLE_BATCHES = 2000
+"""Batches per timed sampling run in memory."""
+DISK_BATCHES = 5
+"""Batches per timed run reading random rows from the file (each decompresses most chunks)."""
+WRITE_EPISODES = 4096
+"""Episodes per ``append_episodes`` call when rewriting, as a generator would."""
+
+
+def realistic_file(path: Path, episodes: int) -> Path:
+    """Random-policy Spread data with ``episodes`` episodes at ``path`` (generated if needed)."""
+    if path.exists():
+        with h5py.File(path, "r") as file:
+            if int(file.attrs.get("num_episodes", -1)) == episodes:
+                return path
+    generate(ENV_ID, "random", episodes, seed=0, out=path, num_envs=2000, overwrite=True)
+    return path
+
+
+def rewrite(dataset: OfflineDataset, path: Path, compression: str) -> float:
+    """Writes ``dataset`` again at ``path`` with ``compression``; returns the seconds taken."""
+    meta, layout, table = dataset.metadata, dataset.layout, dataset.episodes
+    start = time.perf_counter()
+    writer = DatasetWriter(
+        path,
+        env_id=meta.env_id,
+        agents=meta.agents,
+        obs_dim=layout.obs_dim,
+        act_dim=layout.act_dim,
+        state_dim=layout.state_dim,
+        quality=meta.quality,
+        behavior_policy=meta.behavior_policy,
+        seed=meta.seed,
+        env_kwargs=meta.env_kwargs,
+        attribute_shapes=dict(layout.attribute_shapes),
+        ref_returns=(meta.ref_random_return, meta.ref_expert_return),
+        compression=compression,
+        overwrite=True,
+    )
+    with writer:
+        for first in range(0, len(table), WRITE_EPISODES):
+            last = min(first + WRITE_EPISODES, len(table))
+            rows = np.arange(table.start[first], table.ends[last - 1] + 1)
+            batch = dataset.gather(rows)
+            writer.append_episodes(
+                lengths=table.length[first:last],
+                observations=batch["observations"],
+                actions=batch["actions"],
+                rewards=batch["rewards"],
+                team_rewards=batch["team_rewards"],
+                terminations=batch["terminations"],
+                truncations=batch["truncations"],
+                states=batch["states"],
+                attributes=batch["attributes"],
+                final_observations=table.final_observations[first:last],
+                final_states=table.final_states[first:last],
+                seeds=table.seed[first:last],
+            )
+    return time.perf_counter() - start
+
+
+def compression_rows(dataset: OfflineDataset, folder: Path) -> list[tuple]:
+    """``(compression, MB, write s, load s, load transitions/s)`` per compression."""
+    rows = []
+    for compression in COMPRESSIONS:
+        path = folder / f"spread-{compression}.h5"
+        write_seconds = rewrite(dataset, path, compression)
+        rate = median_rate(lambda path=path: load(path).num_transitions)
+        rows.append(
+            (
+                compression,
+                os.path.getsize(path) / 1e6,
+                write_seconds,
+                dataset.num_transitions / rate,
+                rate,
+            )
+        )
+    return rows
+
+
+def naive_h5py_run(path: Path, batches: int, seed: int) -> Callable[[], int]:
+    """Batches read with h5py fancy indexing: sorted unique indices, every stored array."""
+    with load(path, in_memory=False) as dataset:
+        names = list(dataset.layout.transition_fields())
+
+    def run() -> int:
+        rng = np.random.default_rng(seed)
+        with h5py.File(path, "r") as file:
+            arrays = [file[name] for name in names]
+            count = 0
+            for _ in range(batches):
+                indices = np.unique(rng.integers(0, len(arrays[0]), size=BATCH_SIZE))
+                for array in arrays:
+                    array[indices]
+                count += len(indices)
+        return count
+
+    return run
+
+
+def sample_run(dataset: OfflineDataset, batches: int, seed: int) -> Callable[[], int]:
+    def run() -> int:
+        rng = np.random.default_rng(seed)
+        for _ in range(batches):
+            dataset.sample(BATCH_SIZE, rng)
+        return batches * BATCH_SIZE
+
+    return run
+
+
+def chunks_run(dataset: OfflineDataset) -> Callable[[], int]:
+    def run() -> int:
+        return sum(len(chunk["actions"]) for chunk in dataset.iter_chunks(1 << 16))
+
+    return run
+
+
+def dataloader_run(dataset: OfflineDataset, batches: int) -> Callable[[], int]:
+    def run() -> int:
+        count = 0
+        for index, batch in enumerate(dataset.dataloader(BATCH_SIZE, shuffle=True, seed=0)):
+            count += len(batch["actions"])
+            if index + 1 == batches:
+                break
+        return count
+
+    return run
+
+
+def sampling_rows(path: Path) -> list[tuple]:
+    """``(method, transitions/s, ratio to naive h5py)`` for batches of ``BATCH_SIZE``."""
+    memory = load(path)
+    naive = median_rate(naive_h5py_run(path, DISK_BATCHES, seed=0))
+    rows = [("naive h5py fancy indexing (stored arrays only)", naive, 1.0)]
+    with load(path, in_memory=False) as disk:
+        measured = [
+            ("sample, in memory", median_rate(sample_run(memory, SAMPLE_BATCHES, seed=0))),
+            (
+                "sample, on disk (in_memory=False)",
+                median_rate(sample_run(disk, DISK_BATCHES, seed=0)),
+            ),
+            ("iter_chunks(65536), on disk", median_rate(chunks_run(disk))),
+            ("dataloader (torch), in memory", median_rate(dataloader_run(memory, 500))),
+        ]
+    rows.extend((name, rate, rate / naive) for name, rate in measured)
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=40_000, help="Spread episodes of 25 steps")
+    parser.add_argument(
+        "--file", type=Path, default=Path(tempfile.gettempdir()) / "bench-spread.h5"
+    )
+    args = parser.parse_args()
+    source = realistic_file(args.file, args.episodes)
+    dataset = load(source)
+    print(f"{dataset.num_transitions:,} transitions, {dataset.num_episodes:,} episodes of {ENV_ID}")
+    with tempfile.TemporaryDirectory(dir=args.file.parent) as folder:
+        print_table(
+            ("compression", "size (MB)", "write (s)", "load (s)", "load (transitions/s)"),
+            compression_rows(dataset, Path(folder)),
+        )
+    print()
+    print_table(("batch 256", "transitions/s", "ratio to naive h5py"), sampling_rows(source))
+
+
+if __name__ == "__main__":
+    main()
