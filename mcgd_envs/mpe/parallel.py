@@ -127,6 +127,12 @@ class MPEParallelEnv(ParallelEnv):
         self._worlds.set_speed(np.array([0]), values[None])
         self._info = self._attribute_info()
 
+    @property
+    def entity_positions(self) -> np.ndarray:
+        """float64 ``(E, 2)``: every entity's centre, arena units, in ``scenario.bodies``
+        order (learners, then scripted agents, then landmarks)."""
+        return self._worlds.positions[0].copy()
+
     def _attribute_info(self) -> dict[str, Any]:
         return {"attributes": self.attributes}
 
