@@ -23,7 +23,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import h5py
 import numpy as np
@@ -35,6 +35,12 @@ from data_tools.h5io import gather_rows, open_for_reading, reading_errors_as_cor
 from data_tools.metadata import DatasetMetadata
 from data_tools.reader import read_structure
 from data_tools.schema import ATTRIBUTES_GROUP, Layout
+
+if TYPE_CHECKING:
+    from torch.utils.data import DataLoader
+
+    from data_tools.sequences import SequenceView
+    from data_tools.torch_adapter import TransitionDataset
 
 STORED_KEYS: tuple[str, ...] = (
     "observations",
@@ -89,17 +95,25 @@ class OfflineDataset:
     env_kwargs = property(lambda self: dict(self.metadata.env_kwargs), doc="Env keyword args.")
     quality = property(lambda self: self.metadata.quality, doc="Data quality label.")
     agents = property(lambda self: self.metadata.agents, doc="The N agent names.")
-    behavior_policy = property(lambda self: dict(self.metadata.behavior_policy))
-    format_version = property(lambda self: self.metadata.format_version)
-    ref_random_return = property(lambda self: self.metadata.ref_random_return)
-    ref_expert_return = property(lambda self: self.metadata.ref_expert_return)
+    behavior_policy = property(
+        lambda self: dict(self.metadata.behavior_policy), doc="How the actions were chosen."
+    )
+    format_version = property(lambda self: self.metadata.format_version, doc="Layout version.")
+    ref_random_return = property(
+        lambda self: self.metadata.ref_random_return, doc="Random team return (NaN: unknown)."
+    )
+    ref_expert_return = property(
+        lambda self: self.metadata.ref_expert_return, doc="Expert team return (NaN: unknown)."
+    )
     num_episodes = property(lambda self: self.metadata.num_episodes, doc="E.")
     num_transitions = property(lambda self: self.metadata.num_transitions, doc="T.")
     num_agents = property(lambda self: self.layout.num_agents, doc="N.")
-    obs_dim = property(lambda self: self.layout.obs_dim)
-    act_dim = property(lambda self: self.layout.act_dim)
-    state_dim = property(lambda self: self.layout.state_dim)
-    attribute_names = property(lambda self: tuple(self.layout.attribute_shapes))
+    obs_dim = property(lambda self: self.layout.obs_dim, doc="Per-agent observation size.")
+    act_dim = property(lambda self: self.layout.act_dim, doc="Per-agent action size.")
+    state_dim = property(lambda self: self.layout.state_dim, doc="Global state size.")
+    attribute_names = property(
+        lambda self: tuple(self.layout.attribute_shapes), doc="Names of the attributes."
+    )
 
     @property
     def in_memory(self) -> bool:
@@ -200,14 +214,14 @@ class OfflineDataset:
             stop = min(start + int(size), self.num_transitions)
             yield self._assemble(np.arange(start, stop), wanted, self._slice_fetcher(start, stop))
 
-    def sequences(self, length: int, stride: int = 1):
+    def sequences(self, length: int, stride: int = 1) -> SequenceView:
         """Fixed-length windows inside episodes; see :class:`data_tools.sequences.SequenceView`."""
         from data_tools.sequences import SequenceView
 
         return SequenceView(self, length, stride)
 
     # -------------------------------------------------------------------- torch
-    def torch_dataset(self):
+    def torch_dataset(self) -> TransitionDataset:
         """A map-style ``torch.utils.data.Dataset`` of single transitions (dicts of tensors)."""
         from data_tools.torch_adapter import TransitionDataset
 
@@ -215,7 +229,7 @@ class OfflineDataset:
 
     def dataloader(
         self, batch_size: int, shuffle: bool = True, seed: int = 0, drop_last: bool = False
-    ):
+    ) -> DataLoader:
         """A ``torch.utils.data.DataLoader`` of batches (dicts of tensors, leading dim
         ``batch_size``); with ``shuffle``, the order is fixed by ``seed``."""
         from data_tools.torch_adapter import make_dataloader

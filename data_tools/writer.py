@@ -19,7 +19,7 @@ import math
 import os
 import shlex
 import sys
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -27,18 +27,10 @@ import h5py
 import numpy as np
 
 from data_tools import checks
+from data_tools.chunked_array import ChunkedArrayBuilder
 from data_tools.errors import DatasetError, SchemaError
 from data_tools.metadata import DatasetMetadata
-from data_tools.schema import (
-    ATTRIBUTES_GROUP,
-    EPISODES_GROUP,
-    MAX_CHUNK_ROWS,
-    SHIFT_GROUP,
-    Field,
-    Layout,
-    chunk_rows,
-    storage_options,
-)
+from data_tools.schema import ATTRIBUTES_GROUP, EPISODES_GROUP, SHIFT_GROUP, Field, Layout
 
 ArrayLike = Any
 
@@ -47,53 +39,6 @@ DERIVABLE_STATES = {
     f"{EPISODES_GROUP}/final_states": f"{EPISODES_GROUP}/final_observations",
 }
 """State array -> the observation array it equals, laid end to end, in MPE files."""
-
-
-class _BufferedArray:
-    """One resizable HDF5 array filled in whole chunks.
-
-    Rows are buffered until a full chunk is available, so every chunk is compressed once.
-    The array is created at the first write, with its chunk length clipped to the rows known
-    then: a file smaller than one chunk gets one chunk of exactly its size.
-    """
-
-    def __init__(self, file: h5py.File, name: str, row_field: Field, compression: str) -> None:
-        self._file, self._name, self._field, self._compression = file, name, row_field, compression
-        self._chunk = chunk_rows(row_field.row_shape, row_field.dtype, MAX_CHUNK_ROWS)
-        self._pending: list[np.ndarray] = []
-        self._pending_rows = 0
-        self._array: h5py.Dataset | None = None
-
-    def append(self, rows: np.ndarray) -> None:
-        self._pending.append(rows)
-        self._pending_rows += len(rows)
-        if self._pending_rows >= self._chunk:
-            self._write(self._pending_rows - self._pending_rows % self._chunk)
-
-    def blocks(self) -> Iterator[np.ndarray]:
-        """Every row appended so far, in order, in blocks (read back from the file, then the
-        buffer)."""
-        if self._array is not None:
-            for start in range(0, len(self._array), self._chunk):
-                yield self._array[start : start + self._chunk]
-        yield from self._pending
-
-    def finish(self) -> None:
-        if self._pending_rows:
-            self._write(self._pending_rows)
-
-    def _write(self, count: int) -> None:
-        data = np.concatenate(self._pending)
-        if self._array is None:
-            options = storage_options(
-                self._field.row_shape, self._field.dtype, len(data), self._compression
-            )
-            self._array = self._file.create_dataset(self._name, **options)
-        old = len(self._array)
-        self._array.resize(old + count, axis=0)
-        self._array[old:] = data[:count]
-        self._pending = [data[count:]]
-        self._pending_rows = len(data) - count
 
 
 class DatasetWriter:
@@ -165,7 +110,7 @@ class DatasetWriter:
         self._compression = compression
         self._fields = {**self.layout.transition_fields(), **self.layout.episode_fields()}
         self._arrays = {
-            name: _BufferedArray(self._file, name, row_field, compression)
+            name: ChunkedArrayBuilder(self._file, name, row_field, compression)
             for name, row_field in self._fields.items()
         }
         self._shift_names: set[str] | None = None
@@ -366,7 +311,7 @@ class DatasetWriter:
                 if array.dtype.kind not in "biuf":
                     self._raise_if(f"{name} of dtype {array.dtype}; shift arrays hold numbers")
                 self._fields[name] = Field(array.shape[1:], array.dtype)
-                self._arrays[name] = _BufferedArray(
+                self._arrays[name] = ChunkedArrayBuilder(
                     self._file, name, self._fields[name], self._compression
                 )
             self._shift_names = set(arrays)

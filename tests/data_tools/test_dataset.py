@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -144,3 +147,13 @@ def test_metadata_properties(dataset_path):
     assert dataset.attribute_names == ("friction", "speed")
     assert dataset.format_version == 1
     assert len(dataset) == 20
+
+
+def test_loading_and_sampling_do_not_import_torch(dataset_path):
+    script = (
+        "import sys, numpy, data_tools\n"
+        f"data_tools.load({str(dataset_path)!r}).sample(4, numpy.random.default_rng(0))\n"
+        "assert 'torch' not in sys.modules, 'torch was imported'\n"
+    )
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr

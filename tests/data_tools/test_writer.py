@@ -273,3 +273,15 @@ def test_many_chunks_written_from_uneven_batches_round_trip(
     assert np.array_equal(dataset.observations, whole["observations"])
     assert np.array_equal(dataset.states, whole["states"])
     assert np.array_equal(dataset.episodes.final_observations, whole["final_observations"])
+
+
+def test_caller_may_reuse_its_buffers_after_appending(tmp_path, make_episodes, open_writer):
+    first, second = make_episodes([4, 4], seed=1), make_episodes([4, 4], seed=2)
+    buffer = first["observations"].copy()
+    with open_writer(tmp_path / "reuse.h5") as writer:
+        writer.append_episodes(**{**first, "observations": buffer})
+        buffer[:] = second["observations"]  # a generator refilling its wave buffer
+        writer.append_episodes(**{**second, "observations": buffer})
+    stored = load(tmp_path / "reuse.h5").observations
+    assert np.array_equal(stored[:8], first["observations"])
+    assert np.array_equal(stored[8:], second["observations"])
