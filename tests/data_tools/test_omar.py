@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from data_tools import MissingKeyError, SchemaError, import_omar, load, validate
+from data_tools import (
+    CorruptDatasetError,
+    MissingKeyError,
+    SchemaError,
+    import_omar,
+    load,
+    validate,
+)
 
 EPISODES, LENGTH, AGENTS, OBS_DIM, ACT_DIM = 6, 25, 3, 4, 2
 
@@ -110,3 +117,9 @@ def test_agents_with_different_lengths_are_rejected(tmp_path, omar_folder):
 def test_unregistered_env_id_is_rejected(tmp_path, omar_folder):
     with pytest.raises(ValueError, match="Unknown environment id 'mcgd/Sprad-v0'"):
         import_omar(omar_folder[0], tmp_path / "x.h5", env_id="mcgd/Sprad-v0", quality="expert")
+
+
+def test_unreadable_array_file_is_corrupt(tmp_path, omar_folder):
+    (omar_folder[0] / "rews_2.npy").write_bytes(b"not an array")
+    with pytest.raises(CorruptDatasetError, match=r"rews_2.npy' is not a readable .npy array"):
+        import_to(tmp_path, omar_folder[0])
