@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 
+from data_tools.behavior import commands as behavior_commands
 from data_tools.card import dataset_card
 from data_tools.dataset import load
 from data_tools.omar import import_omar
@@ -40,6 +42,49 @@ def _import_omar(args: argparse.Namespace) -> int:
         overwrite=args.overwrite,
     )
     print(f"OK {path}: {validate(path).summary()}")
+    return 0
+
+
+def _generate(args: argparse.Namespace) -> int:
+    from data_tools.generate import generate
+
+    path = generate(
+        args.env_id,
+        args.quality,
+        args.episodes,
+        args.seed,
+        Path(args.output),
+        shift=args.shift,
+        num_envs=args.num_envs,
+        progress=not args.quiet,
+        overwrite=args.overwrite,
+    )
+    print(dataset_card(load(path)))
+    return 0
+
+
+def _list(args: argparse.Namespace) -> int:
+    from data_tools.behavior.levels import levels_of, shipped_levels
+    from mcgd_envs import registered_ids, spec
+
+    for env_id in registered_ids():
+        if spec(env_id).kwargs:
+            continue
+        try:
+            shipped = shipped_levels(env_id)
+        except FileNotFoundError:
+            print(f"{env_id}: random only (no behaviour policies shipped)")
+            continue
+        levels = []
+        for level in levels_of(env_id):
+            entry = shipped["levels"].get(level)
+            if level == "random":
+                levels.append(f"random ({shipped['random_return']:.1f})")
+            elif entry is not None and "eval_return" in entry:
+                levels.append(f"{level} ({entry['eval_return']:.1f})")
+            elif entry is not None:
+                levels.append(f"{level} ({len(entry['files'])} snapshots)")
+        print(f"{env_id}: " + ", ".join(levels))
     return 0
 
 
@@ -75,3 +120,20 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     )
     omar.add_argument("--overwrite", action="store_true", help="replace an existing output")
     omar.set_defaults(handler=_import_omar)
+
+    generate = commands.add_parser("generate", help="roll out a behaviour level into a file")
+    generate.add_argument("env_id", help="base environment id, e.g. mcgd/Spread-v0")
+    generate.add_argument("--quality", required=True, help="level; 'mcgd data list' shows them")
+    generate.add_argument("--episodes", type=int, required=True, help="episodes to record")
+    generate.add_argument("--seed", type=int, default=0, help="episode e is reset with seed + e")
+    generate.add_argument("-o", "--output", required=True, help="dataset file to write (.h5)")
+    generate.add_argument("--shift", choices=["attribute", "dropout"], help="record shifted data")
+    generate.add_argument("--num-envs", type=int, default=256, help="worlds stepped together")
+    generate.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    generate.add_argument("--quiet", action="store_true", help="no progress bar")
+    generate.set_defaults(handler=_generate)
+
+    listing = commands.add_parser("list", help="quality levels available per task")
+    listing.set_defaults(handler=_list)
+
+    behavior_commands.add_commands(commands)

@@ -6,12 +6,14 @@ import argparse
 from pathlib import Path
 
 from data_tools.behavior.config import MATD3Config
-from data_tools.behavior.levels import export_levels
-from data_tools.behavior.trainer import BehaviorTrainer
 from data_tools.config_arguments import add_config_arguments, config_from_arguments
+
+# The handlers import the trainer (and torch) only when they run, so `mcgd` starts fast.
 
 
 def _train(args: argparse.Namespace) -> int:
+    from data_tools.behavior.trainer import BehaviorTrainer
+
     base = MATD3Config.load(args.config) if args.config else MATD3Config()
     config = config_from_arguments(base, args, env_id=args.env_id)
     trainer = BehaviorTrainer(config, Path(args.out))
@@ -23,13 +25,15 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
+    from data_tools.behavior.levels import export_levels
+
     folder = export_levels(Path(args.run), Path(args.to) if args.to else None, args.episodes)
     print(f"exported behaviour levels to {folder}")
     return 0
 
 
 def add_commands(subparsers: argparse._SubParsersAction) -> None:
-    """Mounts the behaviour-policy subcommands on ``mcgd data``."""
+    """Adds the behaviour-policy subcommands to the ``mcgd data`` subparsers."""
     train = subparsers.add_parser("train-behavior", help="train MATD3 behaviour policies")
     train.add_argument("env_id", help="environment id, e.g. mcgd/Spread-v0")
     train.add_argument("--out", required=True, help="run directory (created)")
