@@ -6,7 +6,7 @@
   "the replay buffer until medium"); ``random`` - uniform actions, no policy file.
 * MuJoCo (as OG-MARL, whose Poor / Medium / Good lie at about 10 %, 25 % and 100 % of the gain of
   its Good policy over random): ``good``, ``medium``, ``poor``; each rolled out with Gaussian
-  action noise of std 0.2.
+  action noise of std 0.2; and ``random`` (uniform actions) for both families.
 
 The shipped policies live in ``data_tools/behavior/policies/<task>/`` with a ``levels.json``.
 """
@@ -48,8 +48,8 @@ def task_slug(env_id: str) -> str:
 def levels_of(env_id: str) -> tuple[str, ...]:
     """Every quality level the suite defines for ``env_id``'s family."""
     family = mcgd_envs.spec(env_id).family
-    extra = (REPLAY_LEVEL, RANDOM_LEVEL) if family == "mpe" else ()
-    return (*LEVEL_GAINS[family], *extra)
+    replay = (REPLAY_LEVEL,) if family == "mpe" else ()
+    return (*LEVEL_GAINS[family], *replay, RANDOM_LEVEL)
 
 
 @dataclass(frozen=True)
