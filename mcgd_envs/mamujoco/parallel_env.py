@@ -86,6 +86,11 @@ class MaMuJoCoParallelEnv(ParallelEnv):
         """The world's ``mujoco.MjData``."""
         return self._worlds.datas[0]
 
+    @property
+    def agent_actuators(self) -> np.ndarray:
+        """``int (N, act_dim)``: the actuator (index into ``data.ctrl``) of each action entry."""
+        return self._worlds.maps.actuators.copy()
+
     def observation_space(self, agent: str) -> spaces.Box:
         return self.observation_spaces[agent]
 

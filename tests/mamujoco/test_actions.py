@@ -76,3 +76,9 @@ def test_stepping_without_a_running_episode_is_an_error():
     env.step({})
     with pytest.raises(RuntimeError, match="call reset"):
         env.step(random_actions(env, np.random.default_rng(0)))
+
+
+@pytest.mark.parametrize("env_id", list(AGENT_ACTUATORS))
+def test_agent_actuators_reports_the_partition(env_id):
+    env = mcgd_envs.make_parallel(env_id)
+    np.testing.assert_array_equal(env.agent_actuators, AGENT_ACTUATORS[env_id])
