@@ -47,6 +47,8 @@ class PhysicalAttributes:
         self.density = np.ones(num_worlds)
         self.friction = np.ones(num_worlds)
         self.snapshot = self._snapshot()
+        """The attributes as last set, read-only: ``power (B, N)``, ``density (B,)``,
+        ``friction (B,)``; a new dict after every :meth:`set`."""
 
     def set(self, worlds: np.ndarray, **values: np.ndarray) -> None:
         """Sets any of ``power (W, N)``, ``density (W,)``, ``friction (W,)`` for ``worlds (W,)``.
@@ -82,7 +84,11 @@ class PhysicalAttributes:
             model.geom_friction[:, 0] = self._base_friction * self.friction[world]
 
     def _snapshot(self) -> dict[str, np.ndarray]:
-        return {name: getattr(self, name).copy() for name in ATTRIBUTE_NAMES}
+        """Read-only copies of the attributes, shared by every info dict until the next set."""
+        snapshot = {name: getattr(self, name).copy() for name in ATTRIBUTE_NAMES}
+        for values in snapshot.values():
+            values.flags.writeable = False
+        return snapshot
 
     def _checked_worlds(self, worlds: np.ndarray) -> np.ndarray:
         worlds = np.asarray(worlds)

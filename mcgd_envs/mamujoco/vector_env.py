@@ -87,7 +87,8 @@ class MaMuJoCoVectorEnv:
         Returns:
             ``obs float32 (B, N, obs_dim)``, ``rewards float32 (B, N)``, ``terminated bool (B,)``,
             ``truncated bool (B,)`` (the 1000-step limit), and infos with ``final_obs float32
-            (B, N, obs_dim)``, ``final_state float32 (B, state_dim)`` and ``attributes``.
+            (B, N, obs_dim)``, ``final_state float32 (B, state_dim)`` and ``attributes``
+            (read-only). Where no world ended, ``final_obs`` may be the ``obs`` array itself.
 
         Raises:
             InvalidActionError: for a wrong shape or non-finite values.

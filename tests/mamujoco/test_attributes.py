@@ -152,3 +152,13 @@ def test_invalid_attributes_are_rejected_and_change_nothing(values, message):
         env.set_attributes(**values)
     np.testing.assert_array_equal(env.model.actuator_gear, gear)
     assert env.attributes["density"] == 1.0
+
+
+def test_reported_attributes_cannot_be_changed_behind_the_envs_back():
+    env = mcgd_envs.make_parallel("mcgd/HalfCheetah-2x3-v0")
+    _, infos = env.reset(seed=0)
+    with pytest.raises(ValueError, match="read-only"):
+        infos["agent_0"]["attributes"]["power"][0] = 3.0
+    copy = env.attributes
+    copy["power"][0] = 3.0  # the property hands out copies
+    np.testing.assert_array_equal(env.attributes["power"], [1.0, 1.0])
