@@ -1,0 +1,211 @@
+"""Hyper-parameters: the training loop's (:class:`TrainConfig`) and the MCGD agent's
+(:class:`MCGDConfig`), one dataclass each, every field with a docstring (the ``mcgd train``
+options are generated from them).
+
+A run saves both as one flat JSON object (``config.json``, and inside every checkpoint);
+``--config FILE`` reads the same format, so a finished run's ``config.json`` can start another.
+
+>>> config = MCGDConfig(q_weight=2.5)
+>>> config.sampler_settings().node_update
+'replace'
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+NODE_UPDATES = ("replace", "ddpm", "ddim")
+CHAIN_MODES = ("per_agent", "shared")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """The training loop shared by every algorithm: steps, batches, evaluation, checkpoints."""
+
+    steps: int = 100_000
+    """Gradient steps to train for (a resumed run continues up to this count)."""
+    seed: int = 0
+    """Seed of the batch draws, the diffusion noise, the network initialisation and evaluation."""
+    batch_size: int = 256
+    """Transitions per gradient step (the paper uses 32; 256 uses the CPU far better)."""
+    eval_every: int = 5_000
+    """Steps between evaluations in the dataset's environment (0: never)."""
+    eval_episodes: int = 10
+    """Episodes per evaluation, one per world of a vector env (OMAR evaluates 10)."""
+    checkpoint_every: int = 5_000
+    """Steps between checkpoints (one is also written at the end and on Ctrl-C)."""
+    log_every: int = 100
+    """Steps per line of ``progress.jsonl`` (the mean of each loss over those steps)."""
+    torch_threads: int = 1
+    """CPU threads of torch; one is fastest for networks this small and leaves a core free."""
+
+    def __post_init__(self) -> None:
+        _require(self.steps >= 0, "steps", self.steps, "0 or more")
+        _require(self.batch_size >= 1, "batch_size", self.batch_size, "at least 1")
+        _require(self.eval_every >= 0, "eval_every", self.eval_every, "0 or more")
+        _require(self.eval_episodes >= 1, "eval_episodes", self.eval_episodes, "at least 1")
+        _require(self.checkpoint_every >= 1, "checkpoint_every", self.checkpoint_every, ">= 1")
+        _require(self.log_every >= 1, "log_every", self.log_every, "at least 1")
+        _require(self.torch_threads >= 1, "torch_threads", self.torch_threads, "at least 1")
+
+
+@dataclass(frozen=True)
+class MCGDConfig:
+    """The MCGD agent: graph diffusion, denoiser and critic sizes, losses, sampling."""
+
+    diffusion_steps: int = 50
+    """K, the number of noising iterations (the paper uses 50-200)."""
+    noise_schedule: str = "linear"
+    """Betas of both processes: 'linear' (DDPM's, rescaled for K) or 'cosine'."""
+    num_neighbours: int = 1
+    """k of the k-NN coordination graph (clipped to n - 1; k = n - 1 makes it complete, so
+    its edges carry no information)."""
+    shrinkage: float = 0.5
+    """rho: the share of the node-noise variance that stays isotropic (0 < rho <= 1)."""
+    isotropic: bool = False
+    """Isotropic node noise, Sigma_i = I (the MCGD-AD ablation)."""
+    edge_diffusion: bool = True
+    """Diffuse the edges; off fixes the graph to the k-NN graph (the MCGD-CD ablation)."""
+    discrete_actions: bool = False
+    """Actions are one-hot vectors (decoded by argmax) instead of boxes in [-1, 1]."""
+    hidden_dim: int = 64
+    """Width of the graph transformer (node features, attention, observation encoder)."""
+    num_layers: int = 2
+    """Graph-transformer layers."""
+    num_heads: int = 4
+    """Attention heads per layer (must divide hidden_dim)."""
+    agent_ids: bool = True
+    """Give the denoiser a learned embedding of each agent's index (agents play fixed roles)."""
+    critic_hidden_dim: int = 256
+    """Width of the two hidden layers of every per-agent Q network."""
+    critic_own_observation: bool = True
+    """Critics read the agent's own observation beside the neighbourhood mean o_bar_i."""
+    denoiser_lr: float = 2e-4
+    """Adam learning rate of the denoiser (the paper's 2e-4)."""
+    critic_lr: float = 3e-4
+    """Adam learning rate of the critics (Diffusion-QL's 3e-4)."""
+    q_weight: float = 1.0
+    """lambda, the weight of the normalised Q term in L_ad (the paper explores 0.1-20)."""
+    gamma: float = 0.99
+    """Discount factor."""
+    tau: float = 0.005
+    """Polyak rate of the target critics."""
+    ema_decay: float = 0.995
+    """Decay of the exponential moving average of the denoiser (the acting network)."""
+    ema_start: int = 1_000
+    """Steps during which the EMA denoiser is a plain copy (Diffusion-QL's step_start_ema)."""
+    grad_clip: float = 10.0
+    """Largest gradient norm of each network per step (0: no clipping)."""
+    reward_scale: float = 1.0
+    """Factor applied to the dataset's rewards in the TD target."""
+    target_sampling_steps: int = 5
+    """Strided reverse steps of the EMA denoiser that draw the TD targets' next actions."""
+    target_num_candidates: int = 1
+    """N for the TD targets' next actions (1: a uniform start action, no critic scoring)."""
+    sampling_steps: int = 50
+    """Reverse steps when acting, m <= K (strided when m < K)."""
+    node_update: str = "replace"
+    """Node update between reverse steps: 'replace' (Algorithm 1), 'ddpm' or 'ddim'."""
+    num_candidates: int = 50
+    """N, uniform candidate actions per agent scored by its Q to start the reverse chain."""
+    chains: str = "per_agent"
+    """'per_agent': every agent runs its own chain, the others' start actions N(0, I)
+    (Algorithm 1); 'shared': one chain per environment holding every agent's candidate."""
+
+    def __post_init__(self) -> None:
+        _require(self.diffusion_steps >= 2, "diffusion_steps", self.diffusion_steps, ">= 2")
+        _require(self.num_neighbours >= 1, "num_neighbours", self.num_neighbours, ">= 1")
+        _require(0 < self.shrinkage <= 1, "shrinkage", self.shrinkage, "in (0, 1]")
+        _require(self.hidden_dim >= 1, "hidden_dim", self.hidden_dim, "at least 1")
+        _require(self.num_layers >= 1, "num_layers", self.num_layers, "at least 1")
+        _require(
+            self.num_heads >= 1 and self.hidden_dim % self.num_heads == 0,
+            "num_heads",
+            self.num_heads,
+            f"a divisor of hidden_dim ({self.hidden_dim})",
+        )
+        _require(self.q_weight >= 0, "q_weight", self.q_weight, "0 or more")
+        _require(0 <= self.gamma <= 1, "gamma", self.gamma, "in [0, 1]")
+        _require(0 < self.tau <= 1, "tau", self.tau, "in (0, 1]")
+        _require(0 <= self.ema_decay < 1, "ema_decay", self.ema_decay, "in [0, 1)")
+        _require(self.grad_clip >= 0, "grad_clip", self.grad_clip, "0 or more")
+        for name in ("num_candidates", "target_num_candidates"):
+            _require(getattr(self, name) >= 1, name, getattr(self, name), "at least 1")
+        for name in ("target_sampling_steps", "sampling_steps"):
+            value = getattr(self, name)
+            _require(1 <= value <= self.diffusion_steps, name, value, "in 1..diffusion_steps (K)")
+        _require_choice("node_update", self.node_update, NODE_UPDATES)
+        _require_choice("chains", self.chains, CHAIN_MODES)
+        _require_choice("noise_schedule", self.noise_schedule, ("linear", "cosine"))
+
+    def sampler_settings(self):
+        """The :class:`mcgd_agent.sampler.SamplerSettings` of acting."""
+        from mcgd_agent.sampler import SamplerSettings
+
+        return SamplerSettings(
+            self.sampling_steps, self.node_update, self.num_candidates, self.chains
+        )
+
+    def target_sampler_settings(self):
+        """The :class:`mcgd_agent.sampler.SamplerSettings` of the TD targets' next actions: a
+        short strided chain, one shared chain per transition."""
+        from mcgd_agent.sampler import SamplerSettings
+
+        return SamplerSettings(
+            self.target_sampling_steps, self.node_update, self.target_num_candidates, "shared"
+        )
+
+
+def flat_config(*configs: Any, **extra: Any) -> dict[str, Any]:
+    """The fields of ``configs`` (and ``extra``) as one flat dict, the ``config.json`` format."""
+    values: dict[str, Any] = dict(extra)
+    for config in configs:
+        values.update(dataclasses.asdict(config))
+    return values
+
+
+def split_config(values: Mapping[str, Any], *config_classes: type) -> list[dict[str, Any]]:
+    """Splits a flat dict into one dict of fields per class in ``config_classes``.
+
+    Raises:
+        ValueError: a key belongs to none of the classes.
+    """
+    owned = [{field.name for field in dataclasses.fields(cls)} for cls in config_classes]
+    known = set().union(*owned)
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ValueError(f"unknown config field(s) {unknown}; the fields are {sorted(known)}.")
+    return [{key: values[key] for key in names if key in values} for names in owned]
+
+
+def read_config_file(path: str | Path) -> dict[str, Any]:
+    """The flat JSON object in ``path`` (``algo`` and other non-field keys removed by callers).
+
+    Raises:
+        FileNotFoundError: no file at ``path``.
+        ValueError: the file is not a JSON object.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"config file '{path}' does not exist.")
+    try:
+        values = json.loads(path.read_text())
+    except json.JSONDecodeError as error:
+        raise ValueError(f"config file '{path}' is not valid JSON: {error}.") from None
+    if not isinstance(values, dict):
+        raise ValueError(f"config file '{path}' must hold a JSON object of config fields.")
+    return values
+
+
+def _require(condition: bool, name: str, value: Any, wanted: str) -> None:
+    if not condition:
+        raise ValueError(f"{name} must be {wanted}, got {value!r}.")
+
+
+def _require_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
+    _require(value in choices, name, value, f"one of {list(choices)}")
