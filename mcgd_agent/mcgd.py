@@ -1,0 +1,281 @@
+"""The MCGD training step (paper Algorithm 2, with Diffusion-QL's critic and Q term).
+
+One :meth:`MCGDLearner.update` on a batch of transitions:
+
+1. **Critics** (TD). Each agent's twin critics regress
+   ``y_i = s r_i + gamma (1 - terminated) min(Q1'_i, Q2'_i)(o_bar'_i, a'_i)``, where the next
+   joint action ``a'`` is sampled by the EMA denoiser at the next observations with
+   ``target_sampling_steps`` strided reverse steps, one shared chain per transition
+   (:func:`mcgd_agent.sampler.sample_actions`).
+2. **Denoiser**. The k-NN graph of the observations is noised at one random step
+   ``k ~ U{1..K}`` per graph: slots by :class:`EdgeDiffusion`, actions by :class:`NodeDiffusion`
+   with ``Sigma_i`` from the clean neighbourhood's actions. The denoiser predicts
+   ``(E_hat, A_hat)`` and minimises
+   ``L_ce(E_hat, E_0) + ||A - A_hat||^2 + lambda * q_loss(A_hat)`` with
+   ``q_loss = -Q1(o_bar, A_hat).mean() / |Q2(o_bar, A_hat)|.mean().detach()`` (heads swapped
+   with probability 1/2, as Diffusion-QL does).
+3. **Averages**. The EMA denoiser follows with decay ``ema_decay`` (a copy for the first
+   ``ema_start`` updates) and the target critics with rate ``tau``.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from mcgd_agent.config import MCGDConfig
+from mcgd_agent.critics import AgentCritics, td_target
+from mcgd_agent.denoiser import GraphDenoiser
+from mcgd_agent.edge_diffusion import edge_cross_entropy
+from mcgd_agent.graph import CoordinationGraph
+from mcgd_agent.normalization import ObservationNormalizer
+from mcgd_agent.processes import GraphDiffusion, slot_adjacency
+from mcgd_agent.sampler import sample_actions
+from mcgd_agent.task import TaskSpec
+
+BATCH_KEYS = ("observations", "actions", "rewards", "next_observations", "terminations")
+"""The dataset keys an update reads."""
+
+
+def build_networks(
+    config: MCGDConfig, task: TaskSpec, normalizer: ObservationNormalizer
+) -> tuple[GraphDenoiser, AgentCritics]:
+    """The denoiser and the critics of ``config`` for ``task``, both reading ``normalizer``."""
+    denoiser = GraphDenoiser(
+        num_agents=task.num_agents,
+        obs_dim=task.obs_dim,
+        act_dim=task.act_dim,
+        hidden_dim=config.hidden_dim,
+        num_layers=config.num_layers,
+        num_heads=config.num_heads,
+        agent_ids=config.agent_ids,
+        bounded_actions=not config.discrete_actions,
+        normalizer=copy.deepcopy(normalizer),
+    )
+    critics = AgentCritics(
+        num_agents=task.num_agents,
+        obs_dim=task.obs_dim,
+        act_dim=task.act_dim,
+        hidden_dim=config.critic_hidden_dim,
+        own_observation=config.critic_own_observation,
+        normalizer=copy.deepcopy(normalizer),
+    )
+    return denoiser, critics
+
+
+def normalised_q_loss(q_values: torch.Tensor, first_head: bool) -> torch.Tensor:
+    """Diffusion-QL's scale-free Q term: ``-Q_a.mean() / |Q_b|.mean()``, ``Q_b`` detached.
+
+    Args:
+        q_values: float ``(2, ...)``, both heads' values of the predicted actions.
+        first_head: ``a = 0, b = 1`` if true, else ``a = 1, b = 0``.
+
+    Returns:
+        A scalar tensor; multiplying every Q value by ``c > 0`` leaves it unchanged.
+    """
+    ascent, scale = (q_values[0], q_values[1]) if first_head else (q_values[1], q_values[0])
+    return -ascent.mean() / scale.abs().mean().detach()
+
+
+@torch.no_grad()
+def polyak_update(target: nn.Module, source: nn.Module, rate: float) -> None:
+    """``target <- (1 - rate) target + rate source`` for every parameter and float buffer.
+
+    ``rate = 1`` copies ``source``; the EMA of decay ``beta`` is ``rate = 1 - beta``.
+    """
+    for target_tensor, source_tensor in zip(_float_tensors(target), _float_tensors(source)):
+        target_tensor.lerp_(source_tensor, rate)
+
+
+def _float_tensors(module: nn.Module) -> list[torch.Tensor]:
+    tensors = [*module.parameters(), *module.buffers()]
+    return [tensor for tensor in tensors if tensor.is_floating_point()]
+
+
+class MCGDLearner:
+    """Networks, averaged copies, optimisers and the random stream of one MCGD run.
+
+    Args:
+        config: the agent's hyper-parameters.
+        task: agents and sizes.
+        observation_mean, observation_std: float ``(obs_dim,)``, the dataset's statistics.
+        seed: seeds the initialisation and the diffusion noise (its own generator).
+    """
+
+    batch_keys = BATCH_KEYS
+
+    def __init__(
+        self,
+        config: MCGDConfig,
+        task: TaskSpec,
+        observation_mean: torch.Tensor,
+        observation_std: torch.Tensor,
+        seed: int,
+    ) -> None:
+        self.config = config
+        self.task = task
+        self.processes = GraphDiffusion.from_config(config)
+        normalizer = ObservationNormalizer(observation_mean, observation_std)
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(seed)
+            self.denoiser, self.critics = build_networks(config, task, normalizer)
+        self.ema_denoiser = copy.deepcopy(self.denoiser).requires_grad_(False)
+        self.target_critics = copy.deepcopy(self.critics).requires_grad_(False)
+        self.denoiser_optimizer = torch.optim.Adam(
+            self.denoiser.parameters(), lr=config.denoiser_lr
+        )
+        self.critic_optimizer = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr)
+        self.generator = torch.Generator().manual_seed(seed)
+        self.target_settings = config.target_sampler_settings()
+        self.updates = 0
+
+    @classmethod
+    def check_dataset(cls, config: MCGDConfig, dataset: Any) -> None:
+        """Refuses data MCGD cannot learn from.
+
+        Raises:
+            ValueError: fewer than 2 agents (no coordination graph), or ``discrete_actions``
+                with actions that are not one-hot vectors.
+        """
+        if dataset.num_agents < 2:
+            raise ValueError(
+                f"'{dataset.path}' has {dataset.num_agents} agent; MCGD's coordination graph "
+                "needs at least 2."
+            )
+        if config.discrete_actions:
+            actions = np.asarray(dataset.actions)
+            if not (np.isin(actions, (0.0, 1.0)).all() and (actions.sum(-1) == 1).all()):
+                raise ValueError(
+                    f"'{dataset.path}' has actions that are not one-hot vectors; "
+                    "discrete_actions needs one-hot actions (or train without it)."
+                )
+
+    def update(self, batch: Mapping[str, torch.Tensor]) -> dict[str, float]:
+        """One critic step, one denoiser step, then the EMA and target updates.
+
+        Args:
+            batch: float tensors ``observations``, ``next_observations`` ``(B, n, obs_dim)``,
+                ``actions`` ``(B, n, d)``, ``rewards`` ``(B, n)``, ``terminations`` ``(B,)``.
+
+        Returns:
+            ``critic_loss``, ``edge_loss`` (``L_ce``; 0 without edge diffusion),
+            ``action_loss`` (the MSE), ``q_loss`` and ``q_mean`` (critics' mean on the data).
+        """
+        graph = self.processes.coordination_graph(batch["observations"])
+        critic_inputs = self.critics.inputs(batch["observations"], graph.neighbours)
+        losses = self._update_critics(batch, critic_inputs)
+        losses |= self._update_denoiser(batch, graph, critic_inputs)
+        ema_rate = 1.0 if self.updates < self.config.ema_start else 1.0 - self.config.ema_decay
+        polyak_update(self.ema_denoiser, self.denoiser, ema_rate)
+        polyak_update(self.target_critics, self.critics, self.config.tau)
+        self.updates += 1
+        return losses
+
+    def _update_critics(
+        self, batch: Mapping[str, torch.Tensor], critic_inputs: torch.Tensor
+    ) -> dict[str, float]:
+        config = self.config
+        with torch.no_grad():
+            next_observations = batch["next_observations"]
+            next_actions = sample_actions(
+                self.ema_denoiser,
+                self.critics,
+                self.processes,
+                next_observations,
+                self.target_settings,
+                self.generator,
+                config.discrete_actions,
+            )
+            next_neighbours = self.processes.coordination_graph(next_observations).neighbours
+            next_inputs = self.target_critics.inputs(next_observations, next_neighbours)
+            next_q = self.target_critics.min_q(next_inputs, next_actions)
+            rewards = config.reward_scale * batch["rewards"]
+            target = td_target(rewards, batch["terminations"], next_q, config.gamma)
+        q_values = self.critics(critic_inputs, batch["actions"])
+        loss = (q_values - target).square().mean(dim=(1, 2)).sum()
+        _step(self.critic_optimizer, loss, self.critics, config.grad_clip)
+        return {"critic_loss": loss.item(), "q_mean": q_values.mean().item()}
+
+    def _update_denoiser(
+        self,
+        batch: Mapping[str, torch.Tensor],
+        graph: CoordinationGraph,
+        critic_inputs: torch.Tensor,
+    ) -> dict[str, float]:
+        config, processes, actions = self.config, self.processes, batch["actions"]
+        batch_size = actions.shape[0]
+        steps = torch.randint(
+            1, processes.schedule.num_steps + 1, (batch_size,), generator=self.generator
+        )
+        if processes.edge_diffusion:
+            noisy_slots = processes.edges(graph).q_sample(graph.neighbours, steps, self.generator)
+            adjacency = slot_adjacency(noisy_slots)
+        else:
+            adjacency = graph.symmetric_adjacency
+        noise_factor = processes.nodes.noise_factor(actions, graph.neighbours)
+        noisy_actions = processes.nodes.q_sample(actions, steps, noise_factor, self.generator)
+        encoding = self.denoiser.encode(batch["observations"])
+        step_features = self.denoiser.embed_steps(steps)
+        edge_logits, predicted = self.denoiser(noisy_actions, adjacency, encoding, step_features)
+        edge_loss = (
+            edge_cross_entropy(edge_logits, graph.adjacency)
+            if processes.edge_diffusion
+            else predicted.new_zeros(())
+        )
+        action_loss = F.mse_loss(predicted, actions)
+        first_head = bool(torch.rand((), generator=self.generator) < 0.5)
+        self.critics.requires_grad_(False)
+        q_loss = normalised_q_loss(self.critics(critic_inputs.detach(), predicted), first_head)
+        self.critics.requires_grad_(True)
+        loss = edge_loss + action_loss + config.q_weight * q_loss
+        _step(self.denoiser_optimizer, loss, self.denoiser, config.grad_clip)
+        return {
+            "edge_loss": edge_loss.item(),
+            "action_loss": action_loss.item(),
+            "q_loss": q_loss.item(),
+        }
+
+    def make_policy(self, seed: int):
+        """The acting policy (EMA denoiser, critics), sharing this learner's networks."""
+        from mcgd_agent.policy import MCGDPolicy
+
+        return MCGDPolicy(self.config, self.task, self.ema_denoiser, self.critics, seed=seed)
+
+    def state_dict(self) -> dict:
+        """Everything a resumed run needs: networks, averages, optimisers, noise stream."""
+        modules = (
+            "denoiser",
+            "ema_denoiser",
+            "critics",
+            "target_critics",
+            "denoiser_optimizer",
+            "critic_optimizer",
+        )
+        state = {name: getattr(self, name).state_dict() for name in modules}
+        return state | {"generator": self.generator.get_state(), "updates": self.updates}
+
+    def load_state_dict(self, state: Mapping) -> None:
+        """Restores what :meth:`state_dict` returned."""
+        for name, value in state.items():
+            if name == "updates":
+                self.updates = int(value)
+            elif name == "generator":
+                self.generator.set_state(value)
+            else:
+                getattr(self, name).load_state_dict(value)
+
+
+def _step(
+    optimizer: torch.optim.Optimizer, loss: torch.Tensor, module: nn.Module, grad_clip: float
+) -> None:
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    if grad_clip > 0:
+        nn.utils.clip_grad_norm_(module.parameters(), grad_clip)
+    optimizer.step()

@@ -1,0 +1,203 @@
+"""MCGD's policy sampling (paper section 4.3, Algorithm 1): the reverse chain that turns the
+observations of ``B`` environments into one joint action each.
+
+For every environment:
+
+1. each agent ``i`` draws ``N`` candidate actions uniformly in its action box (one-hot vectors of
+   random actions if discrete) and keeps the one its critics ``min(Q1_i, Q2_i)(o_bar_i, .)``
+   rate highest;
+2. the chains start: with ``chains="per_agent"`` (Algorithm 1) agent ``i`` runs its own chain
+   whose node ``i`` is its candidate and whose other nodes are ``N(0, I)`` draws; with
+   ``chains="shared"`` one chain holds every agent's own candidate (what every agent would
+   compute from the same random numbers). Edge slots start from the stationary distribution
+   (``EdgeDiffusion.sample_prior``, the fully connected graph in expectation);
+3. over the steps ``K = k_0 > ... > k_m = 0`` (strided when ``m < K``) the denoiser predicts
+   ``(E_hat, A_hat)``; slots are drawn from the edge posterior ``k_j -> k_{j+1}``, and nodes
+   become ``A_hat`` (``"replace"``, Algorithm 1) or take a DDPM / DDIM step;
+4. agent ``i`` executes row ``i`` of its chain's last prediction.
+
+Without edge diffusion (MCGD-CD) the graph stays the k-NN graph of the observations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from mcgd_agent.config import CHAIN_MODES, NODE_UPDATES
+from mcgd_agent.critics import AgentCritics
+from mcgd_agent.denoiser import GraphDenoiser
+from mcgd_agent.node_diffusion import decode_one_hot, one_hot_actions
+from mcgd_agent.processes import GraphDiffusion, slot_adjacency
+
+
+@dataclass(frozen=True)
+class SamplerSettings:
+    """How a reverse chain is run.
+
+    Attributes:
+        sampling_steps: ``m``, reverse steps, ``1 .. K`` (``m < K`` strides the chain).
+        node_update: ``"replace"`` (Algorithm 1), ``"ddpm"`` or ``"ddim"``.
+        num_candidates: ``N``, candidate actions per agent.
+        chains: ``"per_agent"`` (one chain per agent) or ``"shared"`` (one per environment).
+    """
+
+    sampling_steps: int
+    node_update: str = "replace"
+    num_candidates: int = 50
+    chains: str = "per_agent"
+
+    def __post_init__(self) -> None:
+        if self.node_update not in NODE_UPDATES:
+            raise ValueError(
+                f"node_update must be one of {NODE_UPDATES}, got {self.node_update!r}."
+            )
+        if self.chains not in CHAIN_MODES:
+            raise ValueError(f"chains must be one of {CHAIN_MODES}, got {self.chains!r}.")
+        if self.num_candidates < 1:
+            raise ValueError(f"num_candidates must be at least 1, got {self.num_candidates}.")
+
+
+def candidate_actions(
+    shape: tuple[int, int, int, int], discrete: bool, generator: torch.Generator | None
+) -> torch.Tensor:
+    """``N`` random actions per agent: ``shape = (B, N, n, d)``; uniform in ``[-1, 1]^d``, or
+    one-hot vectors of uniformly drawn actions if ``discrete``."""
+    batch, count, agents, action_dim = shape
+    if discrete:
+        indices = torch.randint(action_dim, (batch, count, agents), generator=generator)
+        return one_hot_actions(indices.flatten(1), action_dim).view(shape)
+    return torch.rand(shape, generator=generator) * 2 - 1
+
+
+def best_candidates(
+    critics: AgentCritics, critic_inputs: torch.Tensor, candidates: torch.Tensor
+) -> torch.Tensor:
+    """Each agent's candidate with the highest ``min(Q1_i, Q2_i)``.
+
+    Args:
+        critics: the agents' critics.
+        critic_inputs: float ``(B, n, f)`` from :meth:`AgentCritics.inputs`.
+        candidates: float ``(B, N, n, d)``.
+
+    Returns:
+        float ``(B, n, d)``; with one candidate, that candidate (the critics are not run).
+    """
+    if candidates.shape[1] == 1:
+        return candidates[:, 0]
+    inputs = critic_inputs.unsqueeze(1).expand(-1, candidates.shape[1], -1, -1)
+    best = critics.min_q(inputs, candidates).argmax(dim=1)  # (B, n)
+    index = best[:, None, :, None].expand(-1, 1, -1, candidates.shape[-1])
+    return candidates.gather(1, index).squeeze(1)
+
+
+def initial_nodes(
+    own_actions: torch.Tensor, chains: str, generator: torch.Generator | None
+) -> torch.Tensor:
+    """The nodes ``A_K`` of every chain.
+
+    Args:
+        own_actions: float ``(B, n, d)``, each agent's chosen candidate.
+        chains: ``"per_agent"``: chain ``i`` of an environment holds ``own_actions[:, i]`` at
+            node ``i`` and ``N(0, I)`` draws elsewhere; ``"shared"``: one chain holding
+            ``own_actions``.
+
+    Returns:
+        float ``(B * c, n, d)`` with ``c = n`` or ``1`` chains per environment, adjacent.
+    """
+    if chains == "shared":
+        return own_actions.clone()
+    batch, num_agents, action_dim = own_actions.shape
+    nodes = torch.randn(batch, num_agents, num_agents, action_dim, generator=generator)
+    diagonal = torch.arange(num_agents)
+    nodes[:, diagonal, diagonal] = own_actions
+    return nodes.view(batch * num_agents, num_agents, action_dim)
+
+
+def executed_actions(predicted: torch.Tensor, batch: int, chains: str) -> torch.Tensor:
+    """Row ``i`` of agent ``i``'s chain: ``(B * c, n, d) -> (B, n, d)``."""
+    if chains == "shared":
+        return predicted
+    num_agents = predicted.shape[1]
+    per_chain = predicted.view(batch, num_agents, num_agents, -1)
+    return per_chain.diagonal(dim1=1, dim2=2).transpose(1, 2)
+
+
+@torch.no_grad()
+def sample_actions(
+    denoiser: GraphDenoiser,
+    critics: AgentCritics,
+    processes: GraphDiffusion,
+    observations: torch.Tensor,
+    settings: SamplerSettings,
+    generator: torch.Generator | None = None,
+    discrete: bool = False,
+) -> torch.Tensor:
+    """One joint action per environment (see the module docstring).
+
+    Args:
+        denoiser: the (EMA) denoiser.
+        critics: the agents' critics, scoring the candidates.
+        processes: the noise processes the denoiser was trained with.
+        observations: float ``(B, n, obs_dim)``, every agent's observation.
+        settings: steps, node update, candidates, chains.
+        generator: the random stream; the same state gives the same actions.
+        discrete: actions are one-hot vectors.
+
+    Returns:
+        float ``(B, n, d)``: in ``[-1, 1]``, or one-hot if ``discrete``.
+    """
+    batch, num_agents, _ = observations.shape
+    action_dim = denoiser.action_head.out_features
+    graph = processes.coordination_graph(observations)
+    shape = (batch, settings.num_candidates, num_agents, action_dim)
+    candidates = candidate_actions(shape, discrete, generator)
+    own = best_candidates(critics, critics.inputs(observations, graph.neighbours), candidates)
+    nodes = initial_nodes(own, settings.chains, generator)
+    copies = nodes.shape[0] // batch
+    neighbours = graph.neighbours.repeat_interleave(copies, dim=0)
+    encoding = denoiser.encode(observations).repeat_interleave(copies)
+    if processes.edge_diffusion:
+        edges = processes.edges(graph, copies)
+        slots = edges.sample_prior(graph.neighbours.shape[-1], generator)
+        adjacency = slot_adjacency(slots)
+    else:
+        adjacency = graph.symmetric_adjacency.repeat_interleave(copies, dim=0)
+    steps = processes.schedule.sampling_steps(settings.sampling_steps)
+    step_table = denoiser.embed_steps(torch.tensor(steps[:-1]))
+    for index, (step, earlier) in enumerate(zip(steps[:-1], steps[1:])):
+        step_features = step_table[index : index + 1]
+        edge_logits, predicted = denoiser(nodes, adjacency, encoding, step_features)
+        if earlier == 0:
+            break
+        if processes.edge_diffusion:
+            probabilities = torch.softmax(edge_logits, dim=-1)
+            slots = edges.sample_posterior(slots, probabilities, step, earlier, generator)
+            adjacency = slot_adjacency(slots)
+        nodes = _update_nodes(
+            processes, settings.node_update, nodes, predicted, step, earlier, neighbours, generator
+        )
+    actions = executed_actions(predicted, batch, settings.chains)
+    if discrete:
+        return one_hot_actions(decode_one_hot(actions), action_dim)
+    return actions.clamp(-1.0, 1.0)
+
+
+def _update_nodes(
+    processes: GraphDiffusion,
+    node_update: str,
+    nodes: torch.Tensor,
+    predicted: torch.Tensor,
+    step: int,
+    earlier: int,
+    neighbours: torch.Tensor,
+    generator: torch.Generator | None,
+) -> torch.Tensor:
+    """The nodes at step ``earlier``; DDPM's ``Sigma_i`` comes from the predicted actions."""
+    if node_update == "replace":
+        return predicted
+    if node_update == "ddim":
+        return processes.nodes.ddim_step(nodes, predicted, step, earlier)
+    factor = processes.nodes.noise_factor(predicted, neighbours)
+    return processes.nodes.ddpm_step(nodes, predicted, step, factor, earlier, generator)
