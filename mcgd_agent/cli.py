@@ -7,6 +7,7 @@ import sys
 from collections.abc import Sequence
 
 from data_tools import commands as data_commands
+from mcgd_agent import commands as agent_commands
 from mcgd_envs import commands as env_commands
 
 
@@ -17,6 +18,7 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest="command", required=True)
     env_commands.add_commands(subparsers)
     data_commands.add_commands(subparsers)
+    agent_commands.add_commands(subparsers)
     return parser
 
 

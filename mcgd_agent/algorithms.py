@@ -1,0 +1,77 @@
+"""The algorithms ``mcgd train --algo`` knows: name -> (config class, learner class, policy class).
+
+An algorithm is three small pieces, so another one (a baseline) is one entry here and its own
+module:
+
+- a frozen config dataclass, one docstring per field (its fields become ``mcgd train`` options);
+- a learner: ``Learner(config, task, observation_mean, observation_std, seed)`` with
+  ``batch_keys`` (the dataset keys an update reads), ``check_dataset(config, dataset)``
+  (a classmethod raising ``ValueError`` for data it cannot learn from),
+  ``update(batch) -> {loss name: float}``, ``make_policy(seed)``, ``state_dict()`` and
+  ``load_state_dict(state)``;
+- a policy: ``Policy.load(run_dir, seed)``, ``reset(seed=None)`` and
+  ``act(observations (B, N, obs_dim), states=None) -> actions (B, N, act_dim)``.
+
+>>> sorted(ALGORITHMS)
+['mcgd']
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+from dataclasses import dataclass
+from typing import Any
+
+from mcgd_agent.config import MCGDConfig
+
+
+@dataclass(frozen=True)
+class Algorithm:
+    """The pieces of one algorithm (see the module docstring).
+
+    The learner and policy are named ``"module:Class"`` and imported on first use, so building
+    the ``mcgd`` command's options (which reads only the config classes) stays free of torch.
+    """
+
+    config_class: type
+    learner: str
+    policy: str
+
+    @property
+    def learner_class(self) -> type:
+        """The learner class."""
+        return _import(self.learner)
+
+    @property
+    def policy_class(self) -> type:
+        """The policy class."""
+        return _import(self.policy)
+
+
+ALGORITHMS: dict[str, Algorithm] = {
+    "mcgd": Algorithm(MCGDConfig, "mcgd_agent.mcgd:MCGDLearner", "mcgd_agent.policy:MCGDPolicy"),
+}
+
+
+def algorithm(name: str) -> Algorithm:
+    """The algorithm called ``name``.
+
+    Raises:
+        ValueError: no algorithm has that name.
+    """
+    if name not in ALGORITHMS:
+        raise ValueError(f"unknown algorithm {name!r}; choose one of {sorted(ALGORITHMS)}.")
+    return ALGORITHMS[name]
+
+
+def load_policy(directory: str | os.PathLike, seed: int = 0) -> Any:
+    """The policy of a run directory, whatever algorithm trained it."""
+    from mcgd_agent.checkpoint import load_checkpoint
+
+    return algorithm(load_checkpoint(directory)["algo"]).policy_class.load(directory, seed=seed)
+
+
+def _import(dotted: str) -> type:
+    module, name = dotted.split(":")
+    return getattr(importlib.import_module(module), name)

@@ -1,0 +1,260 @@
+"""The offline training loop shared by every algorithm: batches from the dataset, updates,
+losses logged, evaluation in the dataset's environment, checkpoints, resume, Ctrl-C.
+
+A run directory holds:
+
+- ``config.json``: ``{"algo": ..., <TrainConfig fields>, <algorithm config fields>}``;
+- ``checkpoint.pt``: configs, task, dataset fingerprint, step, learner state, batch generator
+  state and the unfinished loss window (so a resumed run continues exactly);
+- ``progress.jsonl``: one line every ``log_every`` steps (``"kind": "train"``, the mean of each
+  loss over the window) and one per evaluation (``"kind": "eval"``, mean and std of the team
+  return over ``eval_episodes`` episodes).
+
+Ctrl-C stops after the current step and writes the checkpoint; ``Trainer.resume`` continues it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import signal
+import threading
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+import data_tools
+import mcgd_envs
+from mcgd_agent.algorithms import algorithm
+from mcgd_agent.checkpoint import file_fingerprint, load_checkpoint, save_checkpoint
+from mcgd_agent.config import TrainConfig, flat_config
+from mcgd_agent.normalization import observation_statistics
+from mcgd_agent.task import TaskSpec
+from mcgd_envs.rollout import run_episodes
+
+EVAL_SEED_OFFSET = 1_000_000
+"""Evaluation worlds and the evaluation policy are seeded ``seed + EVAL_SEED_OFFSET``."""
+
+PROGRESS_NAME = "progress.jsonl"
+CONFIG_NAME = "config.json"
+
+
+class LossWindow:
+    """Running sums of the losses since the last log line."""
+
+    def __init__(self, sums: Mapping[str, float] | None = None, count: int = 0) -> None:
+        self.sums = dict(sums or {})
+        self.count = int(count)
+
+    def add(self, losses: Mapping[str, float]) -> None:
+        """Adds one step's losses."""
+        for name, value in losses.items():
+            self.sums[name] = self.sums.get(name, 0.0) + float(value)
+        self.count += 1
+
+    def flush(self) -> dict[str, float]:
+        """The means since the last flush, and a fresh window."""
+        means = {name: total / max(self.count, 1) for name, total in self.sums.items()}
+        self.sums, self.count = {}, 0
+        return means
+
+    def state(self) -> dict[str, Any]:
+        """Plain values for a checkpoint."""
+        return {"sums": dict(self.sums), "count": self.count}
+
+
+class Trainer:
+    """Trains one algorithm on one dataset into a run directory.
+
+    Args:
+        dataset_path: the ``.h5`` dataset.
+        run_dir: where config, checkpoint and progress go (created if missing).
+        algo: a name of :data:`mcgd_agent.algorithms.ALGORITHMS`.
+        train_config: the loop's settings.
+        algo_config: the algorithm's config (an instance of its config class).
+
+    Raises:
+        FileNotFoundError, data_tools.DatasetError: the dataset cannot be read.
+        ValueError: the config is not the algorithm's, or the algorithm refuses the data.
+    """
+
+    def __init__(
+        self,
+        dataset_path: str | os.PathLike,
+        run_dir: str | os.PathLike,
+        algo: str,
+        train_config: TrainConfig,
+        algo_config: Any,
+    ) -> None:
+        entry = algorithm(algo)
+        if not isinstance(algo_config, entry.config_class):
+            raise ValueError(
+                f"algorithm {algo!r} takes a {entry.config_class.__name__}, "
+                f"got {type(algo_config).__name__}."
+            )
+        self.algo = algo
+        self.train_config = train_config
+        self.algo_config = algo_config
+        self.run_dir = Path(run_dir)
+        self.dataset_path = Path(dataset_path)
+        self.fingerprint = file_fingerprint(dataset_path)
+        self.dataset = data_tools.load(dataset_path)
+        entry.learner_class.check_dataset(algo_config, self.dataset)
+        self.task = TaskSpec.from_dataset(self.dataset)
+        mean, std = observation_statistics(self.dataset.observations)
+        self.observation_statistics = (mean, std)
+        torch.set_num_threads(train_config.torch_threads)
+        self.learner = entry.learner_class(algo_config, self.task, mean, std, train_config.seed)
+        self.rng = np.random.default_rng(train_config.seed)
+        self.step = 0
+        self.window = LossWindow()
+        self.last_evaluation: dict[str, Any] | None = None
+        self._eval_env = None
+
+    @classmethod
+    def resume(
+        cls, dataset_path: str | os.PathLike, run_dir: str | os.PathLike, steps: int | None = None
+    ) -> Trainer:
+        """The trainer of ``run_dir``'s checkpoint, ready to continue (up to ``steps`` if given).
+
+        Raises:
+            FileNotFoundError: no checkpoint in ``run_dir``.
+            ValueError: ``dataset_path`` is not the dataset the run was trained on.
+        """
+        checkpoint = load_checkpoint(run_dir)
+        fingerprint = file_fingerprint(dataset_path)
+        stored = checkpoint["dataset"]
+        if fingerprint != stored["sha256"]:
+            raise ValueError(
+                f"'{run_dir}' was trained on '{stored['path']}' (SHA-256 "
+                f"{stored['sha256'][:16]}...), but '{dataset_path}' has SHA-256 "
+                f"{fingerprint[:16]}...; resume with the original dataset or train into a new "
+                "--out directory."
+            )
+        entry = algorithm(checkpoint["algo"])
+        train_config = TrainConfig(**checkpoint["train_config"])
+        if steps is not None:
+            train_config = dataclasses.replace(train_config, steps=steps)
+        algo_config = entry.config_class(**checkpoint["algo_config"])
+        trainer = cls(dataset_path, run_dir, checkpoint["algo"], train_config, algo_config)
+        trainer.learner.load_state_dict(checkpoint["learner"])
+        trainer.rng.bit_generator.state = checkpoint["batch_rng"]
+        trainer.step = int(checkpoint["step"])
+        trainer.window = LossWindow(**checkpoint["loss_window"])
+        trainer._truncate_progress()
+        return trainer
+
+    def train(self, progress: bool = True) -> bool:
+        """Trains up to ``train_config.steps``; writes a checkpoint at the end.
+
+        Returns:
+            ``True`` if it reached the step count, ``False`` if Ctrl-C stopped it first.
+        """
+        config = self.train_config
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        config_text = json.dumps(flat_config(config, self.algo_config, algo=self.algo), indent=2)
+        (self.run_dir / CONFIG_NAME).write_text(config_text)
+        bar = tqdm(
+            total=config.steps,
+            initial=self.step,
+            disable=not progress,
+            desc=f"{self.algo} {self.task.env_id}",
+            unit="step",
+        )
+        with _StopRequest() as stop:
+            while self.step < config.steps and not stop.requested:
+                losses = self.learner.update(self._batch())
+                self.step += 1
+                self.window.add(losses)
+                if self.step % config.log_every == 0:
+                    self._log({"kind": "train", **self.window.flush()})
+                    bar.set_postfix({name: f"{value:.3g}" for name, value in losses.items()})
+                if config.eval_every and self.step % config.eval_every == 0:
+                    evaluation = self.evaluate()
+                    bar.set_postfix(eval_return=f"{evaluation['return_mean']:.1f}")
+                if self.step % config.checkpoint_every == 0:
+                    self.save_checkpoint()
+                bar.update(1)
+        bar.close()
+        self.save_checkpoint()
+        return not stop.requested
+
+    def evaluate(self) -> dict[str, Any]:
+        """Runs ``eval_episodes`` episodes of the current policy and logs their team returns."""
+        seed = self.train_config.seed + EVAL_SEED_OFFSET
+        if self._eval_env is None:
+            self._eval_env = mcgd_envs.vector_env(
+                self.task.env_id, self.train_config.eval_episodes, seed=seed, **self.task.env_kwargs
+            )
+        policy = self.learner.make_policy(seed)
+        returns = run_episodes(self._eval_env, policy.act, seed=seed).returns
+        record = {
+            "kind": "eval",
+            "return_mean": float(returns.mean()),
+            "return_std": float(returns.std()),
+        }
+        self._log(record)
+        self.last_evaluation = record
+        return record
+
+    def save_checkpoint(self) -> Path:
+        """Writes the resumable state to ``run_dir/checkpoint.pt``."""
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        return save_checkpoint(
+            self.run_dir,
+            {
+                "algo": self.algo,
+                "train_config": dataclasses.asdict(self.train_config),
+                "algo_config": dataclasses.asdict(self.algo_config),
+                "task": self.task.to_dict(),
+                "dataset": {"path": str(self.dataset_path), "sha256": self.fingerprint},
+                "step": self.step,
+                "learner": self.learner.state_dict(),
+                "batch_rng": self.rng.bit_generator.state,
+                "loss_window": self.window.state(),
+            },
+        )
+
+    def _batch(self) -> dict[str, torch.Tensor]:
+        keys = self.learner.batch_keys
+        batch = self.dataset.sample(self.train_config.batch_size, self.rng, keys=keys)
+        return {key: torch.as_tensor(batch[key], dtype=torch.float32) for key in keys}
+
+    def _log(self, record: Mapping[str, Any]) -> None:
+        with open(self.run_dir / PROGRESS_NAME, "a") as log:
+            log.write(json.dumps({"step": self.step, **record}) + "\n")
+
+    def _truncate_progress(self) -> None:
+        """Drops progress lines written after the checkpoint (by a run that then crashed)."""
+        path = self.run_dir / PROGRESS_NAME
+        if path.is_file():
+            lines = path.read_text().splitlines()
+            kept = [line for line in lines if json.loads(line)["step"] <= self.step]
+            path.write_text("".join(line + "\n" for line in kept))
+
+
+class _StopRequest:
+    """While active, the first Ctrl-C (SIGINT) asks the loop to stop instead of raising; a
+    second one raises as usual. Outside the main thread it does nothing."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous = None
+
+    def __enter__(self) -> _StopRequest:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+
+    def _handle(self, signum: int, frame: object) -> None:
+        self.requested = True
+        signal.signal(signal.SIGINT, self._previous)
