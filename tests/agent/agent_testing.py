@@ -1,0 +1,119 @@
+"""Shared pieces of the agent tests: small MCGD configs, random batches, and small Spread datasets
+from a scripted policy.
+
+The scripted policy sends every agent to the landmark of its own index (offsets at observation
+entries ``4 + 2 i``), damped by its velocity, with Gaussian noise; it scores about 495 per
+episode against 160 for uniform random actions.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+import mcgd_envs
+from data_tools import write_dataset
+from mcgd_agent.config import MCGDConfig, TrainConfig
+from mcgd_agent.task import TaskSpec
+
+torch.set_num_threads(1)  # tiny networks: one thread is fastest, and two stall on a busy machine
+
+TINY = MCGDConfig(
+    diffusion_steps=25,
+    hidden_dim=32,
+    num_heads=2,
+    critic_hidden_dim=32,
+    sampling_steps=5,
+    target_sampling_steps=2,
+    num_candidates=8,
+    ema_start=0,
+)
+"""A config small enough to train a few steps in well under a second."""
+
+TINY_TRAIN = TrainConfig(
+    steps=10, batch_size=16, eval_every=0, checkpoint_every=1_000, log_every=5
+)
+"""A loop of a few steps, no evaluation."""
+
+
+def random_task(num_agents: int = 3, obs_dim: int = 6, act_dim: int = 2) -> TaskSpec:
+    """A task of ``num_agents`` agents of the given sizes."""
+    agents = tuple(f"agent_{i}" for i in range(num_agents))
+    return TaskSpec(agents, obs_dim, act_dim, "mcgd/Spread-v0")
+
+
+def random_batch(task: TaskSpec, batch_size: int, seed: int) -> dict[str, torch.Tensor]:
+    """A batch of random transitions of ``task``, as an update reads it."""
+    stream = torch.Generator().manual_seed(seed)
+    shape = (batch_size, task.num_agents)
+    return {
+        "observations": torch.randn(*shape, task.obs_dim, generator=stream),
+        "actions": torch.rand(*shape, task.act_dim, generator=stream) * 2 - 1,
+        "rewards": torch.randn(*shape, generator=stream),
+        "next_observations": torch.randn(*shape, task.obs_dim, generator=stream),
+        "terminations": (torch.rand(batch_size, generator=stream) < 0.2).float(),
+    }
+
+ENV_ID = "mcgd/Spread-v0"
+GAIN = 3.0
+"""Action per unit of landmark offset (saturates beyond 1/3)."""
+
+
+def scripted_actions(
+    observations: np.ndarray, noise: float, rng: np.random.Generator
+) -> np.ndarray:
+    """``(B, 3, 18) -> (B, 3, 2)``: agent ``i`` towards landmark ``i``, plus ``N(0, noise^2)``."""
+    agents = np.arange(observations.shape[1])
+    offsets = np.stack([observations[:, i, 4 + 2 * i : 6 + 2 * i] for i in agents], axis=1)
+    velocity = observations[:, :, 0:2]
+    actions = np.clip(GAIN * offsets - velocity, -1, 1)
+    return np.clip(actions + rng.normal(0.0, noise, actions.shape), -1, 1)
+
+
+def write_scripted_spread(path: Path, episodes: int, seed: int, noise: float = 0.3) -> Path:
+    """Rolls out ``episodes`` episodes (one per world, world ``b`` seeded ``seed + b``) and
+    writes them to ``path``."""
+    env = mcgd_envs.vector_env(ENV_ID, episodes, seed=seed)
+    rng = np.random.default_rng(seed)
+    observations, _ = env.reset(seed=seed)
+    steps: dict[str, list[np.ndarray]] = {key: [] for key in ("obs", "act", "rew", "state")}
+    done = np.zeros(episodes, dtype=bool)
+    while not done.any():
+        actions = scripted_actions(observations, noise, rng)
+        steps["obs"].append(observations)
+        steps["state"].append(env.state())
+        steps["act"].append(actions)
+        observations, rewards, terminated, truncated, infos = env.step(actions)
+        steps["rew"].append(rewards)
+        done = terminated | truncated
+    length = len(steps["obs"])
+
+    def episode_major(key: str) -> np.ndarray:
+        stacked = np.stack(steps[key], axis=1)  # (E, T, ...)
+        return stacked.reshape(episodes * length, *stacked.shape[2:])
+
+    last = np.zeros((episodes, length), dtype=bool)
+    last[:, -1] = True
+    episodes_data = {
+        "lengths": np.full(episodes, length),
+        "observations": episode_major("obs"),
+        "actions": episode_major("act"),
+        "rewards": episode_major("rew"),
+        "terminations": np.zeros(episodes * length, dtype=bool),
+        "truncations": last.reshape(-1),
+        "states": episode_major("state"),
+        "final_observations": infos["final_obs"],
+        "final_states": infos["final_state"],
+        "seeds": seed + np.arange(episodes),
+    }
+    return write_dataset(
+        path,
+        episodes_data,
+        env_id=ENV_ID,
+        agents=env.possible_agents,
+        quality="medium",
+        behavior_policy={"name": "scripted-own-landmark", "gain": GAIN, "noise": noise},
+        seed=seed,
+    )

@@ -1,0 +1,109 @@
+import json
+
+import numpy as np
+import pytest
+from agent_testing import write_scripted_spread
+
+from mcgd_agent.checkpoint import load_checkpoint
+from mcgd_agent.cli import main
+
+TINY_OPTIONS = [
+    "--batch-size", "16", "--eval-every", "0", "--log-every", "2", "--hidden-dim", "16",
+    "--num-heads", "2", "--critic-hidden-dim", "16", "--diffusion-steps", "25",
+    "--sampling-steps", "3", "--target-sampling-steps", "2", "--num-candidates", "4",
+]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    return write_scripted_spread(tmp_path_factory.mktemp("data") / "spread.h5", 10, seed=0)
+
+
+@pytest.fixture(scope="module")
+def run_dir(dataset, tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "tiny"
+    arguments = ["train", "--dataset", str(dataset), "--algo", "mcgd", "--steps", "4"]
+    assert main([*arguments, "--seed", "3", "--out", str(out), "--no-progress", *TINY_OPTIONS]) == 0
+    return out
+
+
+def one_error_line(capsys, command):
+    error = capsys.readouterr().err.strip()
+    assert "\n" not in error
+    assert error.startswith(f"mcgd {command}: error: ")
+    return error
+
+
+def test_train_writes_a_run_with_the_given_options(run_dir):
+    checkpoint = load_checkpoint(run_dir)
+    assert checkpoint["step"] == 4
+    assert checkpoint["train_config"]["seed"] == 3
+    assert checkpoint["algo_config"]["hidden_dim"] == 16
+    assert json.loads((run_dir / "config.json").read_text())["sampling_steps"] == 3
+
+
+def test_eval_reports_mean_and_std_over_seeds(run_dir, tmp_path, capsys):
+    out = tmp_path / "eval.json"
+    arguments = ["eval", "--policy", str(run_dir), "--env", "mcgd/Spread-v0", "--episodes", "2"]
+    assert main([*arguments, "--seeds", "0,1", "2", "--json", str(out)]) == 0
+    results = json.loads(out.read_text())
+    means = [entry["mean"] for entry in results["per_seed"]]
+    assert [entry["seed"] for entry in results["per_seed"]] == [0, 1, 2]
+    assert all(len(entry["returns"]) == 2 for entry in results["per_seed"])
+    assert results["mean"] == pytest.approx(np.mean(means))
+    assert results["std"] == pytest.approx(np.std(means))
+    assert f"{results['mean']:.2f} +- {results['std']:.2f}" in capsys.readouterr().out
+
+
+def test_eval_is_deterministic_per_seed(run_dir, tmp_path):
+    outputs = [tmp_path / "first.json", tmp_path / "second.json"]
+    for out in outputs:
+        main(["eval", "--policy", str(run_dir), "--episodes", "2", "--json", str(out)])
+    assert json.loads(outputs[0].read_text()) == json.loads(outputs[1].read_text())
+
+
+def test_eval_of_a_missing_policy_is_one_error_line(tmp_path, capsys):
+    assert main(["eval", "--policy", str(tmp_path / "nothing")]) == 2
+    assert "does not exist" in one_error_line(capsys, "eval")
+
+
+def test_eval_in_an_unknown_env_is_one_error_line(run_dir, capsys):
+    assert main(["eval", "--policy", str(run_dir), "--env", "mcgd/Sprad-v0"]) == 2
+    assert "Unknown environment id" in one_error_line(capsys, "eval")
+
+
+def test_eval_in_an_env_of_other_sizes_is_one_error_line(run_dir, capsys):
+    assert main(["eval", "--policy", str(run_dir), "--env", "mcgd/Tag-v0"]) == 2
+    assert "evaluate it in a matching environment" in one_error_line(capsys, "eval")
+
+
+def test_train_into_an_existing_run_needs_resume(dataset, run_dir, capsys):
+    arguments = ["train", "--dataset", str(dataset), "--out", str(run_dir), "--no-progress"]
+    assert main(arguments) == 2
+    assert "--resume" in one_error_line(capsys, "train")
+
+
+def test_resume_may_raise_the_steps_but_not_change_other_options(dataset, run_dir, capsys):
+    arguments = ["train", "--dataset", str(dataset), "--out", str(run_dir), "--resume"]
+    assert main([*arguments, "--no-progress", "--hidden-dim", "32"]) == 2
+    assert "hidden_dim (16 -> 32)" in one_error_line(capsys, "train")
+    assert main([*arguments, "--no-progress", "--steps", "6"]) == 0
+    assert load_checkpoint(run_dir)["step"] == 6
+
+
+def test_a_config_file_sets_fields_and_the_command_line_wins(dataset, tmp_path):
+    config = tmp_path / "config.json"
+    config.write_text(json.dumps({"algo": "mcgd", "q_weight": 2.5, "hidden_dim": 32}))
+    out = tmp_path / "run"
+    arguments = ["train", "--dataset", str(dataset), "--out", str(out), "--config", str(config)]
+    assert main([*arguments, "--steps", "1", "--no-progress", *TINY_OPTIONS]) == 0
+    stored = load_checkpoint(out)["algo_config"]
+    assert stored["q_weight"] == 2.5 and stored["hidden_dim"] == 16
+
+
+def test_a_config_file_with_an_unknown_field_is_one_error_line(dataset, tmp_path, capsys):
+    config = tmp_path / "config.json"
+    config.write_text(json.dumps({"q_wieght": 2.5}))
+    arguments = ["train", "--dataset", str(dataset), "--out", str(tmp_path / "run")]
+    assert main([*arguments, "--config", str(config)]) == 2
+    assert "unknown config field(s) ['q_wieght']" in one_error_line(capsys, "train")

@@ -1,0 +1,124 @@
+import dataclasses
+import json
+import os
+import signal
+
+import numpy as np
+import pytest
+import torch
+from agent_testing import TINY, TINY_TRAIN, write_scripted_spread
+
+from mcgd_agent import MCGDPolicy
+from mcgd_agent.checkpoint import load_checkpoint
+from mcgd_agent.trainer import Trainer
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    return write_scripted_spread(tmp_path_factory.mktemp("data") / "spread.h5", 20, seed=0)
+
+
+@pytest.fixture(scope="module")
+def other_dataset(tmp_path_factory):
+    return write_scripted_spread(tmp_path_factory.mktemp("data") / "other.h5", 20, seed=1)
+
+
+def parameters(module):
+    return torch.cat([p.detach().flatten() for p in module.parameters()])
+
+
+def progress(run_dir, kind):
+    lines = (run_dir / "progress.jsonl").read_text().splitlines()
+    return [record for record in map(json.loads, lines) if record["kind"] == kind]
+
+
+def test_a_loaded_policy_acts_exactly_like_the_trained_one(dataset, tmp_path):
+    trainer = Trainer(dataset, tmp_path, "mcgd", TINY_TRAIN, TINY)
+    assert trainer.train(progress=False)
+    observations = np.random.default_rng(0).normal(size=(4, 3, 18)).astype(np.float32)
+    trained = trainer.learner.make_policy(seed=3).act(observations)
+    loaded = MCGDPolicy.load(tmp_path, seed=3)
+    assert np.array_equal(loaded.act(observations), trained)
+    assert not np.array_equal(MCGDPolicy.load(tmp_path, seed=4).act(observations), trained)
+    loaded.reset()
+    assert np.array_equal(loaded.act(observations), trained)
+
+
+def test_the_dict_interface_acts_for_one_environment(dataset, tmp_path):
+    Trainer(dataset, tmp_path, "mcgd", TINY_TRAIN, TINY).train(progress=False)
+    policy = MCGDPolicy.load(tmp_path, seed=0)
+    observations = np.random.default_rng(0).normal(size=(1, 3, 18)).astype(np.float32)
+    batched = policy.act(observations)[0]
+    policy.reset()
+    actions = policy.act({f"agent_{i}": observations[0, i] for i in (2, 0, 1)})
+    assert list(actions) == ["agent_0", "agent_1", "agent_2"]
+    assert np.array_equal(np.stack(list(actions.values())), batched)
+    with pytest.raises(ValueError, match="exactly the agents"):
+        policy.act({"agent_0": observations[0, 0]})
+    with pytest.raises(ValueError, match=r"shape \(B, 3, 18\)"):
+        policy.act(observations[:, :2])
+
+
+def test_resume_continues_the_step_count_and_matches_an_uninterrupted_run(dataset, tmp_path):
+    config = dataclasses.replace(TINY_TRAIN, steps=12, log_every=4, checkpoint_every=3)
+    whole = Trainer(dataset, tmp_path / "whole", "mcgd", config, TINY)
+    whole.train(progress=False)
+    first = Trainer(dataset, tmp_path / "split", "mcgd", dataclasses.replace(config, steps=6), TINY)
+    first.train(progress=False)
+    assert load_checkpoint(tmp_path / "split")["step"] == 6
+    resumed = Trainer.resume(dataset, tmp_path / "split", steps=12)
+    assert resumed.step == 6
+    resumed.train(progress=False)
+    assert resumed.step == 12
+    assert torch.equal(parameters(resumed.learner.denoiser), parameters(whole.learner.denoiser))
+    assert torch.equal(parameters(resumed.learner.critics), parameters(whole.learner.critics))
+    assert progress(tmp_path / "split", "train") == progress(tmp_path / "whole", "train")
+
+
+def test_resume_on_another_dataset_is_refused(dataset, other_dataset, tmp_path):
+    Trainer(dataset, tmp_path, "mcgd", TINY_TRAIN, TINY).train(progress=False)
+    with pytest.raises(ValueError, match="SHA-256.*resume with the original dataset"):
+        Trainer.resume(other_dataset, tmp_path)
+
+
+def test_ctrl_c_stops_after_the_step_and_saves_a_checkpoint(dataset, tmp_path):
+    trainer = Trainer(dataset, tmp_path, "mcgd", dataclasses.replace(TINY_TRAIN, steps=50), TINY)
+    update = trainer.learner.update
+
+    def update_then_interrupt(batch):
+        losses = update(batch)
+        if trainer.step == 3:  # the loop counts this update as step 4
+            os.kill(os.getpid(), signal.SIGINT)
+        return losses
+
+    trainer.learner.update = update_then_interrupt
+    assert trainer.train(progress=False) is False
+    assert load_checkpoint(tmp_path)["step"] == 4
+    assert Trainer.resume(dataset, tmp_path).step == 4
+
+
+def test_evaluation_logs_the_team_return_in_the_dataset_environment(dataset, tmp_path):
+    config = dataclasses.replace(TINY_TRAIN, steps=4, eval_every=2, eval_episodes=2)
+    Trainer(dataset, tmp_path, "mcgd", config, TINY).train(progress=False)
+    evaluations = progress(tmp_path, "eval")
+    assert [record["step"] for record in evaluations] == [2, 4]
+    assert all(40 < record["return_mean"] < 800 for record in evaluations)
+
+
+def test_a_checkpoint_holds_configs_task_and_dataset_fingerprint(dataset, tmp_path):
+    Trainer(dataset, tmp_path, "mcgd", TINY_TRAIN, TINY).train(progress=False)
+    checkpoint = load_checkpoint(tmp_path)
+    assert checkpoint["algo"] == "mcgd"
+    assert checkpoint["algo_config"] == dataclasses.asdict(TINY)
+    assert checkpoint["train_config"] == dataclasses.asdict(TINY_TRAIN)
+    assert checkpoint["task"]["env_id"] == "mcgd/Spread-v0"
+    assert len(checkpoint["dataset"]["sha256"]) == 64
+    stored = json.loads((tmp_path / "config.json").read_text())
+    assert stored["algo"] == "mcgd" and stored["q_weight"] == TINY.q_weight
+
+
+def test_a_missing_run_directory_is_a_clear_error(tmp_path):
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        MCGDPolicy.load(tmp_path / "nowhere")
+    with pytest.raises(FileNotFoundError, match="holds no checkpoint.pt"):
+        MCGDPolicy.load(tmp_path)
