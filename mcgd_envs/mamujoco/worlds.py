@@ -83,7 +83,7 @@ class MujocoWorlds:
         self._flat_state_index = row_offsets[:, None] + self.maps.state
         self._forward = np.zeros(num_worlds)
         self._ctrl_order = _unless_identity(self.maps.ctrl_order)
-        self._ctrl_scale = _ctrl_scale(model)
+        self._ctrl_scale = ctrl_scale(model)
         self._init_qpos = model.qpos0.copy()
         self._init_qvel = np.zeros(model.nv)
         self._rules = robot.rules
@@ -200,7 +200,7 @@ def _unless_identity(order: np.ndarray) -> np.ndarray | None:
     return None if np.array_equal(order, np.arange(len(order))) else order
 
 
-def _ctrl_scale(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray] | None:
+def ctrl_scale(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray] | None:
     """``(center, half_range)`` mapping ``[-1, 1]`` onto each actuator's ``ctrlrange``.
 
     ``None`` where every range is ``[-1, 1]`` (HalfCheetah, Ant): the map is the identity.
