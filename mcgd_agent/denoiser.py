@@ -198,39 +198,42 @@ class GraphDenoiser(nn.Module):
             ``edge_logits`` float ``(B, n, n)`` (diagonal ``-inf``) and ``clean_actions``
             float ``(B, n, d)``.
         """
-        batch, num_agents, _ = noisy_actions.shape
+        num_agents = noisy_actions.shape[1]
         features = observations.features
         self._check_inputs(noisy_actions, adjacency, features)
         degree = adjacency.sum(-1, keepdim=True).clamp_min(1.0)
         pooled = adjacency @ features / degree
         nodes = self.input(torch.cat([noisy_actions, features, pooled], dim=-1))
         nodes = nodes + step_features.unsqueeze(1)
-        attention_bias = self._attention_bias(adjacency)
+        eye = torch.eye(num_agents, dtype=adjacency.dtype, device=adjacency.device)
+        attention_bias = self._attention_bias(adjacency, eye)
         for layer in self.layers:
             nodes = layer(nodes, attention_bias)
         nodes = self.output_norm(nodes)
         actions = self.action_head(nodes)
         if self.bounded_actions:
             actions = torch.tanh(actions)
-        return self._edge_logits(nodes.detach(), adjacency, observations.distances), actions
+        edge_logits = self._edge_logits(nodes.detach(), adjacency, observations.distances, eye)
+        return edge_logits, actions
 
-    def _attention_bias(self, adjacency: torch.Tensor) -> torch.Tensor:
+    def _attention_bias(self, adjacency: torch.Tensor, eye: torch.Tensor) -> torch.Tensor:
         """``(B, heads, n, n)``: the self / neighbour bias where ``i`` may attend, else ``-inf``."""
-        num_agents = adjacency.shape[-1]
-        eye = torch.eye(num_agents, dtype=adjacency.dtype, device=adjacency.device)
         edges = adjacency.unsqueeze(1)
         bias = edges * self.neighbour_bias.view(-1, 1, 1) + eye * self.self_bias.view(-1, 1, 1)
         return bias.masked_fill((edges + eye) <= 0, float("-inf"))
 
     def _edge_logits(
-        self, nodes: torch.Tensor, adjacency: torch.Tensor, distances: torch.Tensor
+        self,
+        nodes: torch.Tensor,
+        adjacency: torch.Tensor,
+        distances: torch.Tensor,
+        eye: torch.Tensor,
     ) -> torch.Tensor:
         query, key = self.edge_query(nodes), self.edge_key(nodes)
         logits = query @ key.transpose(-1, -2) / math.sqrt(nodes.shape[-1])
         logits = logits + self.edge_input_weight * adjacency
         logits = logits - self.edge_distance_log_scale.exp() * distances
-        eye = torch.eye(nodes.shape[1], dtype=torch.bool, device=nodes.device)
-        return logits.masked_fill(eye, float("-inf"))
+        return logits.masked_fill(eye.bool(), float("-inf"))
 
     def _check_agent_count(self, num_agents: int) -> None:
         if num_agents != self.num_agents:

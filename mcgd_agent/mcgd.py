@@ -4,9 +4,10 @@ One :meth:`MCGDLearner.update` on a batch of transitions:
 
 1. **Critics** (TD). Each agent's twin critics regress
    ``y_i = s r_i + gamma (1 - terminated) min(Q1'_i, Q2'_i)(o_bar'_i, a'_i)``, where the next
-   joint action ``a'`` is sampled by the EMA denoiser at the next observations with
-   ``target_sampling_steps`` strided reverse steps, one shared chain per transition
-   (:func:`mcgd_agent.sampler.sample_actions`).
+   joint action ``a'`` is sampled by the EMA denoiser at the next observations
+   (:func:`mcgd_agent.sampler.sample_actions`) with ``target_sampling_steps`` strided reverse
+   steps, one shared chain per transition and ``target_num_candidates`` start candidates (a
+   full chain with scored candidates would cost ~10x more; docs/agent.md measures the choice).
 2. **Denoiser**. The k-NN graph of the observations is noised at one random step
    ``k ~ U{1..K}`` per graph: slots by :class:`EdgeDiffusion`, actions by :class:`NodeDiffusion`
    with ``Sigma_i`` from the clean neighbourhood's actions. The denoiser predicts

@@ -61,9 +61,23 @@ class ObservationNormalizer(nn.Module):
         return (observations - self.mean) / self.scale
 
 
-def observation_statistics(observations: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
+def observation_statistics(
+    observations: np.ndarray, chunk_rows: int = 1 << 16
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Mean and standard deviation per entry of ``observations (T, N, obs_dim)``, pooled over
-    transitions and agents; float32 ``(obs_dim,)`` each."""
-    flat = np.asarray(observations, dtype=np.float64).reshape(-1, observations.shape[-1])
-    mean, std = flat.mean(axis=0), flat.std(axis=0)
+    transitions and agents; float32 ``(obs_dim,)`` each.
+
+    Sums are accumulated in float64 over chunks of ``chunk_rows`` transitions, so a large dataset
+    is never copied whole.
+    """
+    obs_dim = observations.shape[-1]
+    total, total_square, count = np.zeros(obs_dim), np.zeros(obs_dim), 0
+    for start in range(0, len(observations), chunk_rows):
+        chunk = np.asarray(observations[start : start + chunk_rows], dtype=np.float64)
+        chunk = chunk.reshape(-1, obs_dim)
+        total += chunk.sum(axis=0)
+        total_square += np.square(chunk).sum(axis=0)
+        count += len(chunk)
+    mean = total / count
+    std = np.sqrt(np.maximum(total_square / count - np.square(mean), 0.0))
     return torch.as_tensor(mean, dtype=torch.float32), torch.as_tensor(std, dtype=torch.float32)

@@ -28,6 +28,7 @@ import torch
 from mcgd_agent.config import CHAIN_MODES, NODE_UPDATES
 from mcgd_agent.critics import AgentCritics
 from mcgd_agent.denoiser import GraphDenoiser
+from mcgd_agent.graph import CoordinationGraph
 from mcgd_agent.node_diffusion import decode_one_hot, one_hot_actions
 from mcgd_agent.processes import GraphDiffusion, slot_adjacency
 
@@ -158,23 +159,16 @@ def sample_actions(
     copies = nodes.shape[0] // batch
     neighbours = graph.neighbours.repeat_interleave(copies, dim=0)
     encoding = denoiser.encode(observations).repeat_interleave(copies)
-    if processes.edge_diffusion:
-        edges = processes.edges(graph, copies)
-        slots = edges.sample_prior(graph.neighbours.shape[-1], generator)
-        adjacency = slot_adjacency(slots)
-    else:
-        adjacency = graph.symmetric_adjacency.repeat_interleave(copies, dim=0)
+    edges = EdgeChain(processes, graph, copies, generator)
     steps = processes.schedule.sampling_steps(settings.sampling_steps)
     step_table = denoiser.embed_steps(torch.tensor(steps[:-1]))
     for index, (step, earlier) in enumerate(zip(steps[:-1], steps[1:])):
-        step_features = step_table[index : index + 1]
-        edge_logits, predicted = denoiser(nodes, adjacency, encoding, step_features)
+        edge_logits, predicted = denoiser(
+            nodes, edges.adjacency, encoding, step_table[index : index + 1]
+        )
         if earlier == 0:
             break
-        if processes.edge_diffusion:
-            probabilities = torch.softmax(edge_logits, dim=-1)
-            slots = edges.sample_posterior(slots, probabilities, step, earlier, generator)
-            adjacency = slot_adjacency(slots)
+        edges.step(edge_logits, step, earlier)
         nodes = _update_nodes(
             processes, settings.node_update, nodes, predicted, step, earlier, neighbours, generator
         )
@@ -182,6 +176,45 @@ def sample_actions(
     if discrete:
         return one_hot_actions(decode_one_hot(actions), action_dim)
     return actions.clamp(-1.0, 1.0)
+
+
+class EdgeChain:
+    """The edges of a reverse chain: slots from the prior, then from the edge posterior; or, without
+    edge diffusion, the k-NN graph throughout.
+
+    Args:
+        processes: the noise processes.
+        graph: the coordination graph of the ``B`` environments' observations.
+        copies: chains per environment.
+        generator: the random stream.
+    """
+
+    def __init__(
+        self,
+        processes: GraphDiffusion,
+        graph: CoordinationGraph,
+        copies: int,
+        generator: torch.Generator | None,
+    ) -> None:
+        self.generator = generator
+        if processes.edge_diffusion:
+            self.process = processes.edges(graph, copies)
+            self.slots = self.process.sample_prior(graph.neighbours.shape[-1], generator)
+            self.adjacency = slot_adjacency(self.slots)
+        else:
+            self.process = None
+            self.adjacency = graph.symmetric_adjacency.repeat_interleave(copies, dim=0)
+        """float ``(B * copies, n, n)``: the symmetric adjacency the denoiser reads now."""
+
+    def step(self, edge_logits: torch.Tensor, step: int, earlier: int) -> None:
+        """Moves the slots from ``step`` to ``earlier`` given the denoiser's edge logits."""
+        if self.process is None:
+            return
+        probabilities = torch.softmax(edge_logits, dim=-1)
+        self.slots = self.process.sample_posterior(
+            self.slots, probabilities, step, earlier, self.generator
+        )
+        self.adjacency = slot_adjacency(self.slots)
 
 
 def _update_nodes(
