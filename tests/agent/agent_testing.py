@@ -32,9 +32,7 @@ TINY = MCGDConfig(
 )
 """A config small enough to train a few steps in well under a second."""
 
-TINY_TRAIN = TrainConfig(
-    steps=10, batch_size=16, eval_every=0, checkpoint_every=1_000, log_every=5
-)
+TINY_TRAIN = TrainConfig(steps=10, batch_size=16, eval_every=0, checkpoint_every=1_000, log_every=5)
 """A loop of a few steps, no evaluation."""
 
 
@@ -55,6 +53,7 @@ def random_batch(task: TaskSpec, batch_size: int, seed: int) -> dict[str, torch.
         "next_observations": torch.randn(*shape, task.obs_dim, generator=stream),
         "terminations": (torch.rand(batch_size, generator=stream) < 0.2).float(),
     }
+
 
 ENV_ID = "mcgd/Spread-v0"
 GAIN = 3.0
@@ -117,3 +116,16 @@ def write_scripted_spread(path: Path, episodes: int, seed: int, noise: float = 0
         behavior_policy={"name": "scripted-own-landmark", "gain": GAIN, "noise": noise},
         seed=seed,
     )
+
+
+def record_adjacencies(denoiser: torch.nn.Module) -> list[torch.Tensor]:
+    """The adjacency of every later call of ``denoiser``, appended to the returned list."""
+    seen: list[torch.Tensor] = []
+    forward = denoiser.forward
+
+    def recording_forward(*args):
+        seen.append(args[1].clone())
+        return forward(*args)
+
+    denoiser.forward = recording_forward
+    return seen

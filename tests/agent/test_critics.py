@@ -1,7 +1,9 @@
+import numpy as np
 import torch
 
 from mcgd_agent.critics import AgentCritics, neighbourhood_mean, td_target
 from mcgd_agent.graph import nearest_neighbours
+from mcgd_agent.normalization import ObservationNormalizer, observation_statistics
 
 
 def test_neighbourhood_mean_averages_each_agent_with_its_neighbours():
@@ -53,7 +55,9 @@ def test_extra_leading_dimensions_give_the_same_values_as_separate_calls():
     assert together.shape == (2, 5, 7, 3)
     for c in range(7):
         assert torch.allclose(together[:, :, c], critics(inputs, candidates[:, c]), atol=1e-6)
-    assert torch.equal(critics.min_q(inputs, candidates[:, 0]), critics(inputs, candidates[:, 0]).min(0).values)
+    assert torch.equal(
+        critics.min_q(inputs, candidates[:, 0]), critics(inputs, candidates[:, 0]).min(0).values
+    )
 
 
 def test_td_target_bootstraps_truncated_steps_but_not_terminated_ones():
@@ -62,3 +66,14 @@ def test_td_target_bootstraps_truncated_steps_but_not_terminated_ones():
     terminated = torch.tensor([0.0, 1.0])  # row 0 truncated or running, row 1 terminated
     target = td_target(rewards, terminated, next_q, gamma=0.9)
     assert torch.allclose(target, torch.tensor([[10.0, 20.0], [3.0, 4.0]]))
+
+
+def test_observation_statistics_pool_transitions_and_agents_in_chunks():
+    observations = np.random.default_rng(0).normal(3.0, 2.0, size=(1000, 3, 5))
+    mean, std = observation_statistics(observations, chunk_rows=64)
+    flat = observations.reshape(-1, 5)
+    assert np.allclose(mean.numpy(), flat.mean(0), atol=1e-5)
+    assert np.allclose(std.numpy(), flat.std(0), atol=1e-5)
+    scaled = ObservationNormalizer(mean, std)(torch.as_tensor(flat, dtype=torch.float32))
+    assert torch.allclose(scaled.mean(0), torch.zeros(5), atol=1e-4)
+    assert torch.allclose(scaled.std(0, unbiased=False), torch.ones(5), atol=1e-4)

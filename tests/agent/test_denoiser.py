@@ -79,7 +79,9 @@ def test_without_agent_ids_the_denoiser_is_permutation_equivariant():
         net, actions[:, order], permuted_adjacency, observations[:, order], steps
     )
     assert torch.allclose(predicted_p, predicted[:, order], atol=1e-5)
-    assert torch.allclose(logits_p.softmax(-1), logits[:, order][:, :, order].softmax(-1), atol=1e-5)
+    assert torch.allclose(
+        logits_p.softmax(-1), logits[:, order][:, :, order].softmax(-1), atol=1e-5
+    )
 
 
 def test_the_step_changes_the_prediction():

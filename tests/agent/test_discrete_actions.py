@@ -14,7 +14,7 @@ from mcgd_agent.node_diffusion import one_hot_actions
 BEST_JOINT_ACTION = torch.tensor([2, 0, 3])
 
 
-def toy_batch(stream: torch.Generator, batch_size: int = 128) -> dict[str, torch.Tensor]:
+def toy_batch(stream: torch.Generator, batch_size: int = 64) -> dict[str, torch.Tensor]:
     choices = torch.randint(4, (batch_size, 3), generator=stream)
     playing = (choices == BEST_JOINT_ACTION).float()
     team = playing.mean(1, keepdim=True) + (playing.sum(1, keepdim=True) == 3).float()
@@ -29,11 +29,11 @@ def toy_batch(stream: torch.Generator, batch_size: int = 128) -> dict[str, torch
 
 def trained_policy(q_weight: float):
     config = dataclasses.replace(
-        TINY, discrete_actions=True, q_weight=q_weight, denoiser_lr=1e-3, critic_lr=1e-3
+        TINY, discrete_actions=True, q_weight=q_weight, denoiser_lr=2e-3, critic_lr=2e-3
     )
     learner = MCGDLearner(config, random_task(act_dim=4), torch.zeros(6), torch.ones(6), seed=0)
     stream = torch.Generator().manual_seed(0)
-    for _ in range(200):
+    for _ in range(300):
         learner.update(toy_batch(stream))
     return learner.make_policy(seed=0)
 

@@ -2,7 +2,7 @@ import copy
 import dataclasses
 
 import torch
-from agent_testing import TINY, random_batch, random_task
+from agent_testing import TINY, random_batch, random_task, record_adjacencies
 
 from mcgd_agent.mcgd import MCGDLearner, normalised_q_loss, polyak_update
 
@@ -85,9 +85,7 @@ def test_without_edge_diffusion_the_denoiser_sees_the_knn_graph_and_l_ce_is_off(
     task = random_task(num_agents=5)
     learner = make_learner(dataclasses.replace(TINY, edge_diffusion=False), task=task)
     batch = random_batch(task, 8, seed=0)
-    seen = []
-    forward = learner.denoiser.forward
-    learner.denoiser.forward = lambda *args: (seen.append(args[1].clone()), forward(*args))[1]
+    seen = record_adjacencies(learner.denoiser)
     losses = learner.update(batch)
     knn = learner.processes.coordination_graph(batch["observations"]).symmetric_adjacency
     assert losses["edge_loss"] == 0.0
@@ -98,9 +96,7 @@ def test_with_edge_diffusion_the_denoiser_sees_noisy_edges_and_l_ce_is_on():
     task = random_task(num_agents=5)
     learner = make_learner(task=task)
     batch = random_batch(task, 64, seed=0)
-    seen = []
-    forward = learner.denoiser.forward
-    learner.denoiser.forward = lambda *args: (seen.append(args[1].clone()), forward(*args))[1]
+    seen = record_adjacencies(learner.denoiser)
     losses = learner.update(batch)
     knn = learner.processes.coordination_graph(batch["observations"]).symmetric_adjacency
     assert losses["edge_loss"] > 0.0

@@ -2,7 +2,7 @@ import dataclasses
 
 import pytest
 import torch
-from agent_testing import TINY, random_task
+from agent_testing import TINY, random_task, record_adjacencies
 
 from mcgd_agent.mcgd import MCGDLearner
 from mcgd_agent.sampler import (
@@ -55,9 +55,7 @@ def test_the_same_seed_gives_the_same_actions_and_another_seed_others():
 @pytest.mark.parametrize("sampling_steps", [1, 3, 25])
 def test_strided_sampling_calls_the_denoiser_once_per_reverse_step(sampling_steps):
     learner = make_learner()
-    calls = []
-    forward = learner.ema_denoiser.forward
-    learner.ema_denoiser.forward = lambda *args: (calls.append(args[1].clone()), forward(*args))[1]
+    calls = record_adjacencies(learner.ema_denoiser)
     actions = draw(learner, observations_of(2), SamplerSettings(sampling_steps))
     assert len(calls) == sampling_steps
     assert actions.abs().max() <= 1.0
@@ -65,9 +63,7 @@ def test_strided_sampling_calls_the_denoiser_once_per_reverse_step(sampling_step
 
 def test_edge_slots_start_uniform_and_follow_the_posterior():
     learner = make_learner(num_agents=6)
-    calls = []
-    forward = learner.ema_denoiser.forward
-    learner.ema_denoiser.forward = lambda *args: (calls.append(args[1].clone()), forward(*args))[1]
+    calls = record_adjacencies(learner.ema_denoiser)
     draw(learner, observations_of(400, num_agents=6), SamplerSettings(5, chains="shared"))
     # k = 1 slot per agent, uniform over 6 agents: P(i -- j) = 1 - (1 - 1/6)^2 for i != j.
     expected = 1 - (5 / 6) ** 2
@@ -78,9 +74,7 @@ def test_edge_slots_start_uniform_and_follow_the_posterior():
 
 def test_without_edge_diffusion_the_chain_keeps_the_knn_graph():
     learner = make_learner(dataclasses.replace(TINY, edge_diffusion=False), num_agents=5)
-    calls = []
-    forward = learner.ema_denoiser.forward
-    learner.ema_denoiser.forward = lambda *args: (calls.append(args[1].clone()), forward(*args))[1]
+    calls = record_adjacencies(learner.ema_denoiser)
     observations = observations_of(3, num_agents=5)
     draw(learner, observations, SamplerSettings(4, chains="shared"))
     knn = learner.processes.coordination_graph(observations).symmetric_adjacency

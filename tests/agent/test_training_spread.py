@@ -31,7 +31,9 @@ def random_return():
 
 
 def train(dataset, run_dir, config, steps, batch_size):
-    loop = dataclasses.replace(TINY_TRAIN, steps=steps, batch_size=batch_size, log_every=steps // 10)
+    loop = dataclasses.replace(
+        TINY_TRAIN, steps=steps, batch_size=batch_size, log_every=steps // 10
+    )
     trainer = Trainer(dataset, run_dir, "mcgd", loop, config)
     assert trainer.train(progress=False)
     lines = (run_dir / "progress.jsonl").read_text().splitlines()
