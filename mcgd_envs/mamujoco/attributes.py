@@ -70,6 +70,19 @@ class PhysicalAttributes:
             self._apply(world, checked)
         self.snapshot = self._snapshot()
 
+    def restore_standard(self, worlds: Sequence[int]) -> None:
+        """Puts every attribute of ``worlds`` back to its standard value 1.0 (what a reset
+        does: attributes hold for one episode). Worlds already standard are left untouched."""
+        for world in worlds:
+            changed = {
+                name: 1.0 for name in ATTRIBUTE_NAMES if (getattr(self, name)[world] != 1.0).any()
+            }
+            if changed:
+                for name in changed:
+                    getattr(self, name)[world] = 1.0
+                self._apply(world, changed)
+                self.snapshot = self._snapshot()
+
     def _apply(self, world: int, changed: dict[str, np.ndarray]) -> None:
         model = self._models[world]
         if "power" in changed:

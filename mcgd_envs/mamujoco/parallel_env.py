@@ -102,6 +102,7 @@ class MaMuJoCoParallelEnv(ParallelEnv):
         if seed is not None:
             self._np_random, _ = seeding.np_random(seed)
         self._worlds.reset(_WORLD, [self.np_random])
+        self._refresh_info()  # the reset restored the standard attributes
         self._steps = 0
         self._reset_once = True
         self.agents = self.possible_agents[:]

@@ -111,7 +111,10 @@ class MujocoWorlds:
             weakref.finalize(self, self._worker.close)
 
     def reset(self, worlds: Iterable[int], generators: Sequence[np.random.Generator]) -> None:
-        """Resets ``worlds``, world ``b`` drawing its noise from ``generators[b]``."""
+        """Resets ``worlds``, world ``b`` drawing its noise from ``generators[b]``; their
+        attributes go back to the standard 1.0 first (attributes hold for one episode)."""
+        worlds = list(worlds)
+        self.attributes.restore_standard(worlds)
         nq, nv = self.layout.nq, self.layout.nv
         for world in worlds:
             model, data = self.models[world], self.datas[world]

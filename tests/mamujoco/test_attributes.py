@@ -42,8 +42,8 @@ def test_power_scales_each_agents_actuator_gear_exactly(env_id):
 
 def test_zero_power_gives_an_agent_no_actuator_force():
     env = mcgd_envs.make_parallel("mcgd/HalfCheetah-2x3-v0")
-    env.set_attributes(power=[0.0, 1.0])
     env.reset(seed=0)
+    env.set_attributes(power=[0.0, 1.0])
     env.step({agent: np.ones(3, np.float32) for agent in env.agents})
     dofs = [env.model.jnt_dofadr[env.model.actuator_trnid[a, 0]] for a in range(6)]
     np.testing.assert_array_equal(env.data.qfrc_actuator[dofs[:3]], np.zeros(3))
@@ -105,25 +105,27 @@ def test_a_subset_leaves_the_other_attributes_alone():
     np.testing.assert_array_equal(env.attributes["power"], [1.0, 1.0])
 
 
-def test_infos_report_the_attributes_in_force_and_resets_keep_them():
+def test_infos_report_the_attributes_in_force_and_resets_restore_the_standard():
     env = mcgd_envs.make_parallel("mcgd/HalfCheetah-2x3-v0")
     _, infos = env.reset(seed=0)
     assert infos["agent_0"]["attributes"]["density"] == 1.0
     env.set_attributes(power=[0.9, 1.1], density=1.2)
-    _, infos = env.reset(seed=0)
+    infos = env.step(random_actions(env, np.random.default_rng(0)))[4]
     for agent in env.possible_agents:
         np.testing.assert_array_equal(infos[agent]["attributes"]["power"], [0.9, 1.1])
         assert infos[agent]["attributes"]["density"] == 1.2
-    infos = env.step(random_actions(env, np.random.default_rng(0)))[4]
-    assert infos["agent_1"]["attributes"]["density"] == 1.2
-    np.testing.assert_array_equal(env.attributes["power"], [0.9, 1.1])
+    mass = env.model.body_mass.copy()
+    _, infos = env.reset(seed=0)
+    np.testing.assert_array_equal(infos["agent_1"]["attributes"]["power"], [1.0, 1.0])
+    assert infos["agent_1"]["attributes"]["density"] == 1.0
+    np.testing.assert_allclose(env.model.body_mass, mass / 1.2)
 
 
 def test_heavier_cheetah_moves_differently():
     def final_state(**attributes):
         env = mcgd_envs.make_parallel("mcgd/HalfCheetah-2x3-v0")
-        env.set_attributes(**attributes)
         env.reset(seed=3)
+        env.set_attributes(**attributes)
         rng = np.random.default_rng(3)
         for _ in range(20):
             env.step(random_actions(env, rng))

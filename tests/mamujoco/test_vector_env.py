@@ -104,17 +104,18 @@ def test_attributes_differ_per_world():
     models = batch.models
     assert models[0].actuator_gear[0, 0] == 120.0 * 0.8 and models[1].actuator_gear[0, 0] == 120.0
     assert models[2].body_mass[1] == models[1].body_mass[1] * 0.75
-    _, infos = batch.reset()
-    np.testing.assert_array_equal(infos["attributes"]["density"], [1.25, 1.0, 0.75])
+    _, infos = batch.reset()  # a reset puts the standard attributes back
+    np.testing.assert_array_equal(infos["attributes"]["density"], [1.0, 1.0, 1.0])
+    assert models[0].actuator_gear[0, 0] == 120.0
 
 
 def test_a_world_with_attributes_follows_a_single_env_with_the_same_attributes():
     batch = mcgd_envs.vector_env("mcgd/Ant-2x4-v0", 2, seed=5)
-    batch.set_attributes(np.array([1]), power=[[1.2, 0.8]], friction=[0.7], density=[1.1])
     single = mcgd_envs.make_parallel("mcgd/Ant-2x4-v0")
-    single.set_attributes(power=[1.2, 0.8], friction=0.7, density=1.1)
     batch.reset()
     single.reset(seed=6)
+    batch.set_attributes(np.array([1]), power=[[1.2, 0.8]], friction=[0.7], density=[1.1])
+    single.set_attributes(power=[1.2, 0.8], friction=0.7, density=1.1)
     rng = np.random.default_rng(0)
     for _ in range(30):
         actions = rng.uniform(-1, 1, (2, 2, 4)).astype(np.float32)

@@ -106,3 +106,33 @@ def test_vector_attribute_shift_matches_single_envs():
         attributes = single.reset(seed=3 + b)[1]["agent_0"]["attributes"]
         for name in ("power", "friction"):
             np.testing.assert_array_equal(vector.attributes[name][b], attributes[name])
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: mcgd_envs.make_parallel("mcgd/Ant-4x2-Dropout-v0"),
+        lambda: mcgd_envs.make_parallel("mcgd/HalfCheetah-2x3-AttributeShift-v0"),
+    ],
+)
+def test_shifts_do_not_accumulate_across_episodes(make):
+    env = make()
+    for seed in range(6):
+        infos = env.reset(seed=seed)[1]
+        report, attributes = infos["agent_0"]["shift"], infos["agent_0"]["attributes"]
+        if report["name"] == "dropout":
+            assert (attributes["power"] == 0).sum() == 1
+        else:
+            (low, high) = TABLE5_RANGES["power"]
+            assert ((low <= attributes["power"]) & (attributes["power"] <= high)).all()
+
+
+def test_vector_dropout_keeps_one_dropped_agent_per_world_across_episodes():
+    env = mcgd_envs.vector_env("mcgd/HalfCheetah-2x3-Dropout-v0", 2, seed=0)
+    env.reset(seed=0)
+    episodes_ended = 0
+    for _ in range(3 * 1000):  # three 1000-step episodes per world
+        _, _, terminated, truncated, _ = env.step(np.zeros((2, 2, 3)))
+        episodes_ended += int((terminated | truncated).sum())
+        assert ((env.attributes["power"] == 0).sum(axis=1) == 1).all()
+    assert episodes_ended == 6
