@@ -48,6 +48,24 @@ def stack_agent_actions(
     Agents missing from ``actions`` act with zeros (PettingZoo lets a dict omit agents);
     names that are not agents of the environment raise :class:`InvalidActionError`.
     """
+    if len(actions) == len(agents):
+        try:  # the common case, every agent present: one array, checked as a whole
+            stacked = np.array([actions[name] for name in agents], dtype=np.float64)
+        except (KeyError, ValueError, TypeError):
+            stacked = None
+        if (
+            stacked is not None
+            and stacked.shape == (len(agents), act_dim)
+            and np.isfinite(stacked).all()
+        ):
+            return np.minimum(np.maximum(stacked, -1.0), 1.0)
+    return _stack_checked(actions, agents, act_dim)
+
+
+def _stack_checked(
+    actions: Mapping[str, np.ndarray], agents: Sequence[str], act_dim: int
+) -> np.ndarray:
+    """:func:`stack_agent_actions` one agent at a time, naming what is wrong."""
     unknown = [name for name in actions if name not in agents]
     if unknown:
         raise InvalidActionError(
