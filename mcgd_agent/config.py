@@ -138,7 +138,10 @@ class MCGDConfig:
             _require(getattr(self, name) >= 1, name, getattr(self, name), "at least 1")
         for name in ("target_sampling_steps", "sampling_steps"):
             value = getattr(self, name)
-            _require(1 <= value <= self.diffusion_steps, name, value, "in 1..diffusion_steps (K)")
+            wanted = (
+                f"in 1..diffusion_steps (K = {self.diffusion_steps}); set it too when lowering K"
+            )
+            _require(1 <= value <= self.diffusion_steps, name, value, wanted)
         _require_choice("node_update", self.node_update, NODE_UPDATES)
         _require_choice("chains", self.chains, CHAIN_MODES)
         _require_choice("noise_schedule", self.noise_schedule, ("linear", "cosine"))

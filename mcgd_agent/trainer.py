@@ -114,7 +114,7 @@ class Trainer:
         self.step = 0
         self.window = LossWindow()
         self.last_evaluation: dict[str, Any] | None = None
-        self._eval_env = None
+        self._eval_env = self._make_eval_env() if train_config.eval_every else None
 
     @classmethod
     def resume(
@@ -159,6 +159,8 @@ class Trainer:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         config_text = json.dumps(flat_config(config, self.algo_config, algo=self.algo), indent=2)
         (self.run_dir / CONFIG_NAME).write_text(config_text)
+        if self.step == 0:
+            (self.run_dir / PROGRESS_NAME).unlink(missing_ok=True)
         bar = tqdm(
             total=config.steps,
             initial=self.step,
@@ -188,9 +190,7 @@ class Trainer:
         """Runs ``eval_episodes`` episodes of the current policy and logs their team returns."""
         seed = self.train_config.seed + EVAL_SEED_OFFSET
         if self._eval_env is None:
-            self._eval_env = mcgd_envs.vector_env(
-                self.task.env_id, self.train_config.eval_episodes, seed=seed, **self.task.env_kwargs
-            )
+            self._eval_env = self._make_eval_env()
         policy = self.learner.make_policy(seed)
         returns = run_episodes(self._eval_env, policy.act, seed=seed).returns
         record = {
@@ -201,6 +201,15 @@ class Trainer:
         self._log(record)
         self.last_evaluation = record
         return record
+
+    def _make_eval_env(self):
+        """The evaluation worlds: built up front, so an unusable env fails before training."""
+        return mcgd_envs.vector_env(
+            self.task.env_id,
+            self.train_config.eval_episodes,
+            seed=self.train_config.seed + EVAL_SEED_OFFSET,
+            **self.task.env_kwargs,
+        )
 
     def save_checkpoint(self) -> Path:
         """Writes the resumable state to ``run_dir/checkpoint.pt``."""
