@@ -71,9 +71,11 @@ def scripted_actions(
     return np.clip(actions + rng.normal(0.0, noise, actions.shape), -1, 1)
 
 
-def write_scripted_spread(path: Path, episodes: int, seed: int, noise: float = 0.3) -> Path:
+def write_scripted_spread(
+    path: Path, episodes: int, seed: int, noise: float = 0.3, recorded_env_id: str = ENV_ID
+) -> Path:
     """Rolls out ``episodes`` episodes (one per world, world ``b`` seeded ``seed + b``) and
-    writes them to ``path``."""
+    writes them to ``path``, recording ``recorded_env_id`` as their environment."""
     env = mcgd_envs.vector_env(ENV_ID, episodes, seed=seed)
     rng = np.random.default_rng(seed)
     observations, _ = env.reset(seed=seed)
@@ -110,7 +112,7 @@ def write_scripted_spread(path: Path, episodes: int, seed: int, noise: float = 0
     return write_dataset(
         path,
         episodes_data,
-        env_id=ENV_ID,
+        env_id=recorded_env_id,
         agents=env.possible_agents,
         quality="medium",
         behavior_policy={"name": "scripted-own-landmark", "gain": GAIN, "noise": noise},

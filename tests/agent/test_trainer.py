@@ -122,3 +122,11 @@ def test_a_missing_run_directory_is_a_clear_error(tmp_path):
         MCGDPolicy.load(tmp_path / "nowhere")
     with pytest.raises(FileNotFoundError, match="holds no checkpoint.pt"):
         MCGDPolicy.load(tmp_path)
+
+
+def test_an_unknown_evaluation_env_fails_before_training(tmp_path):
+    path = write_scripted_spread(tmp_path / "x.h5", 2, seed=0, recorded_env_id="mcgd/Nowhere-v0")
+    config = dataclasses.replace(TINY_TRAIN, eval_every=5)
+    with pytest.raises(ValueError, match="Unknown environment id 'mcgd/Nowhere-v0'"):
+        Trainer(path, tmp_path / "run", "mcgd", config, TINY)
+    assert not (tmp_path / "run").exists()

@@ -1,0 +1,48 @@
+import argparse
+import dataclasses
+
+import pytest
+
+from data_tools.config_arguments import add_config_arguments, config_from_arguments
+from mcgd_agent.config import MCGDConfig, TrainConfig, flat_config, split_config
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"num_heads": 5}, "num_heads must be a divisor of hidden_dim"),
+        ({"node_update": "euler"}, "node_update must be one of"),
+        ({"chains": "all"}, "chains must be one of"),
+        ({"shrinkage": 0.0}, r"shrinkage must be in \(0, 1\]"),
+        ({"diffusion_steps": 30}, "sampling_steps must be in 1..diffusion_steps"),
+        ({"target_num_candidates": 0}, "target_num_candidates must be at least 1"),
+    ],
+)
+def test_invalid_agent_settings_name_the_field(change, message):
+    with pytest.raises(ValueError, match=message):
+        MCGDConfig(**change)
+
+
+def test_every_field_has_a_documented_command_line_option():
+    parser = argparse.ArgumentParser()
+    add_config_arguments(parser, TrainConfig)
+    add_config_arguments(parser, MCGDConfig)
+    for field in (*dataclasses.fields(TrainConfig), *dataclasses.fields(MCGDConfig)):
+        action = next(a for a in parser._actions if a.dest == field.name)
+        assert len(action.help) > len(" (default: )") + 10, field.name
+    args = parser.parse_args(
+        ["--no-edge-diffusion", "--isotropic", "--q-weight", "5", "--steps", "7"]
+    )
+    config = config_from_arguments(MCGDConfig(), args)
+    assert (config.edge_diffusion, config.isotropic, config.q_weight) == (False, True, 5.0)
+    assert config_from_arguments(TrainConfig(), args).steps == 7
+
+
+def test_a_flat_config_splits_back_into_its_classes():
+    values = flat_config(TrainConfig(seed=4), MCGDConfig(q_weight=3.0), algo="mcgd")
+    train, agent = split_config(
+        {k: v for k, v in values.items() if k != "algo"}, TrainConfig, MCGDConfig
+    )
+    assert TrainConfig(**train).seed == 4 and MCGDConfig(**agent).q_weight == 3.0
+    with pytest.raises(ValueError, match=r"unknown config field\(s\) \['algo'\]"):
+        split_config(values, TrainConfig, MCGDConfig)
