@@ -1,0 +1,122 @@
+"""MCGD agent speed: training steps per second, and the latency of one joint decision.
+
+Run ``python benchmarks/bench_agent.py`` (``--help`` for options). Networks are untrained
+(speed does not depend on the weights) with the default :class:`MCGDConfig`; observations are
+Spread-sized (18 per agent, 2-D actions). Every number is the median of ``--repeats`` runs;
+other processes on the machine shift them, so compare numbers from one run.
+
+- training: ``MCGDLearner.update`` on batches of 256 transitions of 3 agents;
+- decisions: ``MCGDPolicy.act`` at K = 50 for 3-64 agents, on 1 and on 64 environments at once
+  (the per-environment latency is the batch's time over 64), with the chains of Algorithm 1
+  (``per_agent``: one chain per agent) and one chain per environment (``shared``), and with all
+  50 reverse steps and a strided 10.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+import torch
+from timing import median_rate, print_table
+
+from mcgd_agent.config import MCGDConfig
+from mcgd_agent.mcgd import MCGDLearner
+from mcgd_agent.task import TaskSpec
+
+OBS_DIM = 18
+ACT_DIM = 2
+SLOW_SECONDS = 20.0
+"""A decision slower than this is timed once, not ``repeats`` times."""
+MAX_NODES = 1 << 16
+"""Configurations whose chains hold more nodes than this in all are skipped (minutes each)."""
+
+
+def make_learner(num_agents: int, config: MCGDConfig) -> MCGDLearner:
+    agents = tuple(f"agent_{i}" for i in range(num_agents))
+    task = TaskSpec(agents, OBS_DIM, ACT_DIM, "mcgd/Spread-v0")
+    return MCGDLearner(config, task, torch.zeros(OBS_DIM), torch.ones(OBS_DIM), seed=0)
+
+
+def training_rate(batch_size: int, steps: int, repeats: int) -> float:
+    """Median updates per second of the default config on random 3-agent batches."""
+    learner = make_learner(3, MCGDConfig())
+    stream = torch.Generator().manual_seed(0)
+    shape = (batch_size, 3)
+    batch = {
+        "observations": torch.randn(*shape, OBS_DIM, generator=stream),
+        "actions": torch.rand(*shape, ACT_DIM, generator=stream) * 2 - 1,
+        "rewards": torch.randn(*shape, generator=stream),
+        "next_observations": torch.randn(*shape, OBS_DIM, generator=stream),
+        "terminations": torch.zeros(batch_size),
+    }
+    learner.update(batch)
+
+    def run() -> int:
+        for _ in range(steps):
+            learner.update(batch)
+        return steps
+
+    return median_rate(run, repeats)
+
+
+def median_seconds(run: Callable[[], object], repeats: int) -> float:
+    """Median wall time of ``run`` (timed once if the first call is slower than SLOW_SECONDS)."""
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        run()
+        times.append(time.perf_counter() - start)
+        if times[0] > SLOW_SECONDS:
+            break
+    return statistics.median(times)
+
+
+def decision_latency(
+    num_agents: int, batch: int, chains: str, sampling_steps: int, repeats: int
+) -> float:
+    """Median seconds of one ``act`` call on ``batch`` environments of ``num_agents`` agents."""
+    config = dataclasses.replace(MCGDConfig(), chains=chains, sampling_steps=sampling_steps)
+    policy = make_learner(num_agents, config).make_policy(seed=0)
+    observations = np.random.default_rng(0).normal(size=(batch, num_agents, OBS_DIM))
+    observations = observations.astype(np.float32)
+    policy.act(observations)  # warm-up
+    return median_seconds(lambda: policy.act(observations), repeats)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5, help="runs per number (median)")
+    parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    parser.add_argument("--agents", type=int, nargs="+", default=[3, 8, 16, 32, 64])
+    parser.add_argument("--train-steps", type=int, default=10, help="updates per timed run")
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+
+    rate = training_rate(256, args.train_steps, args.repeats)
+    print(f"torch threads: {args.threads}, K = {MCGDConfig().diffusion_steps}\n")
+    print_table(["training", "batch", "steps/s"], [["MCGDLearner.update", 256, rate]])
+    print()
+    rows = []
+    for chains, sampling_steps in (("per_agent", 50), ("shared", 50), ("shared", 10)):
+        for num_agents in args.agents:
+            row: list[object] = [chains, sampling_steps, num_agents]
+            for batch in (1, 64):
+                nodes = batch * num_agents * (num_agents if chains == "per_agent" else 1)
+                if nodes > MAX_NODES:
+                    row.append("skipped")
+                    continue
+                seconds = decision_latency(num_agents, batch, chains, sampling_steps, args.repeats)
+                row.append(1e3 * seconds / batch)
+            rows.append(row)
+            print(*row, flush=True)
+    header = ["chains", "reverse steps", "agents", "ms / decision (B=1)", "ms / env (B=64)"]
+    print_table(header, rows)
+
+
+if __name__ == "__main__":
+    main()
