@@ -2,7 +2,7 @@ import json
 
 import numpy as np
 import pytest
-from agent_testing import write_scripted_spread
+from .agent_testing import write_scripted_spread
 
 from mcgd_agent.checkpoint import load_checkpoint
 from mcgd_agent.cli import main

@@ -6,7 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 import torch
-from agent_testing import TINY, random_task
+from .agent_testing import TINY, random_task
 
 from mcgd_agent.mcgd import MCGDLearner
 from mcgd_agent.node_diffusion import one_hot_actions

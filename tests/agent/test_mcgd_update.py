@@ -2,7 +2,7 @@ import copy
 import dataclasses
 
 import torch
-from agent_testing import TINY, random_batch, random_task, record_adjacencies
+from .agent_testing import TINY, random_batch, random_task, record_adjacencies
 
 from mcgd_agent.mcgd import MCGDLearner, normalised_q_loss, polyak_update
 

@@ -2,7 +2,7 @@ import dataclasses
 
 import pytest
 import torch
-from agent_testing import TINY, random_task, record_adjacencies
+from .agent_testing import TINY, random_task, record_adjacencies
 
 from mcgd_agent.mcgd import MCGDLearner
 from mcgd_agent.sampler import (

@@ -6,7 +6,7 @@ import signal
 import numpy as np
 import pytest
 import torch
-from agent_testing import TINY, TINY_TRAIN, write_scripted_spread
+from .agent_testing import TINY, TINY_TRAIN, write_scripted_spread
 
 from mcgd_agent import MCGDPolicy
 from mcgd_agent.checkpoint import load_checkpoint

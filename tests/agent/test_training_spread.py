@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from agent_testing import TINY, TINY_TRAIN, write_scripted_spread
+from .agent_testing import TINY, TINY_TRAIN, write_scripted_spread
 
 import mcgd_envs
 from mcgd_agent.config import MCGDConfig
