@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import data_tools
+import mcgd_envs
 from data_tools.behavior.levels import POLICY_ROOT, levels_of, shipped_levels, task_slug
 from data_tools.generate import generate, load_level
 
@@ -36,7 +37,7 @@ def test_every_level_of_a_shipped_task_loads(env_id):
 
 @pytest.mark.parametrize("env_id", SHIPPED)
 def test_quality_levels_are_ordered_by_mean_return(env_id, tmp_path):
-    family = "mpe" if env_id in ("mcgd/Spread-v0", "mcgd/Tag-v0", "mcgd/World-v0") else "mamujoco"
+    family = mcgd_envs.spec(env_id).family
     means = []
     for level in TOP_TO_BOTTOM[family]:
         path = generate(
