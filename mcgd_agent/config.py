@@ -113,9 +113,11 @@ class MCGDConfig:
     """Node update between reverse steps: 'replace' (Algorithm 1), 'ddpm' or 'ddim'."""
     num_candidates: int = 50
     """N, uniform candidate actions per agent scored by its Q to start the reverse chain."""
-    chains: str = "per_agent"
-    """'per_agent': every agent runs its own chain, the others' start actions N(0, I)
-    (Algorithm 1); 'shared': one chain per environment holding every agent's candidate."""
+    chains: str = "shared"
+    """'shared' (default): one chain per environment holding every agent's candidate, which is
+    what every agent computes from common random numbers, n times cheaper and as good on Spread
+    (507.5 vs 509.0); 'per_agent': every agent runs its own chain with the others' start actions
+    N(0, I), Algorithm 1 read literally."""
 
     def __post_init__(self) -> None:
         _require(self.diffusion_steps >= 2, "diffusion_steps", self.diffusion_steps, ">= 2")

@@ -47,7 +47,7 @@ class SamplerSettings:
     sampling_steps: int
     node_update: str = "replace"
     num_candidates: int = 50
-    chains: str = "per_agent"
+    chains: str = "shared"
 
     def __post_init__(self) -> None:
         if self.node_update not in NODE_UPDATES:
