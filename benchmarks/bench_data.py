@@ -6,7 +6,8 @@ The file holds uniform-random Spread episodes of 25 steps, generated with
 rewritten with every compression to compare size, write time and full-load time. Sampling
 rates count transitions per second: ``OfflineDataset.sample`` in memory and on disk, against
 naive h5py fancy indexing (sorted unique indices, one read per array) on the same file; then
-chunk streaming and the torch DataLoader.
+chunk streaming and the torch DataLoader. First, generation: transitions per second of rolling
+out each task's top shipped behaviour level, and of the whole ``mcgd data generate`` on Spread.
 
 Run from the repository root: ``python -m benchmarks.bench_data [--episodes 4000]``
 """
@@ -25,9 +26,11 @@ import numpy as np
 
 from benchmarks.timing import median_rate, print_table
 from data_tools import DatasetWriter, load
+from data_tools.behavior.levels import levels_of, shipped_levels
 from data_tools.dataset import OfflineDataset
-from data_tools.generate import generate
+from data_tools.generate import collect_wave, generate, load_level
 from data_tools.schema import COMPRESSIONS
+from mcgd_envs import registered_ids, spec, vector_env
 
 ENV_ID = "mcgd/Spread-v0"
 BATCH_SIZE = 256
@@ -178,13 +181,74 @@ def sampling_rows(path: Path) -> list[tuple]:
     return rows
 
 
+GENERATION_WORLDS = {"mpe": 1024, "mamujoco": 16}
+"""Worlds per wave when timing generation: one wave of 25 (MPE) or 1000 (MuJoCo) steps."""
+
+
+def generation_rows(repeats: int = 3) -> list[tuple]:
+    """Transitions/s of rolling out each task's top shipped level (the rollout that
+    ``mcgd data generate`` runs, file writing excluded), and of the whole command on Spread."""
+    rows = []
+    for env_id in registered_ids():
+        if spec(env_id).kwargs:
+            continue
+        family = spec(env_id).family
+        level = load_level(env_id, levels_of(env_id)[0]) if _shipped(env_id) else None
+        if level is None:
+            continue
+        worlds = GENERATION_WORLDS[family]
+        env = vector_env(env_id, worlds)
+        act = level.action_sources(env.act_dim)[0]
+        rng = np.random.default_rng(0)
+
+        def wave(env=env, act=act, rng=rng) -> int:
+            return int(collect_wave(env, act, 0, rng)["lengths"].sum())
+
+        rows.append((f"{env_id} {level.name} rollout (B={worlds})", median_rate(wave, repeats)))
+    with tempfile.TemporaryDirectory() as folder:
+
+        def whole_command() -> int:
+            generate(
+                ENV_ID,
+                "expert",
+                4000,
+                0,
+                Path(folder) / "g.h5",
+                num_envs=1024,
+                progress=False,
+                overwrite=True,
+            )
+            return 4000 * 25
+
+        rows.append(
+            (
+                f"{ENV_ID} expert, mcgd data generate incl. writing",
+                median_rate(whole_command, repeats),
+            )
+        )
+    return rows
+
+
+def _shipped(env_id: str) -> bool:
+    try:
+        shipped_levels(env_id)
+    except FileNotFoundError:
+        return False
+    return True
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=40_000, help="Spread episodes of 25 steps")
     parser.add_argument(
         "--file", type=Path, default=Path(tempfile.gettempdir()) / "bench-spread.h5"
     )
+    parser.add_argument("--generation-only", action="store_true", help="only time generation")
     args = parser.parse_args()
+    print_table(("generation", "transitions/s"), generation_rows())
+    if args.generation_only:
+        return
+    print()
     source = realistic_file(args.file, args.episodes)
     dataset = load(source)
     print(f"{dataset.num_transitions:,} transitions, {dataset.num_episodes:,} episodes of {ENV_ID}")

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import torch
 from tqdm import tqdm
 
 import mcgd_envs
@@ -162,6 +163,9 @@ def generate(
     """
     if episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {episodes}.")
+    # The behaviour networks are tiny: one torch thread is several times faster than two
+    # (thread hand-offs dominate), and leaves the other core to the environments.
+    torch.set_num_threads(1)
     level = load_level(env_id, quality)
     env_kwargs = {} if shift is None else {"shift": shift}
     probe = mcgd_envs.vector_env(env_id, 1, **env_kwargs)
