@@ -8,6 +8,7 @@ from collections.abc import Sequence
 
 from data_tools import commands as data_commands
 from mcgd_agent import commands as agent_commands
+from mcgd_agent import demo
 from mcgd_envs import commands as env_commands
 
 
@@ -19,6 +20,7 @@ def build_parser() -> argparse.ArgumentParser:
     env_commands.add_commands(subparsers)
     data_commands.add_commands(subparsers)
     agent_commands.add_commands(subparsers)
+    demo.add_commands(subparsers)
     return parser
 
 

@@ -46,3 +46,9 @@ def run_episodes(env: VectorEnv, act: ActFunction, seed: int | None) -> EpisodeR
         lengths[running] += 1
         running &= ~(terminated | truncated)
     return EpisodeResults(agent_returns.mean(axis=1), agent_returns, lengths)
+
+
+def uniform_random_policy(act_dim: int, seed: int) -> ActFunction:
+    """Uniform random actions in ``[-1, 1]``, drawn from a generator seeded with ``seed``."""
+    rng = np.random.default_rng(seed)
+    return lambda observations, states: rng.uniform(-1, 1, (*observations.shape[:2], act_dim))

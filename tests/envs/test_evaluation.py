@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from mcgd_envs.commands import uniform_random_policy
 from mcgd_envs.evaluation import SHIFTS, evaluate_under_shifts, format_table
+from mcgd_envs.rollout import uniform_random_policy
 
 
 def landmark_seeker(observations, states):

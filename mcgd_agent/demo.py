@@ -1,0 +1,83 @@
+"""``mcgd demo``: the suite end to end in a few minutes on a laptop-class CPU.
+
+1. generate a small Spread dataset from the shipped expert behaviour policy;
+2. train MCGD on it briefly;
+3. score uniform random actions, the expert behaviour policy and MCGD in the standard,
+   attribute-shifted and dropout worlds (same seeds for all);
+4. print the table and save a picture of MCGD's episodes under the three shifts.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from data_tools.behavior.levels import POLICY_ROOT, ROLLOUT_NOISE, task_slug
+from data_tools.behavior.policy import BehaviorPolicy
+from data_tools.generate import generate
+from mcgd_agent.config import MCGDConfig, TrainConfig
+from mcgd_agent.policy import MCGDPolicy
+from mcgd_agent.trainer import Trainer
+from mcgd_envs.evaluation import SHIFTS, evaluate_under_shifts
+from mcgd_envs.rollout import uniform_random_policy
+from mcgd_envs.trajectory_plot import plot_shift_trajectories
+
+ENV_ID = "mcgd/Spread-v0"
+
+
+def demo_config(steps: int) -> MCGDConfig:
+    """MCGD for a run of only ``steps`` steps: larger learning rates than the paper's 2e-4, and
+    the EMA only from the end (so the policy is the trained network itself)."""
+    return MCGDConfig(denoiser_lr=1e-3, critic_lr=1e-3, ema_start=steps)
+
+
+def run_demo(out: Path, episodes: int, steps: int, eval_episodes: int, seed: int) -> str:
+    """Runs the four stages into ``out``; returns the printed results table."""
+    out.mkdir(parents=True, exist_ok=True)
+    dataset = generate(ENV_ID, "expert", episodes, seed, out / "spread-expert.h5", overwrite=True)
+    run_dir = out / "mcgd-run"
+    train_config = TrainConfig(steps=steps, seed=seed, eval_every=0, checkpoint_every=steps)
+    Trainer(dataset, run_dir, "mcgd", train_config, demo_config(steps)).train(progress=True)
+    expert = BehaviorPolicy.load(
+        POLICY_ROOT / task_slug(ENV_ID) / "expert.pt", noise_std=ROLLOUT_NOISE["mpe"]
+    )
+    expert_rng = np.random.default_rng(seed)
+    policies = {
+        "uniform random": uniform_random_policy(2, seed),
+        "expert behaviour (data)": lambda obs, states: expert.act(obs, states, expert_rng),
+        f"MCGD ({steps} steps)": MCGDPolicy.load(run_dir, seed=seed).act,
+    }
+    seeds = (seed, seed + 1)
+    rows = [f"| {ENV_ID} | " + " | ".join(SHIFTS) + " |", "|---|" + "---:|" * len(SHIFTS)]
+    for name, act in policies.items():
+        results = evaluate_under_shifts(ENV_ID, act, episodes=eval_episodes, seeds=seeds)
+        cells = [f"{results[s]['mean']:.1f} ± {results[s]['std']:.1f}" for s in SHIFTS]
+        rows.append(f"| {name} | " + " | ".join(cells) + " |")
+    picture = plot_shift_trajectories(
+        ENV_ID, policies[f"MCGD ({steps} steps)"], seed, out / "mcgd-shifts.png", policy_name="MCGD"
+    )
+    table = "\n".join(rows)
+    return (
+        f"{table}\n\nmean team return ± std over seeds {list(seeds)}, "
+        f"{eval_episodes} episodes each; picture: {picture}"
+    )
+
+
+def _demo(args: argparse.Namespace) -> int:
+    print(run_demo(Path(args.out), args.episodes, args.steps, args.eval_episodes, args.seed))
+    return 0
+
+
+def add_commands(subparsers: argparse._SubParsersAction) -> None:
+    """Mounts ``mcgd demo``."""
+    demo = subparsers.add_parser(
+        "demo", help="dataset, MCGD training and evaluation under shifts on Spread, in minutes"
+    )
+    demo.add_argument("--out", default="mcgd-demo", help="folder for the dataset, run, picture")
+    demo.add_argument("--episodes", type=int, default=400, help="episodes in the dataset")
+    demo.add_argument("--steps", type=int, default=1000, help="MCGD training steps")
+    demo.add_argument("--eval-episodes", type=int, default=20, help="episodes per seed and shift")
+    demo.add_argument("--seed", type=int, default=0, help="seed of every stage")
+    demo.set_defaults(handler=_demo)

@@ -1,0 +1,17 @@
+"""`mcgd demo`: dataset, training, evaluation under the three shifts, a table and a picture."""
+
+from mcgd_agent.demo import run_demo
+
+
+def test_demo_runs_end_to_end_and_reports_every_policy_under_every_shift(tmp_path):
+    report = run_demo(tmp_path, episodes=20, steps=3, eval_episodes=2, seed=0)
+    header, _, *rows = report.split("\n\n")[0].splitlines()
+    assert header == "| mcgd/Spread-v0 | none | attribute | dropout |"
+    assert [row.split(" | ")[0] for row in rows] == [
+        "| uniform random",
+        "| expert behaviour (data)",
+        "| MCGD (3 steps)",
+    ]
+    assert all(row.count("±") == 3 for row in rows)
+    assert (tmp_path / "spread-expert.h5").exists()
+    assert (tmp_path / "mcgd-shifts.png").stat().st_size > 10_000
