@@ -11,19 +11,19 @@ from typing import Any
 import gymnasium
 import numpy as np
 from gymnasium import spaces
-from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from mcgd_envs.actions import stack_agent_actions
 from mcgd_envs.mamujoco.rendering import TrackingRenderer
 from mcgd_envs.mamujoco.tasks import Task
 from mcgd_envs.mamujoco.worlds import MujocoWorlds
+from mcgd_envs.seeding import SeededGenerator
 
 MAX_EPISODE_STEPS = 1000  # MaMuJoCo's time limit (Gymnasium's TimeLimit of the v5 tasks)
 _WORLD = np.array([0])
 
 
-class MaMuJoCoParallelEnv(ParallelEnv):
+class MaMuJoCoParallelEnv(SeededGenerator, ParallelEnv):
     """A MaMuJoCo task with PettingZoo's parallel API, observations and rewards as ``mamujoco_v1``.
 
     Args:
@@ -64,17 +64,9 @@ class MaMuJoCoParallelEnv(ParallelEnv):
             for agent in self.possible_agents
         }
         self.state_space = spaces.Box(-np.inf, np.inf, (len(maps.state),), np.float64)
-        self._np_random: np.random.Generator | None = None
         self._steps = 0
         self._reset_once = False
         self._refresh_info()
-
-    @property
-    def np_random(self) -> np.random.Generator:
-        """The generator of the reset noise (seeded by ``reset(seed=...)``)."""
-        if self._np_random is None:
-            self._np_random, _ = seeding.np_random()
-        return self._np_random
 
     @property
     def model(self):
@@ -99,8 +91,7 @@ class MaMuJoCoParallelEnv(ParallelEnv):
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         """Starts an episode; ``seed`` reseeds :attr:`np_random` (same seed, same episode)."""
-        if seed is not None:
-            self._np_random, _ = seeding.np_random(seed)
+        self._reseed(seed)
         self._worlds.reset(_WORLD, [self.np_random])
         self._refresh_info()  # the reset restored the standard attributes
         self._steps = 0

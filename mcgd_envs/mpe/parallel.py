@@ -22,7 +22,6 @@ from typing import Any
 import gymnasium
 import numpy as np
 from gymnasium import spaces
-from gymnasium.utils import seeding
 from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
@@ -30,6 +29,7 @@ from mcgd_envs.actions import stack_agent_actions
 from mcgd_envs.mpe.render import draw_arena
 from mcgd_envs.mpe.scenario import Scenario
 from mcgd_envs.mpe.worlds import WorldBatch, check_speed_range, check_speeds
+from mcgd_envs.seeding import SeededGenerator
 
 ACT_DIM = 2
 DEFAULT_MAX_CYCLES = 25
@@ -63,7 +63,7 @@ def action_box() -> spaces.Box:
     return spaces.Box(-1.0, 1.0, (ACT_DIM,), np.float32)
 
 
-class MPEParallelEnv(ParallelEnv):
+class MPEParallelEnv(SeededGenerator, ParallelEnv):
     """An MPE task through PettingZoo's parallel API (see the module docstring).
 
     Args:
@@ -98,7 +98,6 @@ class MPEParallelEnv(ParallelEnv):
         self.action_spaces = {a: action_box() for a in self.possible_agents}
         self.state_space = observation_box(scenario.num_learners * scenario.obs_dim)
         self._worlds = WorldBatch(scenario, 1, check_speed_range(speed_range))
-        self._np_random: np.random.Generator | None = None
         self._cycles = 0
         self._obs = np.zeros((1, scenario.num_learners, scenario.obs_dim), np.float32)
         self._info = self._attribute_info()
@@ -108,13 +107,6 @@ class MPEParallelEnv(ParallelEnv):
 
     def action_space(self, agent: str) -> spaces.Box:
         return self.action_spaces[agent]
-
-    @property
-    def np_random(self) -> np.random.Generator:
-        """The generator of resets and attribute draws, seeded by ``reset(seed)``."""
-        if self._np_random is None:
-            self._np_random, _ = seeding.np_random()
-        return self._np_random
 
     @property
     def attributes(self) -> dict[str, np.ndarray]:
@@ -140,8 +132,7 @@ class MPEParallelEnv(ParallelEnv):
         self, seed: int | None = None, options: dict | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict]]:
         """Starts an episode; ``options`` is accepted and unused."""
-        if seed is not None:
-            self._np_random, _ = seeding.np_random(seed)
+        self._reseed(seed)
         self._worlds.reset_worlds([0], [self.np_random])
         self._cycles = 0
         self.agents = self.possible_agents[:]
