@@ -1,6 +1,6 @@
 """MCGD agent speed: training steps per second, and the latency of one joint decision.
 
-Run ``python benchmarks/bench_agent.py`` (``--help`` for options). Networks are untrained
+Run ``python -m benchmarks.bench_agent`` from the repository root (``--help`` for options). Networks are untrained
 (speed does not depend on the weights) with the default :class:`MCGDConfig`; observations are
 Spread-sized (18 per agent, 2-D actions). Every number is the median of ``--repeats`` runs;
 other processes on the machine shift them, so compare numbers from one run.
@@ -22,8 +22,8 @@ from collections.abc import Callable
 
 import numpy as np
 import torch
-from timing import median_rate, print_table
 
+from benchmarks.timing import median_rate, print_table
 from mcgd_agent.config import MCGDConfig
 from mcgd_agent.mcgd import MCGDLearner
 from mcgd_agent.task import TaskSpec
