@@ -1,7 +1,8 @@
 """MCGD agent speed: training steps per second, and the latency of one joint decision.
 
-Run ``python -m benchmarks.bench_agent`` from the repository root (``--help`` for options). Networks are untrained
-(speed does not depend on the weights) with the default :class:`MCGDConfig`; observations are
+Run ``python -m benchmarks.bench_agent`` from the repository root (``--help`` for options).
+Networks are untrained (speed does not depend on the weights) with the default
+:class:`MCGDConfig`; observations are
 Spread-sized (18 per agent, 2-D actions). Every number is the median of ``--repeats`` runs;
 other processes on the machine shift them, so compare numbers from one run.
 
