@@ -14,12 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from data_tools.behavior.levels import POLICY_ROOT, ROLLOUT_NOISE, task_slug
-from data_tools.behavior.policy import BehaviorPolicy
-from data_tools.generate import generate
 from mcgd_agent.config import MCGDConfig, TrainConfig
-from mcgd_agent.policy import MCGDPolicy
-from mcgd_agent.trainer import Trainer
 from mcgd_envs.evaluation import SHIFTS, evaluate_under_shifts
 from mcgd_envs.rollout import uniform_random_policy
 from mcgd_envs.trajectory_plot import plot_shift_trajectories
@@ -35,6 +30,13 @@ def demo_config(steps: int) -> MCGDConfig:
 
 def run_demo(out: Path, episodes: int, steps: int, eval_episodes: int, seed: int) -> str:
     """Runs the four stages into ``out``; returns the printed results table."""
+    # torch comes in with these, only when the demo runs, so that `mcgd` starts fast
+    from data_tools.behavior.levels import POLICY_ROOT, ROLLOUT_NOISE, task_slug
+    from data_tools.behavior.policy import BehaviorPolicy
+    from data_tools.generate import generate
+    from mcgd_agent.policy import MCGDPolicy
+    from mcgd_agent.trainer import Trainer
+
     out.mkdir(parents=True, exist_ok=True)
     dataset = generate(ENV_ID, "expert", episodes, seed, out / "spread-expert.h5", overwrite=True)
     run_dir = out / "mcgd-run"
