@@ -15,6 +15,8 @@ from typing import Any
 
 import torch
 
+from data_tools.atomic import write_atomically
+
 CHECKPOINT_NAME = "checkpoint.pt"
 CHECKPOINT_FORMAT = "mcgd-agent-checkpoint"
 CHECKPOINT_VERSION = 1
@@ -35,11 +37,10 @@ def save_checkpoint(directory: str | os.PathLike, payload: dict[str, Any]) -> Pa
     Returns:
         the path written.
     """
-    path = Path(directory) / CHECKPOINT_NAME
-    temporary = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    torch.save({"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, **payload}, temporary)
-    os.replace(temporary, path)
-    return path
+    stamped = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, **payload}
+    return write_atomically(
+        Path(directory) / CHECKPOINT_NAME, lambda temporary: torch.save(stamped, temporary)
+    )
 
 
 def load_checkpoint(directory: str | os.PathLike) -> dict[str, Any]:

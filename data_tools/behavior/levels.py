@@ -18,10 +18,8 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 import mcgd_envs
-from mcgd_envs.rollout import run_episodes
+from mcgd_envs.rollout import run_episodes, uniform_random_policy
 
 POLICY_ROOT = Path(__file__).parent / "policies"
 
@@ -76,9 +74,7 @@ def read_snapshots(run_dir: Path) -> list[SnapshotRecord]:
 def random_return(env_id: str, episodes: int, seed: int) -> float:
     """Mean team return of uniform random actions over ``episodes`` episodes."""
     env = mcgd_envs.vector_env(env_id, episodes)
-    rng = np.random.default_rng(seed)
-    shape = (episodes, len(env.possible_agents), env.act_dim)
-    results = run_episodes(env, lambda obs, states: rng.uniform(-1, 1, shape), seed=seed)
+    results = run_episodes(env, uniform_random_policy(env.act_dim, seed), seed=seed)
     return float(results.returns.mean())
 
 

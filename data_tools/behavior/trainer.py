@@ -16,7 +16,6 @@ reset with ``seed + step``.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +23,7 @@ import torch
 from tqdm import tqdm
 
 import mcgd_envs
+from data_tools.atomic import write_atomically
 from data_tools.behavior.config import MATD3Config
 from data_tools.behavior.matd3 import MATD3
 from data_tools.behavior.replay import ReplayBuffer
@@ -31,12 +31,6 @@ from mcgd_envs.rollout import run_episodes
 
 EVAL_SEED_OFFSET = 1_000_000
 """Evaluation worlds are seeded with ``config.seed + EVAL_SEED_OFFSET`` (apart from training)."""
-
-
-def _atomic_torch_save(value: object, path: Path) -> None:
-    temporary = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    torch.save(value, temporary)
-    os.replace(temporary, path)
 
 
 class BehaviorTrainer:
@@ -143,7 +137,10 @@ class BehaviorTrainer:
             "eval_return_mean": mean,
             "eval_return_std": std,
         }
-        _atomic_torch_save(snapshot, self.run_dir / "snapshots" / f"step_{self.step:09d}.pt")
+        write_atomically(
+            self.run_dir / "snapshots" / f"step_{self.step:09d}.pt",
+            lambda temporary: torch.save(snapshot, temporary),
+        )
         with open(self.run_dir / "progress.jsonl", "a") as log:
             log.write(
                 json.dumps({"step": self.step, "return_mean": mean, "return_std": std}) + "\n"
@@ -152,16 +149,14 @@ class BehaviorTrainer:
 
     def save_checkpoint(self) -> None:
         """Writes the resumable state (networks, optimisers, generators, buffer) atomically."""
-        buffer_tmp = self.run_dir / f".buffer.tmp-{os.getpid()}.npz"
-        self.buffer.save(buffer_tmp)
-        os.replace(buffer_tmp, self.run_dir / "buffer.npz")
-        _atomic_torch_save(
-            {
-                "config": vars(self.config).copy(),
-                "step": self.step,
-                "learner": self.learner.state_dict(),
-                "rng": self.rng.bit_generator.state,
-                "torch_rng": torch.get_rng_state(),
-            },
-            self.run_dir / "checkpoint.pt",
+        write_atomically(self.run_dir / "buffer.npz", self.buffer.save)
+        state = {
+            "config": vars(self.config).copy(),
+            "step": self.step,
+            "learner": self.learner.state_dict(),
+            "rng": self.rng.bit_generator.state,
+            "torch_rng": torch.get_rng_state(),
+        }
+        write_atomically(
+            self.run_dir / "checkpoint.pt", lambda temporary: torch.save(state, temporary)
         )
