@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from mcgd_agent.config import MCGDConfig, TrainConfig
-from mcgd_envs.evaluation import SHIFTS, evaluate_under_shifts
+from mcgd_envs.evaluation import evaluate_under_shifts, format_table
 from mcgd_envs.rollout import uniform_random_policy
 from mcgd_envs.trajectory_plot import plot_shift_trajectories
 
@@ -52,15 +52,14 @@ def run_demo(out: Path, episodes: int, steps: int, eval_episodes: int, seed: int
         f"MCGD ({steps} steps)": MCGDPolicy.load(run_dir, seed=seed).act,
     }
     seeds = (seed, seed + 1)
-    rows = [f"| {ENV_ID} | " + " | ".join(SHIFTS) + " |", "|---|" + "---:|" * len(SHIFTS)]
-    for name, act in policies.items():
-        results = evaluate_under_shifts(ENV_ID, act, episodes=eval_episodes, seeds=seeds)
-        cells = [f"{results[s]['mean']:.1f} ± {results[s]['std']:.1f}" for s in SHIFTS]
-        rows.append(f"| {name} | " + " | ".join(cells) + " |")
+    results = {
+        name: evaluate_under_shifts(ENV_ID, act, episodes=eval_episodes, seeds=seeds)
+        for name, act in policies.items()
+    }
     picture = plot_shift_trajectories(
         ENV_ID, policies[f"MCGD ({steps} steps)"], seed, out / "mcgd-shifts.png", policy_name="MCGD"
     )
-    table = "\n".join(rows)
+    table = format_table(ENV_ID, results)
     return (
         f"{table}\n\nmean team return ± std over seeds {list(seeds)}, "
         f"{eval_episodes} episodes each; picture: {picture}"

@@ -52,9 +52,12 @@ def evaluate_under_shifts(
     return results
 
 
-def format_table(env_id: str, results: dict[str, dict], policy_name: str) -> str:
-    """A Markdown table of ``results`` (one row per shift)."""
-    lines = [f"| {env_id} ({policy_name}) | mean team return | std over seeds |", "|---|---:|---:|"]
-    for shift, result in results.items():
-        lines.append(f"| {shift} | {result['mean']:.1f} | {result['std']:.1f} |")
+def format_table(env_id: str, results_by_policy: dict[str, dict[str, dict]]) -> str:
+    """A Markdown table, one row per policy and one column per shift, each cell
+    ``mean ± std`` of :func:`evaluate_under_shifts`'s results."""
+    shifts = list(next(iter(results_by_policy.values())))
+    lines = [f"| {env_id} | " + " | ".join(shifts) + " |", "|---|" + "---:|" * len(shifts)]
+    for name, results in results_by_policy.items():
+        cells = [f"{results[s]['mean']:.1f} ± {results[s]['std']:.1f}" for s in shifts]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)

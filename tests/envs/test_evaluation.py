@@ -40,6 +40,8 @@ def test_unknown_shift_is_a_clear_error():
         evaluate_under_shifts("mcgd/Spread-v0", landmark_seeker, shifts=["gravity"])
 
 
-def test_table_has_one_row_per_shift():
-    results = {"none": {"mean": 1.0, "std": 0.5, "per_seed": [1.0]}}
-    assert format_table("mcgd/Spread-v0", results, "x").splitlines()[-1] == "| none | 1.0 | 0.5 |"
+def test_table_has_one_row_per_policy_and_one_column_per_shift():
+    result = {"mean": 1.0, "std": 0.5, "per_seed": [1.0]}
+    table = format_table("mcgd/Spread-v0", {"x": {"none": result, "dropout": result}})
+    assert table.splitlines()[0] == "| mcgd/Spread-v0 | none | dropout |"
+    assert table.splitlines()[-1] == "| x | 1.0 ± 0.5 | 1.0 ± 0.5 |"
