@@ -1,0 +1,217 @@
+"""What the evaluation harness can run: the policy protocol, the built-in random policy, and
+``resolve_policy`` for ``"random"`` and ``"module:factory"`` specs.
+
+A policy has ``reset(seed)`` and at least one of the two ways to act:
+
+- ``act(observations)`` for one environment: ``{agent: (obs_dim,)} -> {agent: (act_dim,)}``,
+  the PettingZoo parallel form (:class:`Policy`);
+- ``act_batch(observations, states)`` for ``B`` environments at once:
+  ``(B, N, obs_dim), (B, state_dim) -> (B, N, act_dim)`` (:class:`BatchedPolicy`).
+
+The harness uses ``act_batch`` when there is one and otherwise calls ``act`` once per world.
+Actions lie in ``[-1, 1]`` (larger values are clipped by the environment).
+
+>>> env = EnvInfo.of("mcgd/Spread-v0")
+>>> policy = resolve_policy("random", env)
+>>> policy.reset(seed=0)
+>>> policy.act_batch(np.zeros((4, 3, env.obs_dim))).shape
+(4, 3, 2)
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from mcgd_envs.actions import check_batch_actions
+from mcgd_envs.registry import vector_env
+from mcgd_envs.rollout import ActFunction
+
+RANDOM_POLICY = "random"
+"""The spec of :class:`RandomPolicy`."""
+
+
+@runtime_checkable
+class Policy(Protocol):
+    """A policy that acts in one environment at a time."""
+
+    def reset(self, seed: int | None = None) -> None:
+        """Starts again from ``seed``: the same seed and the same observations must give the
+        same actions. The harness calls it with an int before each seed's episodes; ``None``
+        means the seed of the last reset."""
+
+    def act(self, observations: Mapping[str, np.ndarray]) -> Mapping[str, np.ndarray]:
+        """``{agent: float (obs_dim,)}`` -> ``{agent: float (act_dim,)}``, every agent."""
+
+
+@runtime_checkable
+class BatchedPolicy(Protocol):
+    """A policy that acts in ``B`` environments at once."""
+
+    def reset(self, seed: int | None = None) -> None:
+        """As :meth:`Policy.reset`."""
+
+    def act_batch(self, observations: np.ndarray, states: np.ndarray | None = None) -> np.ndarray:
+        """``observations (B, N, obs_dim)``, ``states (B, state_dim)`` or ``None`` ->
+        ``actions (B, N, act_dim)``."""
+
+
+@dataclass(frozen=True)
+class EnvInfo:
+    """What a policy factory is told about the environment it will act in.
+
+    Attributes:
+        env_id: the registered id, e.g. ``"mcgd/Spread-v0"``.
+        agents: the ``N`` learning agents, in the order of every array's agent axis.
+        obs_dim: per-agent observation size.
+        act_dim: per-agent action size (actions in ``[-1, 1]``).
+        state_dim: global state size.
+        env_kwargs: keyword arguments the environment is built with.
+    """
+
+    env_id: str
+    agents: tuple[str, ...]
+    obs_dim: int
+    act_dim: int
+    state_dim: int
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def of(cls, env_id: str, **env_kwargs: Any) -> EnvInfo:
+        """The sizes of ``env_id``, read from a one-world ``vector_env``.
+
+        Raises:
+            UnknownEnvironmentError: ``env_id`` is not registered.
+        """
+        env = vector_env(env_id, 1, **env_kwargs)
+        info = cls(
+            env_id,
+            tuple(env.possible_agents),
+            int(env.obs_dim),
+            int(env.act_dim),
+            int(env.state_dim),
+            dict(env_kwargs),
+        )
+        env.close()
+        return info
+
+
+class RandomPolicy:
+    """Uniform random actions in ``[-1, 1]``, from a generator seeded by :meth:`reset`.
+
+    Args:
+        env: the environment's agents and sizes.
+    """
+
+    def __init__(self, env: EnvInfo) -> None:
+        self.agents = env.agents
+        self.act_dim = env.act_dim
+        self.seed = 0
+        self.reset()
+
+    def reset(self, seed: int | None = None) -> None:
+        """Restarts the generator at ``seed`` (``None``: at the last seed)."""
+        if seed is not None:
+            self.seed = int(seed)
+        self.rng = np.random.default_rng(self.seed)
+
+    def act(self, observations: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """One environment: ``{agent: (act_dim,)}`` for every agent."""
+        actions = self.rng.uniform(-1, 1, (len(self.agents), self.act_dim))
+        return dict(zip(self.agents, actions))
+
+    def act_batch(self, observations: np.ndarray, states: np.ndarray | None = None) -> np.ndarray:
+        """``(B, N, act_dim)`` uniform actions for ``observations (B, N, obs_dim)``."""
+        return self.rng.uniform(-1, 1, (*np.shape(observations)[:2], self.act_dim))
+
+
+def resolve_policy(spec: str, env: EnvInfo) -> Policy | BatchedPolicy:
+    """The policy that ``spec`` names, built for ``env``.
+
+    Args:
+        spec: ``"random"`` (:class:`RandomPolicy`), or ``"module:factory"``: ``module`` is
+            imported and ``factory(env)`` (a function or a class) must return a policy.
+        env: the environment the policy will act in, passed to the factory.
+
+    Raises:
+        ValueError: ``spec`` has neither form, the module cannot be imported, it has no such
+            factory, or the factory returns something without ``reset`` and ``act`` /
+            ``act_batch``.
+    """
+    if spec == RANDOM_POLICY:
+        return RandomPolicy(env)
+    module_name, _, factory_name = spec.partition(":")
+    if not (module_name and factory_name):
+        raise ValueError(
+            f"policy {spec!r} is neither 'random' nor 'module:factory' "
+            "(e.g. 'my_policy:make_policy', where my_policy.py is importable)."
+        )
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as error:
+        raise ValueError(
+            f"policy {spec!r}: cannot import module {module_name!r} ({error}); run from the "
+            "folder that holds it, add that folder to PYTHONPATH, or check the spelling."
+        ) from None
+    factory = getattr(module, factory_name, None)
+    if not callable(factory):
+        found = "is not callable" if hasattr(module, factory_name) else "does not exist"
+        raise ValueError(
+            f"policy {spec!r}: {module_name}.{factory_name} {found}; name a function or class "
+            f"of {module_name!r} that takes the environment's EnvInfo and returns a policy."
+        )
+    policy = factory(env)
+    check_policy(policy, spec)
+    return policy
+
+
+def check_policy(policy: Any, name: str) -> None:
+    """Raises ``ValueError`` naming what ``policy`` lacks to be a :class:`Policy` or a
+    :class:`BatchedPolicy`."""
+    if isinstance(policy, (Policy, BatchedPolicy)):
+        return
+    missing = [method for method in ("reset", "act") if not callable(getattr(policy, method, None))]
+    raise ValueError(
+        f"policy {name!r} is a {type(policy).__name__}, which lacks {' and '.join(missing)}; a "
+        "policy needs reset(seed=None) and act(observations) or act_batch(observations, states) "
+        "(see docs/evaluate-your-policy.md)."
+    )
+
+
+def batched_act(policy: Policy | BatchedPolicy, env: EnvInfo, name: str) -> ActFunction:
+    """``act(observations (B, N, obs_dim), states (B, S)) -> actions (B, N, act_dim)`` for
+    :func:`mcgd_envs.rollout.run_episodes`: ``policy.act_batch``, or ``policy.act`` called once
+    per world. The actions are checked (shape, finite values) with errors that name ``name``.
+    """
+    batched = isinstance(policy, BatchedPolicy)
+
+    def act(observations: np.ndarray, states: np.ndarray) -> np.ndarray:
+        if batched:
+            actions = policy.act_batch(observations, states)
+        else:
+            actions = [_act_in_one_world(policy, env, name, row) for row in observations]
+        try:
+            return check_batch_actions(actions, (len(observations), len(env.agents), env.act_dim))
+        except ValueError as error:
+            raise ValueError(f"policy {name!r} returned bad actions: {error}") from None
+
+    return act
+
+
+def _act_in_one_world(
+    policy: Policy, env: EnvInfo, name: str, observations: np.ndarray
+) -> list[np.ndarray]:
+    """``policy.act`` on one world's ``(N, obs_dim)`` observations, as ``N`` actions in agent
+    order."""
+    actions = policy.act(dict(zip(env.agents, observations)))
+    if not isinstance(actions, Mapping) or set(actions) != set(env.agents):
+        found = sorted(actions) if isinstance(actions, Mapping) else type(actions).__name__
+        raise ValueError(
+            f"policy {name!r}: act must return a dict with exactly the agents "
+            f"{list(env.agents)}, got {found}."
+        )
+    return [actions[agent] for agent in env.agents]
