@@ -24,6 +24,8 @@ True
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import NamedTuple
 
 import torch
 
@@ -179,11 +181,36 @@ class EdgeDiffusion:
         self._check_slots(noisy_slots)
         self._check_clean_probabilities(clean_probabilities)
         later, earlier = self.schedule.stride(steps, earlier_steps, self.batch_size)
-        # Q_{s->k} is symmetric, so its column x_k is its row x_k.
-        likelihood = select_agents(self.transition(earlier, later), noisy_slots)
-        prior = (clean_probabilities.to(likelihood.dtype) @ self.cumulative(earlier)).unsqueeze(2)
-        joint = likelihood * prior
-        return joint / joint.sum(-1, keepdim=True).clamp_min(torch.finfo(joint.dtype).tiny)
+        return posterior_from_kernels(
+            self.transition(earlier, later),
+            self.cumulative(earlier),
+            noisy_slots,
+            clean_probabilities,
+        )
+
+    def reverse_kernels(self, steps: Sequence[int]) -> ReverseKernels:
+        """The matrices of every step of a reverse chain ``k_0 > k_1 > ... > k_m``, from one
+        batched kernel evaluation (a sampler needs nothing else of the process).
+
+        Args:
+            steps: the chain's steps, strictly decreasing, in ``0 .. K`` (e.g.
+                :meth:`NoiseSchedule.sampling_steps`).
+
+        Returns:
+            :class:`ReverseKernels` with ``m`` entries; entry ``j`` moves ``k_j -> k_{j+1}``.
+        """
+        table = torch.as_tensor(list(steps))
+        decreasing = table.ndim == 1 and len(table) >= 2 and bool((table[1:] < table[:-1]).all())
+        if not decreasing or table.is_floating_point() or not 0 <= int(table.min()):
+            raise ValueError(
+                f"steps must be integers that decrease strictly, at least two; got {steps}."
+            )
+        self.schedule.step_tensor(table[0], 1)  # k_0 <= K
+        times = self._taus[table].unsqueeze(1) * self.time_scale  # (m + 1, B)
+        return ReverseKernels(
+            transitions=self.kernel(times[:-1] - times[1:]),
+            cumulatives=self.kernel(times[1:]),
+        )
 
     def sample_posterior(
         self,
@@ -221,6 +248,43 @@ class EdgeDiffusion:
                 "clean_probabilities must be row-stochastic (softmax the edge logits over the last "
                 f"dimension); got rows off by {row_error:.2e} or negative entries."
             )
+
+
+class ReverseKernels(NamedTuple):
+    """The matrices of a reverse chain ``k_0 > ... > k_m``, from
+    :meth:`EdgeDiffusion.reverse_kernels`.
+
+    Attributes:
+        transitions: float ``(m, B, n, n)``, entry ``j`` is ``Q_{k_{j+1} -> k_j}``.
+        cumulatives: float ``(m, B, n, n)``, entry ``j`` is ``Qbar_{k_{j+1}}``.
+    """
+
+    transitions: torch.Tensor
+    cumulatives: torch.Tensor
+
+
+def posterior_from_kernels(
+    transition: torch.Tensor,
+    cumulative: torch.Tensor,
+    noisy_slots: torch.Tensor,
+    clean_probabilities: torch.Tensor,
+) -> torch.Tensor:
+    """``p(x_s | x_k) ∝ Q_{s->k}[x_s, x_k] * (p_hat_i Qbar_s)[x_s]`` from the two matrices.
+
+    Args:
+        transition: float ``(B, n, n)``, ``Q_{s->k}``.
+        cumulative: float ``(B, n, n)``, ``Qbar_s``.
+        noisy_slots: long ``(B, n, k)``, ``x_k``.
+        clean_probabilities: float ``(B, n, n)``, row ``i`` is ``p_hat_i``.
+
+    Returns:
+        float ``(B, n, k, n)``, each slot's distribution of ``x_s`` over agents.
+    """
+    # Q_{s->k} is symmetric, so its column x_k is its row x_k.
+    likelihood = select_agents(transition, noisy_slots)
+    prior = (clean_probabilities.to(likelihood.dtype) @ cumulative).unsqueeze(2)
+    joint = likelihood * prior
+    return joint / joint.sum(-1, keepdim=True).clamp_min(torch.finfo(joint.dtype).tiny)
 
 
 def sample_categorical(

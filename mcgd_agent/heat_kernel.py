@@ -52,20 +52,24 @@ class HeatKernel:
         number, so the result is symmetrised, clamped at 0 and its rows renormalised to sum to 1.
 
         Args:
-            time: ``t >= 0``, one for all graphs or a tensor ``(B,)``.
+            time: ``t >= 0``: one for all graphs, a tensor ``(B,)``, or a table ``(S, B)`` of
+                ``S`` times per graph (all kernels of a reverse chain at once).
 
         Returns:
-            float ``(B, n, n)``: symmetric, non-negative, rows summing to 1.
+            float ``(B, n, n)`` (``(S, B, n, n)`` for a table): symmetric, non-negative, rows
+            summing to 1.
         """
         time = torch.as_tensor(time, dtype=self.eigenvalues.dtype, device=self.eigenvalues.device)
-        if time.numel() not in (1, self.eigenvalues.shape[0]):
+        graphs = self.eigenvalues.shape[0]
+        if time.ndim > 2 or (time.numel() != 1 and time.shape[-1] != graphs):
             raise ValueError(
-                f"time must be one value or one per graph ({self.eigenvalues.shape[0]}), "
+                f"time must be one value, one per graph ({graphs},) or a table (S, {graphs}), "
                 f"got shape {tuple(time.shape)}."
             )
         if bool((time < 0).any()):
             raise ValueError(f"diffusion time must be >= 0, got {time.min().item():.4g}.")
-        decay = torch.exp(self.eigenvalues * time.reshape(-1, 1))
+        leading = time.shape[:-1] if time.ndim == 2 else ()
+        decay = torch.exp(self.eigenvalues * time.reshape(*leading, -1, 1))
         kernel = (self.eigenvectors * decay.unsqueeze(-2)) @ self.eigenvectors.transpose(-1, -2)
         kernel = ((kernel + kernel.transpose(-1, -2)) / 2).clamp_min(0.0)
         return kernel / kernel.sum(-1, keepdim=True)

@@ -28,6 +28,7 @@ import torch
 from mcgd_agent.config import CHAIN_MODES, NODE_UPDATES
 from mcgd_agent.critics import AgentCritics
 from mcgd_agent.denoiser import GraphDenoiser
+from mcgd_agent.edge_diffusion import posterior_from_kernels, sample_categorical
 from mcgd_agent.graph import CoordinationGraph
 from mcgd_agent.node_diffusion import decode_one_hot, one_hot_actions
 from mcgd_agent.processes import GraphDiffusion, slot_adjacency
@@ -159,8 +160,8 @@ def sample_actions(
     copies = nodes.shape[0] // batch
     neighbours = graph.neighbours.repeat_interleave(copies, dim=0)
     encoding = denoiser.encode(observations).repeat_interleave(copies)
-    edges = EdgeChain(processes, graph, copies, generator)
     steps = processes.schedule.sampling_steps(settings.sampling_steps)
+    edges = EdgeChain(processes, graph, copies, steps, generator)
     step_table = denoiser.embed_steps(torch.tensor(steps[:-1]))
     for index, (step, earlier) in enumerate(zip(steps[:-1], steps[1:])):
         edge_logits, predicted = denoiser(
@@ -168,7 +169,7 @@ def sample_actions(
         )
         if earlier == 0:
             break
-        edges.step(edge_logits, step, earlier)
+        edges.step(edge_logits, index)
         nodes = _update_nodes(
             processes, settings.node_update, nodes, predicted, step, earlier, neighbours, generator
         )
@@ -182,10 +183,14 @@ class EdgeChain:
     """The edges of a reverse chain: slots from the prior, then from the edge posterior; or, without
     edge diffusion, the k-NN graph throughout.
 
+    The posterior's matrices for every step come from one batched kernel evaluation
+    (:meth:`EdgeDiffusion.reverse_kernels`), so a step costs a gather, a product and a draw.
+
     Args:
         processes: the noise processes.
         graph: the coordination graph of the ``B`` environments' observations.
         copies: chains per environment.
+        steps: the chain's steps ``K = k_0 > ... > k_m = 0``.
         generator: the random stream.
     """
 
@@ -194,26 +199,32 @@ class EdgeChain:
         processes: GraphDiffusion,
         graph: CoordinationGraph,
         copies: int,
+        steps: list[int],
         generator: torch.Generator | None,
     ) -> None:
         self.generator = generator
         if processes.edge_diffusion:
-            self.process = processes.edges(graph, copies)
-            self.slots = self.process.sample_prior(graph.neighbours.shape[-1], generator)
+            process = processes.edges(graph, copies)
+            self.kernels = process.reverse_kernels(steps)
+            self.slots = process.sample_prior(graph.neighbours.shape[-1], generator)
             self.adjacency = slot_adjacency(self.slots)
         else:
-            self.process = None
+            self.kernels = None
             self.adjacency = graph.symmetric_adjacency.repeat_interleave(copies, dim=0)
         """float ``(B * copies, n, n)``: the symmetric adjacency the denoiser reads now."""
 
-    def step(self, edge_logits: torch.Tensor, step: int, earlier: int) -> None:
-        """Moves the slots from ``step`` to ``earlier`` given the denoiser's edge logits."""
-        if self.process is None:
+    def step(self, edge_logits: torch.Tensor, index: int) -> None:
+        """Moves the slots from ``k_index`` to ``k_{index + 1}`` given the denoiser's edge logits
+        ``(B * copies, n, n)``."""
+        if self.kernels is None:
             return
-        probabilities = torch.softmax(edge_logits, dim=-1)
-        self.slots = self.process.sample_posterior(
-            self.slots, probabilities, step, earlier, self.generator
+        posterior = posterior_from_kernels(
+            self.kernels.transitions[index],
+            self.kernels.cumulatives[index],
+            self.slots,
+            torch.softmax(edge_logits, dim=-1),
         )
+        self.slots = sample_categorical(posterior, self.generator)
         self.adjacency = slot_adjacency(self.slots)
 
 

@@ -226,3 +226,26 @@ def test_a_disconnected_similarity_graph_is_refused():
     similarity = torch.tensor([[[0, 1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1], [0, 0, 1, 0]]]).double()
     with pytest.raises(ValueError, match="disconnected"):
         EdgeDiffusion(SCHEDULES["linear"], generator_matrix(similarity))
+
+
+def test_reverse_kernels_equal_the_per_step_transition_and_cumulative(random_generator):
+    edges = EdgeDiffusion(SCHEDULES["cosine"], random_generator(3, 5, seed=4))
+    steps = SCHEDULES["cosine"].sampling_steps(7)
+    kernels = edges.reverse_kernels(steps)
+    assert kernels.transitions.shape == (7, 3, 5, 5)
+    for index, (later, earlier) in enumerate(zip(steps[:-1], steps[1:])):
+        torch.testing.assert_close(
+            kernels.transitions[index], edges.transition(earlier, later), rtol=0, atol=1e-12
+        )
+        torch.testing.assert_close(
+            kernels.cumulatives[index], edges.cumulative(earlier), rtol=0, atol=1e-12
+        )
+
+
+@pytest.mark.parametrize("steps", [[50], [10, 20], [50, 50, 0], [60, 10, 0]])
+def test_reverse_kernels_refuse_a_chain_that_does_not_decrease_within_0_to_k(
+    random_generator, steps
+):
+    edges = EdgeDiffusion(SCHEDULES["linear"], random_generator(2, 3, seed=5))
+    with pytest.raises(ValueError):
+        edges.reverse_kernels(steps)

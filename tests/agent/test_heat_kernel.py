@@ -84,3 +84,12 @@ def test_invalid_generators_are_refused():
         kernel(-0.1)
     with pytest.raises(ValueError, match="one per graph"):
         kernel(torch.tensor([0.1, 0.2]))
+
+
+def test_a_table_of_times_gives_one_kernel_per_time_and_graph(random_generator):
+    kernel = HeatKernel(random_generator(3, 4, seed=3))
+    table = torch.tensor([[0.1, 0.2, 0.3], [1.0, 0.0, 2.5]], dtype=torch.float64)
+    stacked = kernel(table)
+    assert stacked.shape == (2, 3, 4, 4)
+    for row in range(2):
+        torch.testing.assert_close(stacked[row], kernel(table[row]), rtol=0, atol=1e-14)
