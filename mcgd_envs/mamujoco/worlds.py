@@ -91,14 +91,13 @@ class MujocoWorlds:
         joint_state = self.physics[:, : self.layout.joint_state_size]
         contact = self.physics[:, self.layout.joint_state_size :]
         nq = model.nq
-        # Per world: model, data, data.ctrl, and its rows of physics: joint state, qpos, qvel,
-        # contact forces, looked up once to keep attribute access out of the step loop.
+        # Per world: model, data, data.ctrl, and its rows of physics: qpos, qvel, contact
+        # forces, looked up once to keep attribute access out of the step loop.
         self._world_views = [
             (
                 self.models[b],
                 self.datas[b],
                 self.datas[b].ctrl,
-                joint_state[b],
                 joint_state[b, :nq],
                 joint_state[b, nq:],
                 contact[b],
@@ -143,15 +142,16 @@ class MujocoWorlds:
             center, half_range = self._ctrl_scale
             ctrl = center + half_range * ctrl
         self._step_ctrl = ctrl
-        self._step_rewards = np.empty(num_worlds)
-        self._step_terminated = np.empty(num_worlds, dtype=bool)
+        x_before = self._forward.copy()
         if self._worker is None:
             self._step_worlds(0, num_worlds)
         else:
             self._worker.start()
             self._step_worlds(0, self._split)
             self._worker.wait()
-        return self._step_rewards, self._step_terminated
+        joint_state = self.physics[:, : self.layout.joint_state_size]
+        contact = self.physics[:, self.layout.joint_state_size :]
+        return self._rules.outcome(x_before, self._forward, self.dt, ctrl, joint_state, contact)
 
     def observations(self) -> np.ndarray:
         """Every agent's observation, ``float64 (B, N, obs_dim)`` (a new array)."""
@@ -170,26 +170,21 @@ class MujocoWorlds:
         self._step_worlds(self._split, len(self.models))
 
     def _step_worlds(self, start: int, stop: int) -> None:
-        frame_skip, dt, rules = self._frame_skip, self.dt, self._rules
-        ctrl, forward = self._step_ctrl, self._forward
-        rewards, terminated = self._step_rewards, self._step_terminated
+        """Physics and the copies into ``physics`` only: the rules score all worlds afterwards,
+        so a thread holds the GIL as briefly as possible between two ``mj_step`` calls."""
+        frame_skip, ctrl = self._frame_skip, self._step_ctrl
         contact_forces = self.layout.contact_forces
         for world in range(start, stop):
-            model, data, data_ctrl, joint_state, _, _, contact = self._world_views[world]
-            world_ctrl = ctrl[world]
-            data_ctrl[:] = world_ctrl
-            x_before = forward[world]
+            model, data, data_ctrl = self._world_views[world][:3]
+            data_ctrl[:] = ctrl[world]
             mujoco.mj_step(model, data, frame_skip)
             if contact_forces:
                 mujoco.mj_rnePostConstraint(model, data)
             self._record(world)
-            rewards[world], terminated[world] = rules.outcome(
-                x_before, forward[world], dt, world_ctrl, joint_state, contact
-            )
 
     def _record(self, world: int) -> None:
         """Copies world ``world``'s joint state and clipped contact forces into ``physics``."""
-        _, data, _, _, qpos, qvel, contact = self._world_views[world]
+        _, data, _, qpos, qvel, contact = self._world_views[world]
         qpos[:] = data.qpos  # numpy copies keep the GIL: no hand-over to the other thread here
         qvel[:] = data.qvel
         if self.layout.contact_forces:
