@@ -8,7 +8,7 @@ from collections.abc import Sequence
 
 from data_tools import commands as data_commands
 from mcgd_agent import commands as agent_commands
-from mcgd_agent import demo
+from mcgd_agent import demo, reproduce
 from mcgd_envs import commands as env_commands
 
 
@@ -21,6 +21,7 @@ def build_parser() -> argparse.ArgumentParser:
     data_commands.add_commands(subparsers)
     agent_commands.add_commands(subparsers)
     demo.add_commands(subparsers)
+    reproduce.add_commands(subparsers)
     return parser
 
 
