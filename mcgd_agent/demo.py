@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from mcgd_agent.config import MCGDConfig, TrainConfig
 from mcgd_envs.evaluation import evaluate_under_shifts, format_table
-from mcgd_envs.rollout import uniform_random_policy
+from mcgd_envs.policies import EnvInfo, RandomPolicy, SeededPolicy
 from mcgd_envs.trajectory_plot import plot_shift_trajectories
 
 ENV_ID = "mcgd/Spread-v0"
@@ -26,6 +27,22 @@ def demo_config(steps: int) -> MCGDConfig:
     """MCGD for a run of only ``steps`` steps: larger learning rates than the paper's 2e-4, and
     the EMA only from the end (so the policy is the trained network itself)."""
     return MCGDConfig(denoiser_lr=1e-3, critic_lr=1e-3, ema_start=steps)
+
+
+class NoisyBehaviorPolicy(SeededPolicy):
+    """A behaviour policy with the rollout noise of its datasets, as a batched policy.
+
+    Args:
+        behavior: a ``data_tools.behavior.policy.BehaviorPolicy`` (noise included).
+    """
+
+    def __init__(self, behavior: Any) -> None:
+        self.behavior = behavior
+        self.reset()
+
+    def act_batch(self, observations: np.ndarray, states: np.ndarray | None = None) -> np.ndarray:
+        """``(B, N, act_dim)`` actions for ``observations (B, N, obs_dim)``, ``states (B, S)``."""
+        return self.behavior.act(observations, states, self.rng)
 
 
 def run_demo(out: Path, episodes: int, steps: int, eval_episodes: int, seed: int) -> str:
@@ -45,19 +62,20 @@ def run_demo(out: Path, episodes: int, steps: int, eval_episodes: int, seed: int
     expert = BehaviorPolicy.load(
         POLICY_ROOT / task_slug(ENV_ID) / "expert.pt", noise_std=ROLLOUT_NOISE["mpe"]
     )
-    expert_rng = np.random.default_rng(seed)
+    mcgd = MCGDPolicy.load(run_dir, seed=seed)
     policies = {
-        "uniform random": uniform_random_policy(2, seed),
-        "expert behaviour (data)": lambda obs, states: expert.act(obs, states, expert_rng),
-        f"MCGD ({steps} steps)": MCGDPolicy.load(run_dir, seed=seed).act,
+        "uniform random": RandomPolicy(EnvInfo.of(ENV_ID)),
+        "expert behaviour (data)": NoisyBehaviorPolicy(expert),
+        f"MCGD ({steps} steps)": mcgd,
     }
     seeds = (seed, seed + 1)
     results = {
-        name: evaluate_under_shifts(ENV_ID, act, episodes=eval_episodes, seeds=seeds)
-        for name, act in policies.items()
+        name: evaluate_under_shifts(ENV_ID, policy, episodes=eval_episodes, seeds=seeds)
+        for name, policy in policies.items()
     }
+    mcgd.reset(seed=seed)
     picture = plot_shift_trajectories(
-        ENV_ID, policies[f"MCGD ({steps} steps)"], seed, out / "mcgd-shifts.png", policy_name="MCGD"
+        ENV_ID, mcgd.act_batch, seed, out / "mcgd-shifts.png", policy_name="MCGD"
     )
     table = format_table(ENV_ID, results)
     return (

@@ -1,7 +1,7 @@
 """A trained MCGD agent as a policy: ``MCGDPolicy.load(run_dir, seed)`` then ``act``.
 
 >>> policy = MCGDPolicy.load("runs/spread", seed=0)  # doctest: +SKIP
->>> actions = policy.act(observations)  # (B, N, obs_dim) -> (B, N, act_dim)  # doctest: +SKIP
+>>> actions = policy.act_batch(observations)  # (B, N, obs_dim) -> (B, N, act_dim)  # doctest: +SKIP
 >>> policy.act({"agent_0": o0, "agent_1": o1, "agent_2": o2})  # one environment  # doctest: +SKIP
 
 Execution reads every agent's observation: the coordination graph, the neighbourhood means of the
@@ -91,19 +91,31 @@ class MCGDPolicy:
         self.generator.manual_seed(self.seed)
 
     def act(self, observations: Any, states: Any = None) -> Any:
-        """Joint actions.
+        """Joint actions for a dict (one environment, the :class:`mcgd_envs.policies.Policy`
+        form) or an array (:meth:`act_batch`).
 
         Args:
-            observations: float ``(B, N, obs_dim)`` (every environment's agents), or a dict
-                ``{agent: (obs_dim,)}`` for one environment.
-            states: ignored (it lets :func:`mcgd_envs.rollout.run_episodes` call ``act``).
+            observations: a dict ``{agent: (obs_dim,)}`` for one environment, or float
+                ``(B, N, obs_dim)``.
+            states: ignored.
 
         Returns:
-            float32 ``(B, N, act_dim)`` in ``[-1, 1]`` (one-hot for discrete actions), or a dict
-            ``{agent: (act_dim,)}`` for a dict input.
+            ``{agent: (act_dim,)}`` for a dict, else float32 ``(B, N, act_dim)``.
         """
         if isinstance(observations, Mapping):
             return self._act_one(observations)
+        return self.act_batch(observations)
+
+    def act_batch(self, observations: Any, states: Any = None) -> np.ndarray:
+        """Joint actions of ``B`` environments (:class:`mcgd_envs.policies.BatchedPolicy`).
+
+        Args:
+            observations: float ``(B, N, obs_dim)`` (every environment's agents).
+            states: ignored (execution reads the observations only).
+
+        Returns:
+            float32 ``(B, N, act_dim)`` in ``[-1, 1]`` (one-hot for discrete actions).
+        """
         array = np.asarray(observations, dtype=np.float32)
         expected = (self.task.num_agents, self.task.obs_dim)
         if array.ndim != 3 or array.shape[1:] != expected:
@@ -131,5 +143,5 @@ class MCGDPolicy:
                 f"got {sorted(observations)}."
             )
         stacked = np.stack([np.asarray(observations[name]) for name in agents])[None]
-        actions = self.act(stacked)[0]
+        actions = self.act_batch(stacked)[0]
         return {name: actions[index] for index, name in enumerate(agents)}

@@ -1,63 +1,231 @@
 """Scoring a policy under shifts: the same policy, the same seeds, in the standard, the
 attribute-shifted and the dropout worlds.
 
-For every shift and every seed, ``episodes`` episodes run at once on a ``vector_env`` seeded
-with that seed (so the three worlds of a seed start from the same initial states); the score of
-a seed is the mean team return of its episodes, and a shift's result is the mean and the
-standard deviation of the seeds' scores.
+For every shift and every seed ``s``, the policy is reset with ``s`` and plays ``episodes``
+episodes on ``vector_env`` worlds, at most :data:`MAX_WORLDS` at a time. Episode ``e`` of seed
+``s`` is the one reset with ``s * episodes + e``, so seeds never share a start and the three
+shifts of a seed start from the same states. The score of a seed is the mean team return of its
+episodes; a shift's result is the mean and the standard deviation of the seeds' scores, and,
+where reference returns are given, the same of the normalised scores
+``100 * (score - random) / (expert - random)``.
+
+>>> from mcgd_envs.policies import EnvInfo, RandomPolicy
+>>> policy = RandomPolicy(EnvInfo.of("mcgd/Spread-v0"))
+>>> results = evaluate_under_shifts("mcgd/Spread-v0", policy, episodes=2, seeds=[0, 1])
+>>> [len(results[shift]["per_seed"]) for shift in SHIFTS]
+[2, 2, 2]
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import datetime
+import importlib.metadata
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
-from mcgd_envs.registry import vector_env
-from mcgd_envs.rollout import ActFunction, run_episodes
+from mcgd_envs.policies import BatchedPolicy, EnvInfo, Policy, batched_act
+from mcgd_envs.registry import registered_ids, spec, vector_env
+from mcgd_envs.rollout import run_episodes
 
 SHIFTS = ("none", "attribute", "dropout")
+
+MAX_WORLDS = 256
+"""Most worlds stepped at once; more episodes per seed run in several batches."""
+
+METADATA = "metadata"
+"""The key of the results' metadata, beside one key per shift."""
+
+PACKAGE = "mcgd-suite"
 
 
 def evaluate_under_shifts(
     env_id: str,
-    act: ActFunction,
+    policy: Policy | BatchedPolicy,
     shifts: Sequence[str] = SHIFTS,
     episodes: int = 100,
     seeds: Sequence[int] = (0, 1, 2, 3, 4),
-) -> dict[str, dict]:
-    """Returns ``{shift: {"mean": float, "std": float, "per_seed": [float, ...]}}``.
+    reference_returns: tuple[float, float] | None = None,
+    policy_name: str | None = None,
+    env_kwargs: Mapping[str, Any] | None = None,
+) -> dict[str, dict[str, Any]]:
+    """Scores ``policy`` in ``env_id`` under each shift.
 
     Args:
         env_id: a base id such as ``"mcgd/Spread-v0"``.
-        act: ``act(observations (B, N, obs_dim), states (B, S)) -> actions (B, N, act_dim)``.
+        policy: a :class:`~mcgd_envs.policies.Policy` or
+            :class:`~mcgd_envs.policies.BatchedPolicy` for the env's agents and sizes.
         shifts: any of ``"none"``, ``"attribute"``, ``"dropout"``.
-        episodes: episodes per seed, run as that many parallel worlds.
-        seeds: one score per seed.
+        episodes: episodes per seed and shift.
+        seeds: one score per seed, each a non-negative int.
+        reference_returns: ``(random, expert)`` team returns for normalised scores, or ``None``.
+        policy_name: how the metadata names the policy (default: its class name).
+        env_kwargs: keyword arguments of every ``vector_env`` (besides ``shift``).
+
+    Returns:
+        ``{shift: {"mean", "std", "per_seed": [one per seed]}}`` (plus ``"normalized"`` with
+        the same three keys when ``reference_returns`` is given) and ``"metadata"``: env id and
+        keyword arguments, policy name, shifts, episodes, seeds, reference returns, package
+        version and UTC date. Plain floats, ints and strings (ready for ``json.dumps``).
+
+    Raises:
+        ValueError: an unknown shift, no seeds, a negative seed, fewer than one episode, equal
+            reference returns, or actions of the wrong shape or with NaN.
     """
-    unknown = [shift for shift in shifts if shift not in SHIFTS]
-    if unknown:
-        raise ValueError(f"unknown shift(s) {unknown}; choose from {list(SHIFTS)}.")
-    results = {}
+    _check_arguments(env_id, shifts, episodes, seeds, reference_returns)
+    env_kwargs = dict(env_kwargs or {})
+    act = batched_act(policy, EnvInfo.of(env_id, **env_kwargs), policy_name or "policy")
+    results: dict[str, dict[str, Any]] = {}
     for shift in shifts:
         per_seed = []
         for seed in seeds:
-            env = vector_env(env_id, episodes, seed=seed, shift=shift)
-            per_seed.append(float(run_episodes(env, act, seed=seed).returns.mean()))
-        results[shift] = {
-            "mean": float(np.mean(per_seed)),
-            "std": float(np.std(per_seed)),
-            "per_seed": per_seed,
-        }
+            policy.reset(seed=int(seed))
+            returns = _episode_returns(env_id, act, shift, int(seed), episodes, env_kwargs)
+            per_seed.append(float(returns.mean()))
+        results[shift] = summarize(per_seed)
+        if reference_returns is not None:
+            results[shift]["normalized"] = summarize(normalized_scores(per_seed, reference_returns))
+    results[METADATA] = {
+        "env_id": env_id,
+        "env_kwargs": env_kwargs,
+        "policy": policy_name or type(policy).__name__,
+        "shifts": list(shifts),
+        "episodes": int(episodes),
+        "seeds": [int(seed) for seed in seeds],
+        "reference_returns": _reference_record(reference_returns),
+        "version": _package_version(),
+        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+    }
     return results
 
 
-def format_table(env_id: str, results_by_policy: dict[str, dict[str, dict]]) -> str:
+def summarize(per_seed: Sequence[float]) -> dict[str, Any]:
+    """``{"mean", "std", "per_seed"}`` of per-seed scores (``std`` over seeds, ``ddof=0``)."""
+    return {
+        "mean": float(np.mean(per_seed)),
+        "std": float(np.std(per_seed)),
+        "per_seed": [float(score) for score in per_seed],
+    }
+
+
+def normalized_scores(
+    returns: Sequence[float], reference_returns: tuple[float, float]
+) -> list[float]:
+    """``100 * (R - random) / (expert - random)`` for each team return ``R``."""
+    random, expert = reference_returns
+    return [100.0 * (float(value) - random) / (expert - random) for value in returns]
+
+
+def shift_results(results: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """The per-shift entries of :func:`evaluate_under_shifts`'s results (no metadata)."""
+    return {shift: entry for shift, entry in results.items() if shift != METADATA}
+
+
+def format_table(env_id: str, results_by_policy: Mapping[str, Mapping[str, Any]]) -> str:
     """A Markdown table, one row per policy and one column per shift, each cell
-    ``mean ± std`` of :func:`evaluate_under_shifts`'s results."""
-    shifts = list(next(iter(results_by_policy.values())))
+    ``mean ± std`` of :func:`evaluate_under_shifts`'s results; a policy with normalised scores
+    gets a second row of them."""
+    shifts = list(shift_results(next(iter(results_by_policy.values()))))
     lines = [f"| {env_id} | " + " | ".join(shifts) + " |", "|---|" + "---:|" * len(shifts)]
     for name, results in results_by_policy.items():
-        cells = [f"{results[s]['mean']:.1f} ± {results[s]['std']:.1f}" for s in shifts]
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        lines.append(_table_row(name, [results[shift] for shift in shifts]))
+        if "normalized" in results[shifts[0]]:
+            normalized = [results[shift]["normalized"] for shift in shifts]
+            lines.append(_table_row(f"{name} (normalised)", normalized))
     return "\n".join(lines)
+
+
+def format_markdown(results_by_policy: Mapping[str, Mapping[str, Any]]) -> str:
+    """A Markdown report: a title, :func:`format_table`, and how the numbers were made (from
+    the first policy's metadata)."""
+    metadata = next(iter(results_by_policy.values()))[METADATA]
+    table = format_table(metadata["env_id"], results_by_policy)
+    return (
+        f"# {metadata['env_id']} under shifts\n\n{table}\n\n{describe_scores(metadata)}\n\n"
+        f"{PACKAGE} {metadata['version']}, {metadata['date']}.\n"
+    )
+
+
+def describe_scores(metadata: Mapping[str, Any]) -> str:
+    """What the numbers of a results table are, from the results' metadata."""
+    seeds = ", ".join(str(seed) for seed in metadata["seeds"])
+    text = (
+        f"Team return: mean ± std over seeds {seeds} of the mean over {metadata['episodes']} "
+        "episodes per seed."
+    )
+    references = metadata["reference_returns"]
+    if references is not None:
+        text += (
+            " Normalised: 100 (return - random) / (expert - random), with random "
+            f"{references['random']:.1f} and expert {references['expert']:.1f}."
+        )
+    return text
+
+
+def _table_row(name: str, entries: Sequence[Mapping[str, Any]]) -> str:
+    cells = [f"{entry['mean']:.1f} ± {entry['std']:.1f}" for entry in entries]
+    return f"| {name} | " + " | ".join(cells) + " |"
+
+
+def _episode_returns(
+    env_id: str, act: Any, shift: str, seed: int, episodes: int, env_kwargs: dict[str, Any]
+) -> np.ndarray:
+    """Team returns ``(episodes,)`` of seed ``seed``, in batches of at most MAX_WORLDS."""
+    returns = []
+    for first in range(0, episodes, MAX_WORLDS):
+        worlds = min(MAX_WORLDS, episodes - first)
+        start = seed * episodes + first
+        env = vector_env(env_id, worlds, seed=start, shift=shift, **env_kwargs)
+        try:
+            returns.append(run_episodes(env, act, seed=start).returns)
+        finally:
+            env.close()
+    return np.concatenate(returns)
+
+
+def _check_arguments(
+    env_id: str,
+    shifts: Sequence[str],
+    episodes: int,
+    seeds: Sequence[int],
+    reference_returns: tuple[float, float] | None,
+) -> None:
+    fixed = spec(env_id).kwargs.get("shift")
+    if fixed is not None:
+        module = spec(env_id).module
+        base = [
+            other
+            for other in registered_ids()
+            if spec(other).module == module and "shift" not in spec(other).kwargs
+        ]
+        raise ValueError(
+            f"{env_id} fixes the shift {fixed!r}; evaluate its base id {base[0]!r} and choose "
+            "the shifts with the shifts argument (--shift)."
+        )
+    unknown = [shift for shift in shifts if shift not in SHIFTS]
+    if unknown or not shifts:
+        found = f"unknown shift(s) {unknown}" if unknown else "no shift given"
+        raise ValueError(f"{found}; choose from {list(SHIFTS)}.")
+    if int(episodes) < 1:
+        raise ValueError(f"episodes must be at least 1, got {episodes}.")
+    if not seeds or min(seeds) < 0:
+        raise ValueError(f"give one or more non-negative seeds, got {list(seeds)}.")
+    if reference_returns is not None and reference_returns[0] == reference_returns[1]:
+        raise ValueError(
+            f"the reference returns are equal ({reference_returns[0]}); normalised scores need "
+            "a random return below the expert's."
+        )
+
+
+def _reference_record(reference_returns: tuple[float, float] | None) -> dict[str, float] | None:
+    if reference_returns is None:
+        return None
+    return {"random": float(reference_returns[0]), "expert": float(reference_returns[1])}
+
+
+def _package_version() -> str:
+    try:
+        return importlib.metadata.version(PACKAGE)
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown (not installed)"

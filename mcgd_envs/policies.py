@@ -100,7 +100,20 @@ class EnvInfo:
         return info
 
 
-class RandomPolicy:
+class SeededPolicy:
+    """A base for policies whose randomness is one numpy generator, ``self.rng``: ``reset``
+    restarts it (seed 0 until a reset names another)."""
+
+    seed = 0
+
+    def reset(self, seed: int | None = None) -> None:
+        """Restarts ``self.rng`` at ``seed`` (``None``: at the last seed)."""
+        if seed is not None:
+            self.seed = int(seed)
+        self.rng = np.random.default_rng(self.seed)
+
+
+class RandomPolicy(SeededPolicy):
     """Uniform random actions in ``[-1, 1]``, from a generator seeded by :meth:`reset`.
 
     Args:
@@ -110,14 +123,7 @@ class RandomPolicy:
     def __init__(self, env: EnvInfo) -> None:
         self.agents = env.agents
         self.act_dim = env.act_dim
-        self.seed = 0
         self.reset()
-
-    def reset(self, seed: int | None = None) -> None:
-        """Restarts the generator at ``seed`` (``None``: at the last seed)."""
-        if seed is not None:
-            self.seed = int(seed)
-        self.rng = np.random.default_rng(self.seed)
 
     def act(self, observations: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         """One environment: ``{agent: (act_dim,)}`` for every agent."""
@@ -176,9 +182,9 @@ def check_policy(policy: Any, name: str) -> None:
         return
     missing = [method for method in ("reset", "act") if not callable(getattr(policy, method, None))]
     raise ValueError(
-        f"policy {name!r} is a {type(policy).__name__}, which lacks {' and '.join(missing)}; a "
-        "policy needs reset(seed=None) and act(observations) or act_batch(observations, states) "
-        "(see docs/evaluate-your-policy.md)."
+        f"policy {name!r} is not a policy: its {type(policy).__name__} object lacks "
+        f"{' and '.join(missing)}; a policy needs reset(seed=None) and act(observations) or "
+        "act_batch(observations, states) (see docs/evaluate-your-policy.md)."
     )
 
 
