@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
+import os
+import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -18,6 +19,7 @@ from typing import Any
 from data_tools.config_arguments import add_config_arguments, config_from_arguments
 from mcgd_agent.algorithms import ALGORITHMS, algorithm
 from mcgd_agent.config import TrainConfig, read_config_file, split_config
+from mcgd_envs.evaluation import SHIFTS
 
 INTERRUPTED_EXIT_CODE = 130
 
@@ -40,14 +42,28 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
         added |= {field.name for field in dataclasses.fields(entry.config_class)}
     train.set_defaults(handler=_train)
 
-    evaluate = subparsers.add_parser("eval", help="evaluate a trained policy over seeds")
-    evaluate.add_argument("--policy", required=True, help="run directory of 'mcgd train'")
-    evaluate.add_argument("--env", help="environment id (default: the one it was trained for)")
-    evaluate.add_argument("--episodes", type=int, default=10, help="episodes per seed")
+    evaluate = subparsers.add_parser(
+        "eval", help="score a policy under the shifts over seeds (table, JSON, Markdown, plot)"
+    )
     evaluate.add_argument(
-        "--seeds", nargs="+", default=["0"], help="seeds, e.g. '0 1 2' or '0,1,2' (default 0)"
+        "--policy",
+        required=True,
+        help="a run directory of 'mcgd train', 'random', or 'module:factory' "
+        "(see docs/evaluate-your-policy.md)",
+    )
+    evaluate.add_argument(
+        "--env", help="environment id (required unless --policy is a run directory)"
+    )
+    evaluate.add_argument(
+        "--shift", default=",".join(SHIFTS), help=f"comma list (default {','.join(SHIFTS)})"
+    )
+    evaluate.add_argument("--episodes", type=int, default=100, help="episodes per seed and shift")
+    evaluate.add_argument(
+        "--seeds", default="0-4", help="ranges and lists, e.g. '0-4' or '0,2,5' (default 0-4)"
     )
     evaluate.add_argument("--json", help="write the results to this JSON file")
+    evaluate.add_argument("--markdown", help="write a Markdown report to this file")
+    evaluate.add_argument("--plot", help="write a bar chart to this image file (e.g. scores.png)")
     evaluate.add_argument(
         "--torch-threads", type=int, default=1, help="CPU threads of torch (default 1)"
     )
@@ -137,27 +153,42 @@ def _check_resume_matches(
 def _evaluate(args: argparse.Namespace) -> int:
     import torch
 
-    from mcgd_agent.evaluation import evaluate_run
+    from mcgd_agent.evaluation import evaluate_policy, write_reports
+    from mcgd_envs.evaluation import describe_scores, format_table
 
     if args.torch_threads < 1:
         raise ValueError(f"--torch-threads must be at least 1, got {args.torch_threads}.")
     torch.set_num_threads(args.torch_threads)
-    seeds = _parse_seeds(args.seeds)
-    results = evaluate_run(args.policy, env_id=args.env, episodes=args.episodes, seeds=seeds)
-    print(
-        f"{results['env']}: team return {results['mean']:.2f} +- {results['std']:.2f} "
-        f"(mean +- std over {len(seeds)} seed(s), {args.episodes} episodes each)"
-    )
-    if args.json:
-        Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
+    seeds = parse_seeds(args.seeds)
+    shifts = [shift.strip() for shift in args.shift.split(",") if shift.strip()]
+    if os.getcwd() not in sys.path:  # 'module:factory' finds modules of the working directory
+        sys.path.insert(0, os.getcwd())
+    results = evaluate_policy(args.policy, args.env, shifts, args.episodes, seeds)
+    metadata = results["metadata"]
+    table = format_table(metadata["env_id"], {metadata["policy"]: results})
+    print(f"{table}\n\n{describe_scores(metadata)}")
+    write_reports(results, args.json, args.markdown, args.plot)
     return 0
 
 
-def _parse_seeds(tokens: list[str]) -> list[int]:
-    pieces = [piece for token in tokens for piece in token.split(",") if piece.strip()]
-    try:
-        return [int(piece) for piece in pieces]
-    except ValueError:
-        raise ValueError(
-            f"--seeds takes integers, e.g. '--seeds 0 1 2' or '--seeds 0,1,2'; got {tokens}."
-        ) from None
+def parse_seeds(text: str) -> list[int]:
+    """``"0-4"`` -> ``[0, 1, 2, 3, 4]``, ``"0,2"`` -> ``[0, 2]``; ranges and lists mix
+    (``"0-2,7"``).
+
+    Raises:
+        ValueError: a token that is neither a non-negative int nor a range ``LOW-HIGH`` with
+            ``LOW <= HIGH``, or a seed named twice.
+    """
+    seeds: list[int] = []
+    for token in text.split(","):
+        match = re.fullmatch(r"(\d+)(?:-(\d+))?", token.strip())
+        low, high = (int(match[1]), int(match[2] or match[1])) if match else (0, -1)
+        if high < low:
+            raise ValueError(
+                f"--seeds {text!r}: {token.strip()!r} is not a seed or a range; give "
+                "non-negative integers and ranges LOW-HIGH, e.g. '--seeds 0-4' or '--seeds 0,2,5'."
+            )
+        seeds += range(low, high + 1)
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"--seeds {text!r} names a seed twice; give each seed once.")
+    return seeds

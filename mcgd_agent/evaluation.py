@@ -1,80 +1,89 @@
-"""Evaluating a trained policy over seeds: ``episodes`` episodes per seed on a vector env seeded
-with that seed; the summary is the mean and standard deviation over seeds of the per-seed mean
-team return (the paper's "mean +- std over seeds").
+"""``mcgd eval``'s work: any policy spec scored under shifts, and the report files.
+
+A spec is a run directory of ``mcgd train`` (loaded here, whatever algorithm trained it), or
+``"random"`` / ``"module:factory"`` (resolved by :func:`mcgd_envs.policies.resolve_policy`). The
+scores come from :func:`mcgd_envs.evaluation.evaluate_under_shifts`; the normalised scores use
+the reference returns that generated datasets record
+(:func:`data_tools.generate.reference_returns`).
 """
 
 from __future__ import annotations
 
+import json
+import math
 import os
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-import mcgd_envs
-from mcgd_agent.algorithms import load_policy
-from mcgd_envs.rollout import run_episodes
+from data_tools.atomic import write_atomically
+from mcgd_envs.evaluation import evaluate_under_shifts, format_markdown
+from mcgd_envs.policies import RANDOM_POLICY, BatchedPolicy, EnvInfo, Policy, resolve_policy
 
 
-def evaluate_run(
-    directory: str | os.PathLike,
-    env_id: str | None = None,
-    episodes: int = 10,
-    seeds: Sequence[int] = (0,),
-) -> dict[str, Any]:
-    """Team returns of the policy in ``directory``.
+def evaluate_policy(
+    spec: str,
+    env_id: str | None,
+    shifts: Sequence[str],
+    episodes: int,
+    seeds: Sequence[int],
+) -> dict[str, dict[str, Any]]:
+    """The results of :func:`mcgd_envs.evaluation.evaluate_under_shifts` for ``spec``.
 
     Args:
-        directory: a run directory of ``mcgd train``.
-        env_id: the environment; ``None`` means the one the policy was trained for (with the
-            dataset's keyword arguments, which are also used when ``env_id`` names it).
-        episodes: episodes per seed (one per world of the vector env).
-        seeds: seeds of the vector env (world ``b`` gets ``seed + b``) and of the policy.
-
-    Returns:
-        ``{"policy", "env", "episodes", "seeds", "mean", "std", "per_seed"}``, where
-        ``per_seed`` lists ``{"seed", "mean", "std", "returns"}`` per seed.
+        spec: a run directory, ``"random"`` or ``"module:factory"``.
+        env_id: the environment; ``None`` only for a run directory (its training env).
+        shifts, episodes, seeds: as for ``evaluate_under_shifts``.
 
     Raises:
-        FileNotFoundError, ValueError: no usable policy in ``directory``; an unknown env id;
-            an env whose agents or sizes differ from the policy's.
+        FileNotFoundError, ValueError: see :func:`resolve_agent_policy`, and bad arguments.
     """
-    if episodes < 1:
-        raise ValueError(f"episodes must be at least 1, got {episodes}.")
-    if not seeds:
-        raise ValueError("give at least one seed.")
-    policy = load_policy(directory, seed=seeds[0])
+    policy, env = resolve_agent_policy(spec, env_id)
+    return evaluate_under_shifts(
+        env.env_id,
+        policy,
+        shifts,
+        episodes,
+        seeds,
+        reference_returns=known_reference_returns(env.env_id),
+        policy_name=spec,
+        env_kwargs=env.env_kwargs,
+    )
+
+
+def resolve_agent_policy(spec: str, env_id: str | None) -> tuple[Policy | BatchedPolicy, EnvInfo]:
+    """The policy ``spec`` names and the environment it will be scored in.
+
+    A run directory is tried first; its env defaults to the training env, with the dataset's
+    keyword arguments (also used when ``env_id`` names that env).
+
+    Raises:
+        FileNotFoundError: ``spec`` is neither an existing path, ``"random"``, nor
+            ``"module:factory"``.
+        ValueError: no ``env_id`` for a spec that is not a run directory; an unknown env id; an
+            env whose sizes differ from the run's; see also ``resolve_policy``.
+    """
+    if not Path(spec).is_dir() and (spec == RANDOM_POLICY or ":" in spec):
+        if env_id is None:
+            raise ValueError(
+                f"policy {spec!r} needs --env (only a run directory knows its environment); "
+                "'mcgd envs' lists the ids."
+            )
+        env = EnvInfo.of(env_id)
+        return resolve_policy(spec, env), env
+    if not Path(spec).exists():
+        raise FileNotFoundError(
+            f"policy {spec!r} does not exist as a run directory and is neither 'random' nor "
+            "'module:factory'; pass the --out directory of 'mcgd train', 'random', or e.g. "
+            "'my_policy:make_policy'."
+        )
+    from mcgd_agent.algorithms import load_policy
+
+    policy = load_policy(spec)
     task = policy.task
     env_id = task.env_id if env_id is None else env_id
-    env_kwargs = dict(task.env_kwargs) if env_id == task.env_id else {}
-    per_seed = []
-    for seed in seeds:
-        env = mcgd_envs.vector_env(env_id, episodes, seed=seed, **env_kwargs)
-        _check_compatible(env, task, env_id)
-        policy.reset(seed=seed)
-        returns = run_episodes(env, policy.act, seed=seed).returns
-        per_seed.append(
-            {
-                "seed": int(seed),
-                "mean": float(returns.mean()),
-                "std": float(returns.std()),
-                "returns": returns.tolist(),
-            }
-        )
-    means = np.array([entry["mean"] for entry in per_seed])
-    return {
-        "policy": os.fspath(directory),
-        "env": env_id,
-        "episodes": int(episodes),
-        "seeds": [int(seed) for seed in seeds],
-        "mean": float(means.mean()),
-        "std": float(means.std()),
-        "per_seed": per_seed,
-    }
-
-
-def _check_compatible(env: Any, task: Any, env_id: str) -> None:
-    found = (len(env.possible_agents), env.obs_dim, env.act_dim)
+    env = EnvInfo.of(env_id, **(dict(task.env_kwargs) if env_id == task.env_id else {}))
+    found = (len(env.agents), env.obs_dim, env.act_dim)
     expected = (task.num_agents, task.obs_dim, task.act_dim)
     if found != expected:
         raise ValueError(
@@ -82,3 +91,34 @@ def _check_compatible(env: Any, task: Any, env_id: str) -> None:
             f"{found[2]}, but the policy was trained on {task.env_id} with {expected[0]}, "
             f"{expected[1]} and {expected[2]}; evaluate it in a matching environment."
         )
+    return policy, env
+
+
+def known_reference_returns(env_id: str) -> tuple[float, float] | None:
+    """``(random, expert)`` team returns of ``env_id``'s shipped behaviour policies, the ones
+    its generated datasets record; ``None`` where none are shipped."""
+    from data_tools.generate import reference_returns
+
+    references = reference_returns(env_id)
+    return None if any(math.isnan(value) for value in references) else references
+
+
+def write_reports(
+    results: dict[str, Any],
+    json_path: str | os.PathLike | None = None,
+    markdown_path: str | os.PathLike | None = None,
+    plot_path: str | os.PathLike | None = None,
+) -> None:
+    """Writes the results as JSON, a Markdown report and a bar chart, each atomically and
+    only where a path is given."""
+    name = results["metadata"]["policy"]
+    if json_path:
+        text = json.dumps(results, indent=2) + "\n"
+        write_atomically(json_path, lambda temporary: temporary.write_text(text))
+    if markdown_path:
+        text = format_markdown({name: results})
+        write_atomically(markdown_path, lambda temporary: temporary.write_text(text))
+    if plot_path:
+        from mcgd_envs.score_plot import plot_shift_scores
+
+        write_atomically(plot_path, lambda temporary: plot_shift_scores({name: results}, temporary))

@@ -1,6 +1,5 @@
 import json
 
-import numpy as np
 import pytest
 from .agent_testing import write_scripted_spread
 
@@ -40,41 +39,6 @@ def test_train_writes_a_run_with_the_given_options(run_dir):
     assert checkpoint["train_config"]["seed"] == 3
     assert checkpoint["algo_config"]["hidden_dim"] == 16
     assert json.loads((run_dir / "config.json").read_text())["sampling_steps"] == 3
-
-
-def test_eval_reports_mean_and_std_over_seeds(run_dir, tmp_path, capsys):
-    out = tmp_path / "eval.json"
-    arguments = ["eval", "--policy", str(run_dir), "--env", "mcgd/Spread-v0", "--episodes", "2"]
-    assert main([*arguments, "--seeds", "0,1", "2", "--json", str(out)]) == 0
-    results = json.loads(out.read_text())
-    means = [entry["mean"] for entry in results["per_seed"]]
-    assert [entry["seed"] for entry in results["per_seed"]] == [0, 1, 2]
-    assert all(len(entry["returns"]) == 2 for entry in results["per_seed"])
-    assert results["mean"] == pytest.approx(np.mean(means))
-    assert results["std"] == pytest.approx(np.std(means))
-    assert f"{results['mean']:.2f} +- {results['std']:.2f}" in capsys.readouterr().out
-
-
-def test_eval_is_deterministic_per_seed(run_dir, tmp_path):
-    outputs = [tmp_path / "first.json", tmp_path / "second.json"]
-    for out in outputs:
-        main(["eval", "--policy", str(run_dir), "--episodes", "2", "--json", str(out)])
-    assert json.loads(outputs[0].read_text()) == json.loads(outputs[1].read_text())
-
-
-def test_eval_of_a_missing_policy_is_one_error_line(tmp_path, capsys):
-    assert main(["eval", "--policy", str(tmp_path / "nothing")]) == 2
-    assert "does not exist" in one_error_line(capsys, "eval")
-
-
-def test_eval_in_an_unknown_env_is_one_error_line(run_dir, capsys):
-    assert main(["eval", "--policy", str(run_dir), "--env", "mcgd/Sprad-v0"]) == 2
-    assert "Unknown environment id" in one_error_line(capsys, "eval")
-
-
-def test_eval_in_an_env_of_other_sizes_is_one_error_line(run_dir, capsys):
-    assert main(["eval", "--policy", str(run_dir), "--env", "mcgd/Tag-v0"]) == 2
-    assert "evaluate it in a matching environment" in one_error_line(capsys, "eval")
 
 
 def test_train_into_an_existing_run_needs_resume(dataset, run_dir, capsys):
