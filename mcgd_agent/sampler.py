@@ -17,6 +17,9 @@ For every environment:
 4. agent ``i`` executes row ``i`` of its chain's last prediction.
 
 Without edge diffusion (MCGD-CD) the graph stays the k-NN graph of the observations.
+
+A :class:`ChainTrace` passed as ``trace`` receives the graph the executed prediction was made on
+(for pictures of the learned coordination graph); the actions do not change.
 """
 
 from __future__ import annotations
@@ -59,6 +62,35 @@ class SamplerSettings:
             raise ValueError(f"chains must be one of {CHAIN_MODES}, got {self.chains!r}.")
         if self.num_candidates < 1:
             raise ValueError(f"num_candidates must be at least 1, got {self.num_candidates}.")
+
+
+@dataclass
+class ChainTrace:
+    """The graph behind a reverse chain's decision, filled by :func:`sample_actions`.
+
+    Attributes:
+        graph: the k-NN coordination graph of the observations (``B`` graphs).
+        adjacency: float ``(B * c, n, n)``, ``c`` chains per environment (adjacent): the
+            symmetric adjacency the last denoiser call read, the one whose prediction is executed.
+        edge_probabilities: float ``(B * c, n, n)``: that call's ``p_hat``, row ``i`` the
+            probabilities that a slot of agent ``i`` points at each agent (zero diagonal).
+    """
+
+    graph: CoordinationGraph | None = None
+    adjacency: torch.Tensor | None = None
+    edge_probabilities: torch.Tensor | None = None
+
+    def per_environment(self, chain_values: torch.Tensor) -> torch.Tensor:
+        """``(B * c, n, n) -> (B, n, n)``: the mean over an environment's chains (with one
+        shared chain, that chain's values).
+
+        Raises:
+            ValueError: the trace is still empty.
+        """
+        if self.graph is None:
+            raise ValueError("the trace is empty; pass it to sample_actions(trace=...) first.")
+        batch, num_agents = self.graph.neighbours.shape[:2]
+        return chain_values.view(batch, -1, num_agents, num_agents).mean(dim=1)
 
 
 def candidate_actions(
@@ -135,6 +167,7 @@ def sample_actions(
     settings: SamplerSettings,
     generator: torch.Generator | None = None,
     discrete: bool = False,
+    trace: ChainTrace | None = None,
 ) -> torch.Tensor:
     """One joint action per environment (see the module docstring).
 
@@ -146,6 +179,8 @@ def sample_actions(
         settings: steps, node update, candidates, chains.
         generator: the random stream; the same state gives the same actions.
         discrete: actions are one-hot vectors.
+        trace: if given, receives the graph of the last denoiser call (the same actions either
+            way).
 
     Returns:
         float ``(B, n, d)``: in ``[-1, 1]``, or one-hot if ``discrete``.
@@ -173,6 +208,9 @@ def sample_actions(
         nodes = _update_nodes(
             processes, settings.node_update, nodes, predicted, step, earlier, neighbours, generator
         )
+    if trace is not None:
+        trace.graph, trace.adjacency = graph, edges.adjacency
+        trace.edge_probabilities = torch.softmax(edge_logits, dim=-1)
     actions = executed_actions(predicted, batch, settings.chains)
     if discrete:
         return one_hot_actions(decode_one_hot(actions), action_dim)
