@@ -8,7 +8,7 @@ from collections.abc import Sequence
 
 from data_tools import commands as data_commands
 from mcgd_agent import commands as agent_commands
-from mcgd_agent import demo, reproduce
+from mcgd_agent import demo, plot_commands, reproduce
 from mcgd_envs import commands as env_commands
 
 
@@ -22,6 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
     agent_commands.add_commands(subparsers)
     demo.add_commands(subparsers)
     reproduce.add_commands(subparsers)
+    plot_commands.add_commands(subparsers)
     return parser
 
 

@@ -1,0 +1,193 @@
+"""``mcgd plot trajectories`` and ``mcgd plot graph``: pictures like the paper's Figures 4 and 5.
+
+- ``trajectories``: one MPE episode of a policy in the standard, attribute-shifted and dropout
+  worlds, side by side (:func:`mcgd_envs.trajectory_plot.plot_shift_trajectories`). The policy is
+  a run directory of ``mcgd train``, ``random``, ``module:factory``, or a shipped behaviour level
+  of the task (``expert``, ``medium``), played without rollout noise.
+- ``graph``: the coordination graph an MCGD run decided on at evenly spaced steps of one episode
+  (:mod:`mcgd_agent.graph_plot`).
+
+An existing directory always counts as a run directory, even when its name is a level's. Torch
+and matplotlib are imported only when a command runs, so ``mcgd`` starts fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from mcgd_envs.evaluation import SHIFTS
+
+TRAINED_LEVELS = ("expert", "medium", "good", "poor")
+"""Names of the shipped behaviour levels with a policy file (MPE: expert, medium; MuJoCo: good,
+medium, poor); ``random`` is the uniform random policy of every task."""
+
+MPE_TASKS = "mcgd/Spread-v0, mcgd/Tag-v0, mcgd/World-v0"
+
+
+def add_commands(subparsers: argparse._SubParsersAction) -> None:
+    """Mounts ``mcgd plot trajectories`` and ``mcgd plot graph`` on the ``mcgd`` command."""
+    plot = subparsers.add_parser("plot", help="pictures: shifted trajectories, coordination graphs")
+    commands = plot.add_subparsers(dest="plot_command", required=True)
+
+    trajectories = commands.add_parser(
+        "trajectories", help="one MPE episode in the standard, attribute and dropout worlds"
+    )
+    trajectories.add_argument(
+        "--policy",
+        required=True,
+        help="a run directory of 'mcgd train', 'random', 'module:factory', or a shipped "
+        "behaviour level of the task: 'expert' or 'medium' (noiseless)",
+    )
+    trajectories.set_defaults(handler=_trajectories)
+
+    graph = commands.add_parser(
+        "graph", help="the coordination graph an MCGD run used over the steps of one episode"
+    )
+    graph.add_argument("--policy", required=True, help="a run directory of 'mcgd train' (MCGD)")
+    graph.add_argument("--shift", default="none", choices=SHIFTS, help="the world (default none)")
+    graph.add_argument(
+        "--panels", type=int, default=6, help="evenly spaced steps of the episode drawn (6)"
+    )
+    graph.set_defaults(handler=_graph)
+
+    for command in (trajectories, graph):
+        command.add_argument(
+            "--env", help="environment id (default: a run directory's training env)"
+        )
+        command.add_argument("--seed", type=int, default=0, help="episode and policy seed (0)")
+        command.add_argument("--dropout-agent", help="the agent that drops out (default: drawn)")
+        command.add_argument(
+            "--dropout-step", type=int, help="the step it drops out at (default: 0)"
+        )
+        command.add_argument("-o", "--out", required=True, help="the picture to write (.png)")
+
+
+def _trajectories(args: argparse.Namespace) -> int:
+    from data_tools.atomic import write_atomically
+    from mcgd_envs.trajectory_plot import plot_shift_trajectories
+
+    _check_out(args.out)
+    act, env_id = _trajectory_policy(args.policy, args.env, args.seed)
+    options = {"dropout": _dropout_options(args)}
+    write_atomically(
+        args.out,
+        lambda temporary: plot_shift_trajectories(
+            env_id, act, args.seed, temporary, policy_name=args.policy, shift_options=options
+        ),
+    )
+    print(f"mcgd plot: wrote {args.out}")
+    return 0
+
+
+def _graph(args: argparse.Namespace) -> int:
+    from data_tools.atomic import write_atomically
+    from mcgd_agent.graph_plot import plot_graph_episode
+    from mcgd_agent.graph_trace import record_graph_episode
+
+    _check_out(args.out)
+    if args.panels < 1:
+        raise ValueError(f"--panels must be at least 1, got {args.panels}.")
+    options = _dropout_options(args)
+    if options and args.shift != "dropout":
+        raise ValueError("--dropout-agent and --dropout-step apply to --shift dropout; add it.")
+    policy, env_id = _mcgd_policy(args.policy, args.env)
+    episode = record_graph_episode(policy, env_id, args.seed, args.shift, options)
+    write_atomically(
+        args.out,
+        lambda temporary: plot_graph_episode(episode, temporary, args.panels, args.policy),
+    )
+    print(f"mcgd plot: wrote {args.out}")
+    return 0
+
+
+def _trajectory_policy(spec: str, env_id: str | None, seed: int) -> tuple[Any, str]:
+    """``act(observations (B, N, obs_dim), states (B, S))`` of the policy ``spec`` names (reset
+    to ``seed``), and the env id it plays."""
+    from mcgd_agent.evaluation import resolve_agent_policy
+    from mcgd_envs.policies import batched_act
+
+    if spec in TRAINED_LEVELS and not Path(spec).exists():
+        if env_id is None:
+            raise ValueError(
+                f"policy {spec!r} (a shipped behaviour level) needs --env, e.g. "
+                "--env mcgd/Spread-v0; 'mcgd envs' lists the ids."
+            )
+        _require_mpe(env_id)
+        return _shipped_behavior(env_id, spec).act, env_id
+    policy, env = resolve_agent_policy(spec, env_id)
+    _require_mpe(env.env_id)
+    policy.reset(seed=seed)
+    return batched_act(policy, env, spec), env.env_id
+
+
+def _require_mpe(env_id: str) -> None:
+    from mcgd_envs.registry import spec
+
+    if spec(env_id).family != "mpe":
+        raise ValueError(
+            f"trajectory pictures are drawn for MPE tasks ({MPE_TASKS}); {env_id} is not one. "
+            "For other tasks draw the coordination graph with 'mcgd plot graph'."
+        )
+
+
+def _shipped_behavior(env_id: str, level: str) -> Any:
+    """The noiseless :class:`~data_tools.behavior.policy.BehaviorPolicy` of a shipped level.
+
+    Raises:
+        FileNotFoundError: no behaviour policies are shipped for ``env_id``.
+        ValueError: ``env_id``'s family has no such trained level.
+    """
+    from data_tools.behavior.levels import (
+        POLICY_ROOT,
+        RANDOM_LEVEL,
+        REPLAY_LEVEL,
+        levels_of,
+        shipped_levels,
+        task_slug,
+    )
+    from data_tools.behavior.policy import BehaviorPolicy
+
+    trained = [name for name in levels_of(env_id) if name not in (RANDOM_LEVEL, REPLAY_LEVEL)]
+    if level not in trained:
+        raise ValueError(
+            f"{env_id} has no behaviour level {level!r}; its shipped levels are {trained} "
+            "(or 'random')."
+        )
+    entry = shipped_levels(env_id)["levels"][level]
+    return BehaviorPolicy.load(POLICY_ROOT / task_slug(env_id) / entry["file"])
+
+
+def _mcgd_policy(directory: str, env_id: str | None) -> tuple[Any, str]:
+    """The MCGD policy of a run directory and the env id it plays (default: its training env)."""
+    from mcgd_agent.checkpoint import load_checkpoint
+    from mcgd_agent.evaluation import resolve_agent_policy
+
+    algo = load_checkpoint(directory).get("algo")
+    if algo != "mcgd":
+        raise ValueError(
+            f"'{directory}' holds a {algo!r} run; coordination graphs exist only for MCGD runs "
+            "('mcgd train --algo mcgd'). Pass the run directory of an MCGD agent."
+        )
+    policy, env = resolve_agent_policy(directory, env_id)
+    return policy, env.env_id
+
+
+def _dropout_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``AgentDropout`` keyword arguments that ``--dropout-agent`` / ``--dropout-step``
+    give."""
+    options: dict[str, Any] = {}
+    if args.dropout_agent is not None:
+        options["agent"] = args.dropout_agent
+    if args.dropout_step is not None:
+        options["dropout_step"] = args.dropout_step
+    return options
+
+
+def _check_out(out: str) -> None:
+    folder = Path(out).resolve().parent
+    if not folder.is_dir():
+        raise FileNotFoundError(
+            f"the folder of --out '{out}' does not exist; create it or write elsewhere."
+        )
