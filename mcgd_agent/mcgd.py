@@ -28,13 +28,20 @@ from typing import Any
 import numpy as np
 import torch
 import torch.nn.functional as F
-from torch import nn
 
 from mcgd_agent.config import MCGDConfig
 from mcgd_agent.critics import AgentCritics, td_target
 from mcgd_agent.denoiser import GraphDenoiser
 from mcgd_agent.edge_diffusion import edge_cross_entropy
 from mcgd_agent.graph import CoordinationGraph
+from mcgd_agent.learning import (
+    frozen,
+    gradient_step,
+    learner_state,
+    load_learner_state,
+    normalised_q_loss,
+    polyak_update,
+)
 from mcgd_agent.normalization import ObservationNormalizer
 from mcgd_agent.processes import GraphDiffusion, slot_adjacency
 from mcgd_agent.sampler import sample_actions
@@ -68,35 +75,6 @@ def build_networks(
         normalizer=copy.deepcopy(normalizer),
     )
     return denoiser, critics
-
-
-def normalised_q_loss(q_values: torch.Tensor, first_head: bool) -> torch.Tensor:
-    """Diffusion-QL's scale-free Q term: ``-Q_a.mean() / |Q_b|.mean()``, ``Q_b`` detached.
-
-    Args:
-        q_values: float ``(2, ...)``, both heads' values of the predicted actions.
-        first_head: ``a = 0, b = 1`` if true, else ``a = 1, b = 0``.
-
-    Returns:
-        A scalar tensor; multiplying every Q value by ``c > 0`` leaves it unchanged.
-    """
-    ascent, scale = (q_values[0], q_values[1]) if first_head else (q_values[1], q_values[0])
-    return -ascent.mean() / scale.abs().mean().detach()
-
-
-@torch.no_grad()
-def polyak_update(target: nn.Module, source: nn.Module, rate: float) -> None:
-    """``target <- (1 - rate) target + rate source`` for every parameter and float buffer.
-
-    ``rate = 1`` copies ``source``; the EMA of decay ``beta`` is ``rate = 1 - beta``.
-    """
-    for target_tensor, source_tensor in zip(_float_tensors(target), _float_tensors(source)):
-        target_tensor.lerp_(source_tensor, rate)
-
-
-def _float_tensors(module: nn.Module) -> list[torch.Tensor]:
-    tensors = [*module.parameters(), *module.buffers()]
-    return [tensor for tensor in tensors if tensor.is_floating_point()]
 
 
 class MCGDLearner:
@@ -200,7 +178,7 @@ class MCGDLearner:
             target = td_target(rewards, batch["terminations"], next_q, config.gamma)
         q_values = self.critics(critic_inputs, batch["actions"])
         loss = (q_values - target).square().mean(dim=(1, 2)).sum()
-        _step(self.critic_optimizer, loss, self.critics, config.grad_clip)
+        gradient_step(self.critic_optimizer, loss, self.critics, config.grad_clip)
         return {"critic_loss": loss.item(), "q_mean": q_values.mean().item()}
 
     def _update_denoiser(
@@ -231,11 +209,10 @@ class MCGDLearner:
         )
         action_loss = F.mse_loss(predicted, actions)
         first_head = bool(torch.rand((), generator=self.generator) < 0.5)
-        self.critics.requires_grad_(False)
-        q_loss = normalised_q_loss(self.critics(critic_inputs.detach(), predicted), first_head)
-        self.critics.requires_grad_(True)
+        with frozen(self.critics):
+            q_loss = normalised_q_loss(self.critics(critic_inputs.detach(), predicted), first_head)
         loss = edge_loss + action_loss + config.q_weight * q_loss
-        _step(self.denoiser_optimizer, loss, self.denoiser, config.grad_clip)
+        gradient_step(self.denoiser_optimizer, loss, self.denoiser, config.grad_clip)
         return {
             "edge_loss": edge_loss.item(),
             "action_loss": action_loss.item(),
@@ -258,25 +235,8 @@ class MCGDLearner:
             "denoiser_optimizer",
             "critic_optimizer",
         )
-        state = {name: getattr(self, name).state_dict() for name in modules}
-        return state | {"generator": self.generator.get_state(), "updates": self.updates}
+        return learner_state(self, modules)
 
     def load_state_dict(self, state: Mapping) -> None:
         """Restores what :meth:`state_dict` returned."""
-        for name, value in state.items():
-            if name == "updates":
-                self.updates = int(value)
-            elif name == "generator":
-                self.generator.set_state(value)
-            else:
-                getattr(self, name).load_state_dict(value)
-
-
-def _step(
-    optimizer: torch.optim.Optimizer, loss: torch.Tensor, module: nn.Module, grad_clip: float
-) -> None:
-    optimizer.zero_grad(set_to_none=True)
-    loss.backward()
-    if grad_clip > 0:
-        nn.utils.clip_grad_norm_(module.parameters(), grad_clip)
-    optimizer.step()
+        load_learner_state(self, state)
