@@ -13,7 +13,7 @@ module:
   ``act(observations (B, N, obs_dim), states=None) -> actions (B, N, act_dim)``.
 
 >>> sorted(ALGORITHMS)
-['mcgd']
+['bc', 'diffusion-ql', 'matd3bc', 'mcgd', 'omar']
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ import os
 from dataclasses import dataclass
 from typing import Any
 
+from mcgd_agent.baselines.config import BCConfig, DiffusionQLConfig, MATD3BCConfig, OMARConfig
 from mcgd_agent.config import MCGDConfig
 
 
@@ -49,8 +50,19 @@ class Algorithm:
         return _import(self.policy)
 
 
+_BASELINES = "mcgd_agent.baselines"
+_ACTOR_POLICY = f"{_BASELINES}.actor_policy:ActorPolicy"
+
 ALGORITHMS: dict[str, Algorithm] = {
     "mcgd": Algorithm(MCGDConfig, "mcgd_agent.mcgd:MCGDLearner", "mcgd_agent.policy:MCGDPolicy"),
+    "bc": Algorithm(BCConfig, f"{_BASELINES}.bc:BCLearner", _ACTOR_POLICY),
+    "matd3bc": Algorithm(MATD3BCConfig, f"{_BASELINES}.matd3bc:MATD3BCLearner", _ACTOR_POLICY),
+    "omar": Algorithm(OMARConfig, f"{_BASELINES}.omar:OMARLearner", _ACTOR_POLICY),
+    "diffusion-ql": Algorithm(
+        DiffusionQLConfig,
+        f"{_BASELINES}.diffusion_ql:DiffusionQLLearner",
+        f"{_BASELINES}.diffusion_policy:DiffusionQLPolicy",
+    ),
 }
 
 

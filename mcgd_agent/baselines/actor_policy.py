@@ -1,0 +1,52 @@
+"""Deterministic per-agent actors as a policy: the acting half of MA-BC, MATD3+BC and OMAR.
+
+>>> policy = ActorPolicy.load("runs/spread-bc", seed=0)  # doctest: +SKIP
+>>> actions = policy.act(observations)  # (B, N, obs_dim) -> (B, N, act_dim)  # doctest: +SKIP
+
+Agent ``i`` acts on its own observation ``o_i`` only; ``reset`` keeps the seed but changes
+nothing else (the actors draw no noise).
+"""
+
+from __future__ import annotations
+
+import os
+
+import torch
+
+from mcgd_agent.baselines.joint_policy import JointPolicy, load_run
+from mcgd_agent.baselines.networks import AgentActors
+from mcgd_agent.task import TaskSpec
+
+ACTOR_ALGORITHMS = ("bc", "matd3bc", "omar")
+"""The algorithms whose checkpoints hold ``actors`` and an ``actor_hidden_dim``."""
+
+
+class ActorPolicy(JointPolicy):
+    """``a_i = pi_i(o_i)`` for every agent.
+
+    Args:
+        task: agents and sizes.
+        actors: the trained actors.
+        seed: kept for :meth:`reset` (the actors are deterministic).
+    """
+
+    def __init__(self, task: TaskSpec, actors: AgentActors, seed: int = 0) -> None:
+        super().__init__(task, seed)
+        self.actors = actors
+
+    @classmethod
+    def load(cls, directory: str | os.PathLike, seed: int = 0) -> ActorPolicy:
+        """The actors of a run directory's checkpoint.
+
+        Raises:
+            FileNotFoundError: no run directory or checkpoint there.
+            ValueError: the run is not one of :data:`ACTOR_ALGORITHMS`.
+        """
+        config, task, state = load_run(directory, ACTOR_ALGORITHMS)
+        actors = AgentActors(task.num_agents, task.obs_dim, task.act_dim, config.actor_hidden_dim)
+        actors.load_state_dict(state["actors"])
+        return cls(task, actors.requires_grad_(False), seed=seed)
+
+    def joint_actions(self, observations: torch.Tensor) -> torch.Tensor:
+        """``pi_i(o_i)``: ``(B, N, obs_dim) -> (B, N, act_dim)``."""
+        return self.actors(observations)

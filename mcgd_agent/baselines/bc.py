@@ -1,0 +1,51 @@
+"""MA-BC: every agent's deterministic actor regressed on its own dataset actions.
+
+One :meth:`BCLearner.update` on a batch: ``L = mean_i ||pi_i(o_i) - a_i||^2`` (the mean over
+agents, transitions and action entries), one Adam step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import torch
+import torch.nn.functional as F
+
+from mcgd_agent.baselines.actor_policy import ActorPolicy
+from mcgd_agent.baselines.learner import BaselineLearner
+from mcgd_agent.baselines.networks import AgentActors
+from mcgd_agent.learning import gradient_step
+from mcgd_agent.normalization import ObservationNormalizer
+
+
+class BCLearner(BaselineLearner):
+    """The actors of MA-BC and their optimiser (see :class:`BaselineLearner` for the args)."""
+
+    batch_keys = ("observations", "actions")
+    state_names = ("actors", "actor_optimizer")
+
+    def build(self, normalizer: ObservationNormalizer) -> None:
+        """The actors and their Adam optimiser."""
+        task, config = self.task, self.config
+        self.actors = AgentActors(
+            task.num_agents, task.obs_dim, task.act_dim, config.actor_hidden_dim, normalizer
+        )
+        self.actor_optimizer = torch.optim.Adam(self.actors.parameters(), lr=config.actor_lr)
+
+    def update(self, batch: Mapping[str, torch.Tensor]) -> dict[str, float]:
+        """One regression step.
+
+        Args:
+            batch: float ``observations (B, n, obs_dim)`` and ``actions (B, n, d)``.
+
+        Returns:
+            ``action_loss``, the MSE before the step.
+        """
+        loss = F.mse_loss(self.actors(batch["observations"]), batch["actions"])
+        gradient_step(self.actor_optimizer, loss, self.actors, grad_clip=0.0)
+        self.updates += 1
+        return {"action_loss": loss.item()}
+
+    def make_policy(self, seed: int) -> ActorPolicy:
+        """The actors as a policy."""
+        return ActorPolicy(self.task, self.actors, seed=seed)

@@ -1,0 +1,180 @@
+"""The baselines' hyper-parameters, one frozen dataclass per algorithm, every field with a
+docstring (the ``mcgd train`` options are generated from them).
+
+A field shares its name with another algorithm's field only where it means the same thing
+(``gamma``, ``tau``, ``critic_lr``, ``q_weight``, ...). This module imports no torch: the
+``mcgd`` command reads it to build its options.
+
+>>> MATD3BCConfig().policy_delay, OMARConfig().cql_alpha, DiffusionQLConfig().diffusion_steps
+(2, 1.0, 5)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from mcgd_agent.config import _require, _require_choice
+
+NOISE_SCHEDULES = ("linear", "cosine")
+LINEAR_SCHEDULE_MIN_STEPS = 21
+"""The linear schedule's last beta is ``20 / K``, which must stay below 1."""
+ACTOR_CRITIC_SIZES = ("actor_hidden_dim", "critic_hidden_dim")
+ACTOR_CRITIC_RATES = ("actor_lr", "critic_lr")
+
+
+@dataclass(frozen=True)
+class BCConfig:
+    """MA-BC: one deterministic MLP actor per agent regressed on the dataset's actions."""
+
+    actor_hidden_dim: int = 256
+    """Width of the two hidden layers of every per-agent actor."""
+    actor_lr: float = 3e-4
+    """Adam learning rate of the actors."""
+
+    def __post_init__(self) -> None:
+        _check_common(self, sizes=("actor_hidden_dim",), rates=("actor_lr",))
+
+
+@dataclass(frozen=True)
+class MATD3BCConfig:
+    """MATD3+BC: per-agent TD3+BC (Fujimoto and Gu 2021) with decentralised twin critics."""
+
+    actor_hidden_dim: int = 256
+    """Width of the two hidden layers of every per-agent actor."""
+    critic_hidden_dim: int = 256
+    """Width of the two hidden layers of every per-agent Q network."""
+    actor_lr: float = 3e-4
+    """Adam learning rate of the actors."""
+    critic_lr: float = 3e-4
+    """Adam learning rate of the critics."""
+    gamma: float = 0.99
+    """Discount factor."""
+    tau: float = 0.005
+    """Polyak rate of the target critics and target actors."""
+    policy_noise: float = 0.2
+    """Std of the Gaussian noise on the target actors' next actions (target-policy smoothing)."""
+    noise_clip: float = 0.5
+    """The smoothing noise is clipped to [-noise_clip, noise_clip]."""
+    policy_delay: int = 2
+    """Critic updates per actor update (the targets move with the actor)."""
+    td3_bc_alpha: float = 2.5
+    """alpha of TD3+BC: the actor loss is -(alpha / mean|Q|) Q + MSE(pi(o), a)."""
+
+    def __post_init__(self) -> None:
+        _check_common(self, ACTOR_CRITIC_SIZES, ACTOR_CRITIC_RATES)
+        _require(self.policy_noise >= 0, "policy_noise", self.policy_noise, "0 or more")
+        _require(self.noise_clip >= 0, "noise_clip", self.noise_clip, "0 or more")
+        _require(self.policy_delay >= 1, "policy_delay", self.policy_delay, "at least 1")
+        _require(self.td3_bc_alpha >= 0, "td3_bc_alpha", self.td3_bc_alpha, "0 or more")
+
+
+@dataclass(frozen=True)
+class OMARConfig:
+    """OMAR (Pan et al. 2022): per-agent CQL critics, and actors pulled towards the best action
+    of a cross-entropy search on their own critic."""
+
+    actor_hidden_dim: int = 256
+    """Width of the two hidden layers of every per-agent actor."""
+    critic_hidden_dim: int = 256
+    """Width of the two hidden layers of every per-agent Q network."""
+    actor_lr: float = 3e-4
+    """Adam learning rate of the actors."""
+    critic_lr: float = 3e-4
+    """Adam learning rate of the critics."""
+    gamma: float = 0.99
+    """Discount factor."""
+    tau: float = 0.005
+    """Polyak rate of the target critics and target actors."""
+    grad_clip: float = 10.0
+    """Largest gradient norm of each network per step (0: no clipping)."""
+    cql_alpha: float = 1.0
+    """Weight of the conservative (CQL) penalty in the critic loss."""
+    cql_samples: int = 10
+    """Uniform random actions per agent and transition in the penalty's logsumexp."""
+    imitation_weight: float = 0.9
+    """OMAR's coefficient: the actor loss is w MSE(pi(o), a_best) - (1 - w) Q1(o, pi(o))."""
+    cem_iterations: int = 3
+    """Iterations of the cross-entropy search for a_best."""
+    cem_samples: int = 10
+    """Actions the search draws per agent and iteration."""
+    cem_elites: int = 5
+    """Best actions kept per iteration; they refit the search's Gaussian and stay candidates."""
+    cem_sigma: float = 2.0
+    """Initial std of the search's Gaussian (mean 0; draws are clipped to [-1, 1])."""
+
+    def __post_init__(self) -> None:
+        _check_common(self, ACTOR_CRITIC_SIZES, ACTOR_CRITIC_RATES)
+        _require(self.cql_alpha >= 0, "cql_alpha", self.cql_alpha, "0 or more")
+        _require(self.cql_samples >= 1, "cql_samples", self.cql_samples, "at least 1")
+        _require(
+            0 <= self.imitation_weight <= 1, "imitation_weight", self.imitation_weight, "in [0, 1]"
+        )
+        _require(self.cem_iterations >= 1, "cem_iterations", self.cem_iterations, "at least 1")
+        _require(
+            2 <= self.cem_elites <= self.cem_samples,
+            "cem_elites",
+            self.cem_elites,
+            f"in 2..cem_samples ({self.cem_samples}) to refit a std",
+        )
+        _require(self.cem_sigma > 0, "cem_sigma", self.cem_sigma, "positive")
+
+
+@dataclass(frozen=True)
+class DiffusionQLConfig:
+    """Diffusion-QL (Wang et al. 2023) for every agent on its own: a DDPM over its action given
+    its own observation, twin decentralised critics, and the normalised Q term."""
+
+    diffusion_steps: int = 5
+    """K, the number of noising iterations (Diffusion-QL uses 5)."""
+    noise_schedule: str = "cosine"
+    """Betas: 'cosine' (any K) or 'linear' (DDPM's, rescaled for K; needs K > 20)."""
+    denoiser_hidden_dim: int = 256
+    """Width of the two hidden layers of every per-agent denoiser MLP."""
+    critic_hidden_dim: int = 256
+    """Width of the two hidden layers of every per-agent Q network."""
+    denoiser_lr: float = 3e-4
+    """Adam learning rate of the denoisers (Diffusion-QL's 3e-4)."""
+    critic_lr: float = 3e-4
+    """Adam learning rate of the critics."""
+    q_weight: float = 1.0
+    """eta, the weight of the normalised Q term beside the denoising loss (0: a diffusion BC)."""
+    gamma: float = 0.99
+    """Discount factor."""
+    tau: float = 0.005
+    """Polyak rate of the target critics."""
+    ema_decay: float = 0.995
+    """Decay of the exponential moving average of the denoisers (the acting networks)."""
+    ema_start: int = 1_000
+    """Steps during which the EMA denoisers are a plain copy (Diffusion-QL's step_start_ema)."""
+    grad_clip: float = 10.0
+    """Largest gradient norm of each network per step (0: no clipping)."""
+    action_samples: int = 50
+    """Actions each agent draws when acting; it executes one drawn with probability softmax(Q)
+    of the target critics (Diffusion-QL's selection; 1: a single draw)."""
+
+    def __post_init__(self) -> None:
+        _require_choice("noise_schedule", self.noise_schedule, NOISE_SCHEDULES)
+        minimum = LINEAR_SCHEDULE_MIN_STEPS if self.noise_schedule == "linear" else 1
+        wanted = f"at least {minimum} with the {self.noise_schedule!r} schedule"
+        if self.noise_schedule == "linear":
+            wanted += " (its last beta is 20 / K); use 'cosine' for fewer steps"
+        _require(self.diffusion_steps >= minimum, "diffusion_steps", self.diffusion_steps, wanted)
+        sizes = ("denoiser_hidden_dim", "critic_hidden_dim", "action_samples")
+        _check_common(self, sizes, rates=("denoiser_lr", "critic_lr"))
+        _require(self.q_weight >= 0, "q_weight", self.q_weight, "0 or more")
+        _require(0 <= self.ema_decay < 1, "ema_decay", self.ema_decay, "in [0, 1)")
+
+
+def _check_common(config: object, sizes: tuple[str, ...], rates: tuple[str, ...]) -> None:
+    """Sizes at least 1, learning rates positive, and ``gamma``, ``tau`` and ``grad_clip`` in
+    range where the config has them."""
+    for name in sizes:
+        _require(getattr(config, name) >= 1, name, getattr(config, name), "at least 1")
+    for name in rates:
+        _require(getattr(config, name) > 0, name, getattr(config, name), "positive")
+    if hasattr(config, "gamma"):
+        _require(0 <= config.gamma <= 1, "gamma", config.gamma, "in [0, 1]")
+    if hasattr(config, "tau"):
+        _require(0 < config.tau <= 1, "tau", config.tau, "in (0, 1]")
+    if hasattr(config, "grad_clip"):
+        _require(config.grad_clip >= 0, "grad_clip", config.grad_clip, "0 or more")

@@ -1,0 +1,122 @@
+"""Independent Diffusion-QL (Wang et al. 2023, ``Zhendong-Wang/Diffusion-Policies-for-Offline-RL``
+``agents/ql_diffusion.py``) for every agent: MCGD without its coordination graph.
+
+Agent ``i``'s policy is a DDPM over its action given its own observation, its twin critics read
+``(o_i, a_i)`` (:mod:`mcgd_agent.baselines.diffusion_policy`). The denoisers predict the clean
+action (x0), as MCGD's does. One :meth:`DiffusionQLLearner.update` on a batch of transitions:
+
+1. **Critics** (TD). The next actions ``a'`` are a full reverse chain of the EMA denoisers at the
+   next observations; ``y_i = r_i + gamma (1 - terminated) min(Q1'_i, Q2'_i)(o'_i, a'_i)``.
+2. **Denoisers.** One step ``k ~ U{1..K}`` per transition noises the actions,
+   ``a_k = sqrt(alpha_bar_k) a + sqrt(1 - alpha_bar_k) z``, and
+   ``L = MSE(f(a_k, k, o), a) + q_weight * q_loss(a_hat)``, where ``a_hat`` is a full reverse
+   chain of the denoisers at ``o`` (gradients through every step) and
+   ``q_loss = -Q1(o, a_hat).mean() / |Q2(o, a_hat)|.mean().detach()``, heads swapped with
+   probability 1/2.
+3. **Averages.** The EMA denoisers follow with decay ``ema_decay`` (a copy for the first
+   ``ema_start`` updates), the target critics with rate ``tau``.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+
+import torch
+import torch.nn.functional as F
+
+from mcgd_agent.baselines.config import DiffusionQLConfig
+from mcgd_agent.baselines.diffusion_policy import (
+    DiffusionQLPolicy,
+    action_diffusion,
+    build_networks,
+    isotropic_factor,
+    reverse_chain,
+)
+from mcgd_agent.baselines.learner import BaselineLearner, td_critic_loss
+from mcgd_agent.learning import frozen, gradient_step, normalised_q_loss, polyak_update
+from mcgd_agent.normalization import ObservationNormalizer
+
+
+class DiffusionQLLearner(BaselineLearner):
+    """Denoisers, critics, their averaged copies and optimisers (see :class:`BaselineLearner`
+    for the args)."""
+
+    config: DiffusionQLConfig
+    state_names = (
+        "denoisers",
+        "ema_denoisers",
+        "critics",
+        "target_critics",
+        "denoiser_optimizer",
+        "critic_optimizer",
+    )
+
+    def build(self, normalizer: ObservationNormalizer) -> None:
+        """Denoisers and critics, EMA and target copies, Adam optimisers, the noise process."""
+        config = self.config
+        self.nodes = action_diffusion(config)
+        self.denoisers, self.critics = build_networks(config, self.task, normalizer)
+        self.ema_denoisers = copy.deepcopy(self.denoisers).requires_grad_(False)
+        self.target_critics = copy.deepcopy(self.critics).requires_grad_(False)
+        self.denoiser_optimizer = torch.optim.Adam(
+            self.denoisers.parameters(), lr=config.denoiser_lr
+        )
+        self.critic_optimizer = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr)
+
+    def update(self, batch: Mapping[str, torch.Tensor]) -> dict[str, float]:
+        """One critic step, one denoiser step, then the EMA and target updates.
+
+        Args:
+            batch: as :meth:`BaselineLearner.update`.
+
+        Returns:
+            ``critic_loss``, ``q_mean`` (the critics' mean on the data), ``action_loss`` (the
+            denoising MSE) and ``q_loss``.
+        """
+        config = self.config
+        inputs = self.critics.inputs(batch["observations"])
+        losses = self._update_critics(batch, inputs)
+        losses |= self._update_denoisers(batch["observations"], batch["actions"], inputs)
+        ema_rate = 1.0 if self.updates < config.ema_start else 1.0 - config.ema_decay
+        polyak_update(self.ema_denoisers, self.denoisers, ema_rate)
+        polyak_update(self.target_critics, self.critics, config.tau)
+        self.updates += 1
+        return losses
+
+    def _update_critics(
+        self, batch: Mapping[str, torch.Tensor], inputs: torch.Tensor
+    ) -> dict[str, float]:
+        config = self.config
+        with torch.no_grad():
+            next_actions = reverse_chain(
+                self.ema_denoisers, self.nodes, batch["next_observations"], self.generator
+            )
+        loss, q_values = td_critic_loss(
+            self.critics, self.target_critics, batch, inputs, next_actions, config.gamma
+        )
+        gradient_step(self.critic_optimizer, loss, self.critics, config.grad_clip)
+        return {"critic_loss": loss.item(), "q_mean": q_values.mean().item()}
+
+    def _update_denoisers(
+        self, observations: torch.Tensor, actions: torch.Tensor, inputs: torch.Tensor
+    ) -> dict[str, float]:
+        config, nodes = self.config, self.nodes
+        steps = torch.randint(
+            1, nodes.schedule.num_steps + 1, (actions.shape[0],), generator=self.generator
+        )
+        noisy_actions = nodes.q_sample(actions, steps, isotropic_factor(actions), self.generator)
+        action_loss = F.mse_loss(self.denoisers(noisy_actions, steps, observations), actions)
+        sampled = reverse_chain(self.denoisers, nodes, observations, self.generator)
+        first_head = bool(torch.rand((), generator=self.generator) < 0.5)
+        with frozen(self.critics):
+            q_loss = normalised_q_loss(self.critics(inputs, sampled), first_head)
+        loss = action_loss + config.q_weight * q_loss
+        gradient_step(self.denoiser_optimizer, loss, self.denoisers, config.grad_clip)
+        return {"action_loss": action_loss.item(), "q_loss": q_loss.item()}
+
+    def make_policy(self, seed: int) -> DiffusionQLPolicy:
+        """The acting policy (EMA denoisers, target critics), sharing this learner's networks."""
+        return DiffusionQLPolicy(
+            self.config, self.task, self.ema_denoisers, self.target_critics, seed=seed
+        )

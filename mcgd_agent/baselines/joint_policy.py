@@ -1,0 +1,117 @@
+"""What every baseline policy shares: the acting interface of :class:`mcgd_agent.MCGDPolicy`
+(batched arrays or one environment's dict, a seeded random stream that ``reset`` restarts) and
+reading a run directory's checkpoint.
+
+A subclass only turns observations into actions (:meth:`JointPolicy.joint_actions`).
+"""
+
+from __future__ import annotations
+
+import os
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import torch
+
+from mcgd_agent.algorithms import algorithm
+from mcgd_agent.checkpoint import load_checkpoint
+from mcgd_agent.task import TaskSpec
+
+
+class JointPolicy(ABC):
+    """Joint actions of ``N`` agents, batched or for one environment.
+
+    Args:
+        task: agents and sizes.
+        seed: the random stream (:attr:`generator`) starts here; :meth:`reset` returns to it.
+    """
+
+    def __init__(self, task: TaskSpec, seed: int = 0) -> None:
+        self.task = task
+        self.seed = int(seed)
+        self.generator = torch.Generator()
+        self.reset()
+
+    @abstractmethod
+    def joint_actions(self, observations: torch.Tensor) -> torch.Tensor:
+        """``observations`` float ``(B, N, obs_dim)`` -> actions float ``(B, N, act_dim)`` in
+        ``[-1, 1]``, drawing any randomness from :attr:`generator`."""
+
+    def reset(self, seed: int | None = None) -> None:
+        """Restarts the random stream at the seed (same observations, same actions again).
+
+        Args:
+            seed: a new seed to restart from (and keep); ``None`` keeps the current one.
+        """
+        if seed is not None:
+            self.seed = int(seed)
+        self.generator.manual_seed(self.seed)
+
+    def act(self, observations: Any, states: Any = None) -> Any:
+        """Joint actions for a dict (one environment) or an array (:meth:`act_batch`).
+
+        Args:
+            observations: a dict ``{agent: (obs_dim,)}`` for one environment, or float
+                ``(B, N, obs_dim)``.
+            states: ignored (execution reads the observations only).
+
+        Returns:
+            ``{agent: (act_dim,)}`` for a dict, else float32 ``(B, N, act_dim)``.
+        """
+        if isinstance(observations, Mapping):
+            return self._act_one(observations)
+        return self.act_batch(observations)
+
+    def act_batch(self, observations: Any, states: Any = None) -> np.ndarray:
+        """Joint actions of ``B`` environments.
+
+        Args:
+            observations: float ``(B, N, obs_dim)``.
+            states: ignored.
+
+        Returns:
+            float32 ``(B, N, act_dim)`` in ``[-1, 1]``.
+        """
+        array = np.asarray(observations, dtype=np.float32)
+        expected = (self.task.num_agents, self.task.obs_dim)
+        if array.ndim != 3 or array.shape[1:] != expected:
+            raise ValueError(
+                f"observations must have shape (B, {expected[0]}, {expected[1]}) "
+                f"(environments, agents, observation), got {array.shape}."
+            )
+        with torch.inference_mode():
+            return self.joint_actions(torch.from_numpy(array)).numpy()
+
+    def _act_one(self, observations: Mapping[str, Any]) -> dict[str, np.ndarray]:
+        agents = self.task.agents
+        if set(observations) != set(agents):
+            raise ValueError(
+                f"the observation dict must hold exactly the agents {list(agents)}, "
+                f"got {sorted(observations)}."
+            )
+        stacked = np.stack([np.asarray(observations[name]) for name in agents])[None]
+        actions = self.act_batch(stacked)[0]
+        return {name: actions[index] for index, name in enumerate(agents)}
+
+
+def load_run(
+    directory: str | os.PathLike, algos: tuple[str, ...]
+) -> tuple[Any, TaskSpec, Mapping[str, Any]]:
+    """The algorithm config, the task and the learner state of a run trained by one of
+    ``algos``.
+
+    Raises:
+        FileNotFoundError: no run directory or checkpoint there.
+        ValueError: the run was trained by another algorithm.
+    """
+    checkpoint = load_checkpoint(directory)
+    algo = checkpoint.get("algo")
+    if algo not in algos:
+        raise ValueError(
+            f"'{directory}' holds a {algo!r} run, not one of {list(algos)}; load any run with "
+            "mcgd_agent.algorithms.load_policy."
+        )
+    config = algorithm(algo).config_class(**checkpoint["algo_config"])
+    return config, TaskSpec.from_dict(checkpoint["task"]), checkpoint["learner"]

@@ -1,0 +1,171 @@
+"""OMAR (Pan et al. 2022, ``ling-pan/OMAR``): per-agent conservative (CQL) critics, and actors
+that imitate the best action a cross-entropy search finds on their own critic.
+
+Agent ``i``'s actor and twin critics read its own observation (decentralised, as in OMAR). One
+:meth:`OMARLearner.update` on a batch of transitions:
+
+1. **Critics.** The TD loss of both heads, with the target actors' next actions
+   ``a'_i = pi'_i(o'_i)`` and ``y_i = r_i + gamma (1 - terminated) min(Q1'_i, Q2'_i)(o'_i, a'_i)``,
+   plus ``cql_alpha`` times the conservative penalty :func:`conservative_penalty` over
+   ``cql_samples`` uniform random actions.
+2. **Actors.** :func:`cem_search` looks for ``argmax_a Q1_i(o_i, a)``: ``cem_iterations`` rounds of
+   ``cem_samples`` Gaussian draws (mean 0, std ``cem_sigma`` at first, clipped to ``[-1, 1]``),
+   the ``cem_elites`` best refitting the Gaussian and staying candidates. ``a_best`` is the better
+   (by ``Q1_i``) of the search's action and ``pi_i(o_i)``, and
+   ``L = w MSE(pi(o), a_best) - (1 - w) Q1(o, pi(o)).mean()`` with ``w = imitation_weight``.
+3. **Targets.** The target actors and critics follow at rate ``tau``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+import torch
+import torch.nn.functional as F
+
+from mcgd_agent.baselines.config import OMARConfig
+from mcgd_agent.baselines.learner import ActorCriticLearner, td_critic_loss
+from mcgd_agent.baselines.networks import DecentralisedCritics
+from mcgd_agent.learning import frozen, gradient_step, polyak_update
+
+QFunction = Callable[[torch.Tensor], torch.Tensor]
+"""Actions ``(S, B, n, d)`` -> values ``(S, B, n)`` at fixed observations."""
+
+
+def conservative_penalty(data_q: torch.Tensor, sampled_q: torch.Tensor) -> torch.Tensor:
+    """CQL's penalty ``logsumexp_a Q(o, a) - Q(o, a_data)`` per head, agent and transition.
+
+    The soft maximum runs over the sampled actions and the dataset's action itself, so the
+    penalty is at least 0, and it grows as the critic values the sampled actions above the
+    data. (Uniform samples have a constant density, which changes no gradient and is left out.)
+
+    Args:
+        data_q: float ``(2, B, n)``, both heads' values of the dataset's actions.
+        sampled_q: float ``(2, S, B, n)``, their values of ``S`` sampled actions.
+
+    Returns:
+        float ``(2, B, n)``, each ``>= 0``.
+    """
+    candidates = torch.cat([data_q.unsqueeze(1), sampled_q], dim=1)
+    return torch.logsumexp(candidates, dim=1) - data_q
+
+
+def sampled_values(
+    critics: DecentralisedCritics, inputs: torch.Tensor, actions: torch.Tensor
+) -> torch.Tensor:
+    """Both heads' values of ``S`` action samples at the same observations.
+
+    Args:
+        critics: the critics.
+        inputs: float ``(B, n, f)`` from ``critics.inputs``.
+        actions: float ``(S, B, n, d)``.
+
+    Returns:
+        float ``(2, S, B, n)``.
+    """
+    return critics(inputs.expand(actions.shape[0], *inputs.shape), actions)
+
+
+def cem_search(
+    q_function: QFunction,
+    shape: tuple[int, int, int],
+    config: OMARConfig,
+    generator: torch.Generator | None = None,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The best action a cross-entropy search finds for every agent and transition.
+
+    Every iteration draws ``cem_samples`` actions per agent from the current Gaussian (clipped to
+    ``[-1, 1]``), keeps the ``cem_elites`` best of them and of the previous elites, and refits
+    the Gaussian's mean and std to those elites. The previous elites stay candidates, so the
+    result is at least as good as the best of every round's draws.
+
+    Args:
+        q_function: actions ``(S, B, n, d)`` -> values ``(S, B, n)``.
+        shape: ``(B, n, d)``.
+        config: the search's settings (``cem_*``).
+        generator: the draws' random stream.
+
+    Returns:
+        The best actions float ``(B, n, d)`` and their values ``(B, n)``.
+    """
+    mean = torch.zeros(shape)
+    std = torch.full(shape, config.cem_sigma)
+    elites = elite_values = None
+    for _ in range(config.cem_iterations):
+        noise = torch.randn((config.cem_samples, *shape), generator=generator)
+        candidates = (mean + std * noise).clamp(-1.0, 1.0)
+        values = q_function(candidates)
+        if elites is not None:
+            candidates = torch.cat([candidates, elites])
+            values = torch.cat([values, elite_values])
+        elite_values, order = values.topk(config.cem_elites, dim=0)
+        elites = candidates.gather(0, order.unsqueeze(-1).expand(-1, *shape))
+        mean, std = elites.mean(dim=0), elites.std(dim=0)
+    return elites[0], elite_values[0]
+
+
+class OMARLearner(ActorCriticLearner):
+    """Actors, CQL critics, their targets and optimisers (see :class:`BaselineLearner` for the
+    args)."""
+
+    config: OMARConfig
+
+    def update(self, batch: Mapping[str, torch.Tensor]) -> dict[str, float]:
+        """One critic step, one actor step, then the target updates.
+
+        Args:
+            batch: as :meth:`BaselineLearner.update`.
+
+        Returns:
+            ``critic_loss`` (TD plus penalty), ``cql_penalty``, ``q_mean`` (the critics' mean on
+            the data), ``actor_loss`` and ``imitation_loss`` (its MSE to ``a_best``).
+        """
+        inputs = self.critics.inputs(batch["observations"])
+        losses = self._update_critics(batch, inputs)
+        losses |= self._update_actors(batch["observations"], inputs)
+        polyak_update(self.target_actors, self.actors, self.config.tau)
+        polyak_update(self.target_critics, self.critics, self.config.tau)
+        self.updates += 1
+        return losses
+
+    def _update_critics(
+        self, batch: Mapping[str, torch.Tensor], inputs: torch.Tensor
+    ) -> dict[str, float]:
+        config, actions = self.config, batch["actions"]
+        with torch.no_grad():
+            next_actions = self.target_actors(batch["next_observations"])
+        td_loss, q_values = td_critic_loss(
+            self.critics, self.target_critics, batch, inputs, next_actions, config.gamma
+        )
+        uniform = torch.rand((config.cql_samples, *actions.shape), generator=self.generator)
+        sampled_q = sampled_values(self.critics, inputs, 2 * uniform - 1)
+        penalty = conservative_penalty(q_values, sampled_q).mean(dim=(1, 2)).sum()
+        loss = td_loss + config.cql_alpha * penalty
+        gradient_step(self.critic_optimizer, loss, self.critics, config.grad_clip)
+        return {
+            "critic_loss": loss.item(),
+            "cql_penalty": penalty.item(),
+            "q_mean": q_values.mean().item(),
+        }
+
+    def _update_actors(self, observations: torch.Tensor, inputs: torch.Tensor) -> dict[str, float]:
+        config = self.config
+        policy_actions = self.actors(observations)
+        with frozen(self.critics):
+            policy_q = self.critics.first_head(inputs, policy_actions)
+            with torch.no_grad():
+                searched, searched_q = cem_search(
+                    lambda candidates: self.critics.first_head(
+                        inputs.expand(len(candidates), *inputs.shape), candidates
+                    ),
+                    tuple(policy_actions.shape),
+                    config,
+                    self.generator,
+                )
+        policy_better = (policy_q.detach() >= searched_q).unsqueeze(-1)
+        best_actions = torch.where(policy_better, policy_actions.detach(), searched)
+        imitation_loss = F.mse_loss(policy_actions, best_actions)
+        weight = config.imitation_weight
+        loss = weight * imitation_loss - (1 - weight) * policy_q.mean()
+        gradient_step(self.actor_optimizer, loss, self.actors, config.grad_clip)
+        return {"actor_loss": loss.item(), "imitation_loss": imitation_loss.item()}

@@ -1,0 +1,79 @@
+import dataclasses
+
+import torch
+
+from mcgd_agent.baselines.omar import cem_search, conservative_penalty
+
+from ..agent_testing import random_batch
+from .baseline_testing import TINY_CONFIGS, make_learner
+
+TARGET = torch.tensor([0.3, -0.6])
+
+
+def quadratic_q(actions):
+    """``-|a - TARGET|^2``: ``(S, B, n, 2) -> (S, B, n)``, best at TARGET."""
+    return -(actions - TARGET).square().sum(-1)
+
+
+def test_the_penalty_is_never_negative_and_grows_with_the_value_of_sampled_actions():
+    stream = torch.Generator().manual_seed(0)
+    data_q = 5 * torch.randn(2, 64, 3, generator=stream)
+    sampled_q = 5 * torch.randn(2, 10, 64, 3, generator=stream)
+    penalty = conservative_penalty(data_q, sampled_q)
+    assert penalty.shape == (2, 64, 3) and bool((penalty >= 0).all())
+    overvalued = conservative_penalty(data_q, sampled_q + 3.0)
+    assert bool((overvalued > penalty).all())
+    assert overvalued.mean() > penalty.mean() + 1.5
+
+
+def test_conservative_training_values_random_actions_below_the_data():
+    gaps = {}
+    for alpha in (0.0, 5.0):
+        learner = make_learner("omar", cql_alpha=alpha)
+        batch = random_batch(learner.task, 64, seed=0)
+        history = [learner.update(batch)["cql_penalty"] for _ in range(60)]
+        inputs = learner.critics.inputs(batch["observations"])
+        uniform = torch.rand(
+            10, *batch["actions"].shape, generator=torch.Generator().manual_seed(1)
+        )
+        random_actions = 2 * uniform - 1
+        with torch.no_grad():
+            data_q = learner.critics(inputs, batch["actions"]).mean()
+            random_q = learner.critics(inputs.expand(10, *inputs.shape), random_actions).mean()
+        gaps[alpha] = (data_q - random_q).item()
+        if alpha > 0:
+            assert history[-1] < history[0] - 0.4
+    assert gaps[0.0] < 0.1 and gaps[5.0] > 0.3
+
+
+def test_the_search_beats_the_best_of_its_first_draws():
+    calls = []
+
+    def recording_q(actions):
+        calls.append(actions.clone())
+        return quadratic_q(actions)
+
+    config = TINY_CONFIGS["omar"]
+    actions, values = cem_search(recording_q, (64, 3, 2), config, torch.Generator().manual_seed(0))
+    assert len(calls) == config.cem_iterations
+    assert actions.shape == (64, 3, 2) and bool((actions.abs() <= 1).all())
+    assert torch.equal(values, quadratic_q(actions))
+    best_first = quadratic_q(calls[0]).max(dim=0).values
+    assert bool((values >= best_first).all())
+    assert values.mean() > best_first.mean()
+
+
+def test_a_longer_search_finds_the_maximum():
+    config = dataclasses.replace(
+        TINY_CONFIGS["omar"], cem_iterations=8, cem_samples=50, cem_elites=10
+    )
+    actions, _ = cem_search(quadratic_q, (16, 3, 2), config, torch.Generator().manual_seed(0))
+    errors = (actions - TARGET).abs().amax(dim=-1)
+    assert errors.mean() < 0.01 and (errors < 0.01).float().mean() > 0.9
+
+
+def test_the_actors_imitate_the_searched_action_when_it_beats_their_own():
+    learner = make_learner("omar", imitation_weight=1.0)
+    batch = random_batch(learner.task, 32, seed=0)
+    losses = learner.update(batch)
+    assert losses["actor_loss"] == losses["imitation_loss"] > 0
