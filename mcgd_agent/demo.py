@@ -1,10 +1,11 @@
 """``mcgd demo``: the suite end to end in a few minutes on a laptop-class CPU.
 
 1. generate a small Spread dataset from the shipped expert behaviour policy;
-2. train MCGD on it briefly;
-3. score uniform random actions, the expert behaviour policy and MCGD in the standard,
+2. train MCGD and the behaviour-cloning baseline (MA-BC) on it briefly;
+3. score uniform random actions, the expert behaviour policy, BC and MCGD in the standard,
    attribute-shifted and dropout worlds (same seeds for all);
-4. print the table and save a picture of MCGD's episodes under the three shifts.
+4. print the table, save it as a bar plot, and save a picture of MCGD's episodes under the
+   three shifts.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 from mcgd_agent.config import MCGDConfig, TrainConfig
 from mcgd_envs.evaluation import evaluate_under_shifts, format_table
 from mcgd_envs.policies import EnvInfo, RandomPolicy, SeededPolicy
+from mcgd_envs.score_plot import plot_shift_scores
 from mcgd_envs.trajectory_plot import plot_shift_trajectories
 
 ENV_ID = "mcgd/Spread-v0"
@@ -51,21 +53,23 @@ def run_demo(out: Path, episodes: int, steps: int, eval_episodes: int, seed: int
     from data_tools.behavior.levels import POLICY_ROOT, ROLLOUT_NOISE, task_slug
     from data_tools.behavior.policy import BehaviorPolicy
     from data_tools.generate import generate
-    from mcgd_agent.policy import MCGDPolicy
+    from mcgd_agent.algorithms import algorithm, load_policy
     from mcgd_agent.trainer import Trainer
 
     out.mkdir(parents=True, exist_ok=True)
     dataset = generate(ENV_ID, "expert", episodes, seed, out / "spread-expert.h5", overwrite=True)
-    run_dir = out / "mcgd-run"
     train_config = TrainConfig(steps=steps, seed=seed, eval_every=0, checkpoint_every=steps)
-    Trainer(dataset, run_dir, "mcgd", train_config, demo_config(steps)).train(progress=True)
+    for algo, config in (("mcgd", demo_config(steps)), ("bc", algorithm("bc").config_class())):
+        run_dir = out / f"{algo}-run"
+        Trainer(dataset, run_dir, algo, train_config, config).train(progress=True)
     expert = BehaviorPolicy.load(
         POLICY_ROOT / task_slug(ENV_ID) / "expert.pt", noise_std=ROLLOUT_NOISE["mpe"]
     )
-    mcgd = MCGDPolicy.load(run_dir, seed=seed)
+    mcgd = load_policy(out / "mcgd-run", seed=seed)
     policies = {
         "uniform random": RandomPolicy(EnvInfo.of(ENV_ID)),
         "expert behaviour (data)": NoisyBehaviorPolicy(expert),
+        f"BC ({steps} steps)": load_policy(out / "bc-run", seed=seed),
         f"MCGD ({steps} steps)": mcgd,
     }
     seeds = (seed, seed + 1)
@@ -73,6 +77,7 @@ def run_demo(out: Path, episodes: int, steps: int, eval_episodes: int, seed: int
         name: evaluate_under_shifts(ENV_ID, policy, episodes=eval_episodes, seeds=seeds)
         for name, policy in policies.items()
     }
+    scores = plot_shift_scores(results, out / "scores.png")
     mcgd.reset(seed=seed)
     picture = plot_shift_trajectories(
         ENV_ID, mcgd.act_batch, seed, out / "mcgd-shifts.png", policy_name="MCGD"
@@ -80,7 +85,7 @@ def run_demo(out: Path, episodes: int, steps: int, eval_episodes: int, seed: int
     table = format_table(ENV_ID, results)
     return (
         f"{table}\n\nmean team return ± std over seeds {list(seeds)}, "
-        f"{eval_episodes} episodes each; picture: {picture}"
+        f"{eval_episodes} episodes each; plot: {scores}; MCGD's episodes: {picture}"
     )
 
 
@@ -92,11 +97,11 @@ def _demo(args: argparse.Namespace) -> int:
 def add_commands(subparsers: argparse._SubParsersAction) -> None:
     """Mounts ``mcgd demo``."""
     demo = subparsers.add_parser(
-        "demo", help="dataset, MCGD training and evaluation under shifts on Spread, in minutes"
+        "demo", help="dataset, MCGD and BC training, evaluation under shifts on Spread, in minutes"
     )
     demo.add_argument("--out", default="mcgd-demo", help="folder for the dataset, run, picture")
     demo.add_argument("--episodes", type=int, default=400, help="episodes in the dataset")
-    demo.add_argument("--steps", type=int, default=1000, help="MCGD training steps")
+    demo.add_argument("--steps", type=int, default=1000, help="training steps of MCGD and of BC")
     demo.add_argument("--eval-episodes", type=int, default=20, help="episodes per seed and shift")
     demo.add_argument("--seed", type=int, default=0, help="seed of every stage")
     demo.set_defaults(handler=_demo)

@@ -10,8 +10,10 @@ def test_demo_runs_end_to_end_and_reports_every_policy_under_every_shift(tmp_pat
     assert [row.split(" | ")[0] for row in rows] == [
         "| uniform random",
         "| expert behaviour (data)",
+        "| BC (3 steps)",
         "| MCGD (3 steps)",
     ]
     assert all(row.count("±") == 3 for row in rows)
     assert (tmp_path / "spread-expert.h5").exists()
     assert (tmp_path / "mcgd-shifts.png").stat().st_size > 10_000
+    assert (tmp_path / "scores.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
