@@ -13,8 +13,8 @@ import os
 
 import torch
 
-from mcgd_agent.baselines.joint_policy import JointPolicy, load_run
 from mcgd_agent.baselines.networks import AgentActors
+from mcgd_agent.joint_policy import JointPolicy, load_run
 from mcgd_agent.task import TaskSpec
 
 ACTOR_ALGORITHMS = ("bc", "matd3bc", "omar")

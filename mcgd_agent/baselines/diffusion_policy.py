@@ -18,8 +18,8 @@ import os
 import torch
 
 from mcgd_agent.baselines.config import DiffusionQLConfig
-from mcgd_agent.baselines.joint_policy import JointPolicy, load_run
 from mcgd_agent.baselines.networks import AgentDenoisers, DecentralisedCritics
+from mcgd_agent.joint_policy import JointPolicy, load_run
 from mcgd_agent.node_diffusion import NodeDiffusion
 from mcgd_agent.normalization import ObservationNormalizer
 from mcgd_agent.schedule import NoiseSchedule

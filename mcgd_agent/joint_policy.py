@@ -1,6 +1,6 @@
-"""What every baseline policy shares: the acting interface of :class:`mcgd_agent.MCGDPolicy`
-(batched arrays or one environment's dict, a seeded random stream that ``reset`` restarts) and
-reading a run directory's checkpoint.
+"""What every trained policy shares (MCGD's and the baselines'): the acting interface of
+:mod:`mcgd_envs.policies` (batched arrays or one environment's dict, a seeded random stream that
+``reset`` restarts) and reading a run directory's checkpoint.
 
 A subclass only turns observations into actions (:meth:`JointPolicy.joint_actions`).
 """
