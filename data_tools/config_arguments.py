@@ -8,6 +8,7 @@ import ast
 import dataclasses
 import inspect
 import textwrap
+from collections.abc import Mapping
 from typing import Any, TypeVar
 
 Config = TypeVar("Config")
@@ -31,15 +32,28 @@ def field_docs(config_class: type) -> dict[str, str]:
 
 
 def add_config_arguments(
-    parser: argparse.ArgumentParser, config_class: type, skip: tuple[str, ...] = ()
+    parser: argparse.ArgumentParser,
+    config_class: type,
+    skip: tuple[str, ...] = (),
+    default_notes: Mapping[str, str] | None = None,
 ) -> None:
-    """Adds ``--field-name`` for every field of ``config_class`` not in ``skip``."""
+    """Adds ``--field-name`` for every field of ``config_class`` not in ``skip``.
+
+    Args:
+        parser: where the options go.
+        config_class: a dataclass whose fields carry docstrings.
+        skip: fields to leave out (e.g. added already from another config).
+        default_notes: what the help says in brackets instead of ``default: <value>``, per field
+            (e.g. the defaults of several configs sharing the option).
+    """
     docs = field_docs(config_class)
+    notes = default_notes or {}
     for field in dataclasses.fields(config_class):
         if field.name in skip:
             continue
         flag = "--" + field.name.replace("_", "-")
-        help_text = f"{docs.get(field.name, '')} (default: {field.default})"
+        note = notes.get(field.name, f"default: {field.default}")
+        help_text = f"{docs.get(field.name, '')} ({note})"
         if field.type == "bool":
             parser.add_argument(
                 flag, action=argparse.BooleanOptionalAction, default=None, help=help_text

@@ -37,8 +37,9 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--no-progress", action="store_true", help="no progress bar")
     added = {field.name for field in dataclasses.fields(TrainConfig)}
     add_config_arguments(train, TrainConfig)
+    notes = _algorithm_default_notes()
     for entry in ALGORITHMS.values():
-        add_config_arguments(train, entry.config_class, skip=tuple(added))
+        add_config_arguments(train, entry.config_class, skip=tuple(added), default_notes=notes)
         added |= {field.name for field in dataclasses.fields(entry.config_class)}
     train.set_defaults(handler=_train)
 
@@ -68,6 +69,25 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
         "--torch-threads", type=int, default=1, help="CPU threads of torch (default 1)"
     )
     evaluate.set_defaults(handler=_evaluate)
+
+
+def _algorithm_default_notes() -> dict[str, str]:
+    """Per algorithm option, which algorithms read it and their defaults:
+    ``"omar; default: 1.0"``, or ``"default: 50 (mcgd), 5 (diffusion-ql)"`` where they differ."""
+    defaults: dict[str, dict[str, Any]] = {}
+    for name, entry in ALGORITHMS.items():
+        for field in dataclasses.fields(entry.config_class):
+            defaults.setdefault(field.name, {})[name] = field.default
+    notes = {}
+    for field_name, by_algo in defaults.items():
+        values = set(map(repr, by_algo.values()))
+        if len(values) > 1:
+            notes[field_name] = "default: " + ", ".join(
+                f"{value} ({algo})" for algo, value in by_algo.items()
+            )
+        else:
+            notes[field_name] = f"{', '.join(by_algo)}; default: {next(iter(by_algo.values()))}"
+    return notes
 
 
 def _train(args: argparse.Namespace) -> int:

@@ -1,10 +1,11 @@
 import json
 
 import pytest
-from .agent_testing import write_scripted_spread
 
 from mcgd_agent.checkpoint import load_checkpoint
 from mcgd_agent.cli import main
+
+from .agent_testing import write_scripted_spread
 
 TINY_OPTIONS = [
     "--batch-size", "16", "--eval-every", "0", "--log-every", "2", "--hidden-dim", "16",
@@ -71,3 +72,12 @@ def test_a_config_file_with_an_unknown_field_is_one_error_line(dataset, tmp_path
     arguments = ["train", "--dataset", str(dataset), "--out", str(tmp_path / "run")]
     assert main([*arguments, "--config", str(config)]) == 2
     assert "unknown config field(s) ['q_wieght']" in one_error_line(capsys, "train")
+
+
+def test_train_help_names_the_algorithms_of_each_option_and_their_defaults():
+    from mcgd_agent.commands import _algorithm_default_notes
+
+    notes = _algorithm_default_notes()
+    assert notes["diffusion_steps"] == "default: 50 (mcgd), 5 (diffusion-ql)"
+    assert notes["cql_alpha"] == "omar; default: 1.0"
+    assert notes["gamma"] == "mcgd, matd3bc, omar, diffusion-ql; default: 0.99"
