@@ -6,10 +6,11 @@ import dataclasses
 import numpy as np
 import pytest
 import torch
-from .agent_testing import TINY, random_task
 
 from mcgd_agent.mcgd import MCGDLearner
 from mcgd_agent.node_diffusion import one_hot_actions
+
+from .agent_testing import TINY, random_task
 
 BEST_JOINT_ACTION = torch.tensor([2, 0, 3])
 

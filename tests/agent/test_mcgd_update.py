@@ -2,9 +2,10 @@ import copy
 import dataclasses
 
 import torch
-from .agent_testing import TINY, random_batch, random_task, record_adjacencies
 
 from mcgd_agent.mcgd import MCGDLearner, normalised_q_loss, polyak_update
+
+from .agent_testing import TINY, random_batch, random_task, record_adjacencies
 
 
 def make_learner(config=TINY, seed=0, task=None):

@@ -2,7 +2,6 @@ import dataclasses
 
 import pytest
 import torch
-from .agent_testing import TINY, random_task, record_adjacencies
 
 from mcgd_agent.mcgd import MCGDLearner
 from mcgd_agent.sampler import (
@@ -13,6 +12,8 @@ from mcgd_agent.sampler import (
     initial_nodes,
     sample_actions,
 )
+
+from .agent_testing import TINY, random_task, record_adjacencies
 
 
 def make_learner(config=TINY, num_agents=3):

@@ -6,11 +6,12 @@ import signal
 import numpy as np
 import pytest
 import torch
-from .agent_testing import TINY, TINY_TRAIN, write_scripted_spread
 
 from mcgd_agent import MCGDPolicy
 from mcgd_agent.checkpoint import load_checkpoint
 from mcgd_agent.trainer import Trainer
+
+from .agent_testing import TINY, TINY_TRAIN, write_scripted_spread
 
 
 @pytest.fixture(scope="module")

@@ -6,12 +6,13 @@ import json
 
 import numpy as np
 import pytest
-from .agent_testing import TINY, TINY_TRAIN, write_scripted_spread
 
 import mcgd_envs
 from mcgd_agent.config import MCGDConfig
 from mcgd_agent.trainer import Trainer
 from mcgd_envs.rollout import run_episodes
+
+from .agent_testing import TINY, TINY_TRAIN, write_scripted_spread
 
 EVAL_EPISODES = 20
 EVAL_SEED = 500
