@@ -27,7 +27,8 @@ def _train(args: argparse.Namespace) -> int:
 def _export(args: argparse.Namespace) -> int:
     from data_tools.behavior.levels import export_levels
 
-    folder = export_levels(Path(args.run), Path(args.to) if args.to else None, args.episodes)
+    destination = Path(args.to) if args.to else None
+    folder = export_levels(Path(args.run), destination, args.episodes, args.env)
     print(f"exported behaviour levels to {folder}")
     return 0
 
@@ -53,5 +54,10 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
         type=int,
         default=50,
         help="episodes of random actions for the random reference return",
+    )
+    export.add_argument(
+        "--env",
+        help="the task the levels are for (default: the run's); a centralised run also serves "
+        "another partition of its robot, e.g. mcgd/Ant-4x2-v0 from an Ant 2x4 run",
     )
     export.set_defaults(handler=_export)

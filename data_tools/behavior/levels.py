@@ -94,11 +94,23 @@ def choose_levels(
     return chosen
 
 
-def export_levels(run_dir: Path, destination: Path | None = None, episodes: int = 50) -> Path:
+def export_levels(
+    run_dir: Path, destination: Path | None = None, episodes: int = 50, env_id: str | None = None
+) -> Path:
     """Copies the chosen snapshots of ``run_dir`` into the task's policy folder, with
-    ``levels.json`` (steps, returns, the random reference). Returns the folder."""
+    ``levels.json`` (steps, returns, the random reference). Returns the folder.
+
+    Args:
+        run_dir: a ``train-behavior`` run.
+        destination: the folder (default: the shipped policies of the task).
+        episodes: episodes of uniform random actions for the random reference return.
+        env_id: the task the levels are for; by default the run's. Another partition of the
+            run's robot is accepted for a centralised run (:func:`check_servable`).
+    """
     config = json.loads((Path(run_dir) / "config.json").read_text())
-    env_id = config["env_id"]
+    env_id = env_id or config["env_id"]
+    if env_id != config["env_id"]:
+        check_servable(config, env_id)
     family = mcgd_envs.spec(env_id).family
     records = read_snapshots(run_dir)
     random_mean = random_return(env_id, episodes, seed=config["seed"])
@@ -125,6 +137,32 @@ def export_levels(run_dir: Path, destination: Path | None = None, episodes: int 
         }
     (folder / "levels.json").write_text(json.dumps(summary, indent=2))
     return folder
+
+
+def check_servable(config: dict, env_id: str) -> None:
+    """Refuses to serve ``env_id`` with the run of ``config`` unless its actors are centralised
+    and both tasks have the same global state and the same joint action size (two partitions of
+    one robot, whose concatenated actions drive the same actuators).
+
+    Raises:
+        ValueError: the run cannot act in ``env_id``.
+    """
+    trained_for = config["env_id"]
+    if not config["centralised_actor"]:
+        raise ValueError(
+            f"the run was trained for {trained_for} with per-agent actors; only a run with "
+            f"--centralised-actor can serve another task such as {env_id}."
+        )
+    source, target = (mcgd_envs.vector_env(name, 1) for name in (trained_for, env_id))
+    sizes = [
+        (env.state_dim, len(env.possible_agents) * env.act_dim, mcgd_envs.spec(name).family)
+        for env, name in ((source, trained_for), (target, env_id))
+    ]
+    if sizes[0] != sizes[1]:
+        raise ValueError(
+            f"{trained_for} and {env_id} differ in (state size, joint action size, family): "
+            f"{sizes[0]} against {sizes[1]}; the run cannot act in {env_id}."
+        )
 
 
 def shipped_levels(env_id: str) -> dict:

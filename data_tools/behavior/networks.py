@@ -40,12 +40,16 @@ class EnsembleMLP(nn.Module):
 
 
 def actor_inputs(
-    observations: torch.Tensor, states: torch.Tensor, centralised: bool
+    observations: torch.Tensor,
+    states: torch.Tensor,
+    centralised: bool,
+    num_actors: int | None = None,
 ) -> torch.Tensor:
     """What each actor reads: its observation ``(B, N, obs_dim)``, or for centralised actors
-    the global state repeated for every agent ``(B, N, state_dim)``."""
+    the global state repeated for every actor ``(B, num_actors, state_dim)`` (``num_actors``
+    defaults to the ``N`` of ``observations``)."""
     if centralised:
-        return states.unsqueeze(1).expand(-1, observations.shape[1], -1)
+        return states.unsqueeze(1).expand(-1, num_actors or observations.shape[1], -1)
     return observations
 
 

@@ -14,6 +14,11 @@ from data_tools.behavior.networks import Actors, actor_inputs
 class BehaviorPolicy:
     """Frozen MATD3 actors with optional Gaussian action noise.
 
+    A centralised policy (actors reading the global state) also serves another partition of the
+    same robot: its joint action, the agents' actions concatenated, is split into the agents
+    of the observations it is given (Ant 2x4's two 4-joint actions are Ant 4x2's four 2-joint
+    actions, in the same actuator order).
+
     >>> policy = BehaviorPolicy.load(path, noise_std=0.2)
     >>> actions = policy.act(observations, states, rng)   # (B, N, act_dim) in [-1, 1]
     """
@@ -25,6 +30,7 @@ class BehaviorPolicy:
         self.actors = Actors(
             sizes["num_agents"], in_dim, sizes["act_dim"], snapshot["config"]["hidden_dim"]
         )
+        self.num_actors = sizes["num_agents"]
         self.actors.load_state_dict(snapshot["actors"])
         self.actors.requires_grad_(False)
         self.noise_std = float(noise_std)
@@ -42,7 +48,8 @@ class BehaviorPolicy:
     def act(
         self, observations: np.ndarray, states: np.ndarray, rng: np.random.Generator | None = None
     ) -> np.ndarray:
-        """Actions ``(B, N, act_dim)`` for ``observations (B, N, obs_dim)``, ``states (B, S)``.
+        """Actions ``(B, N, act_dim)`` for ``observations (B, N, obs_dim)``, ``states (B, S)``
+        (``N`` and ``act_dim`` those of the observations' task).
 
         With ``noise_std > 0``, ``rng`` draws the Gaussian noise (required then).
         """
@@ -50,8 +57,10 @@ class BehaviorPolicy:
             torch.as_tensor(observations, dtype=torch.float32),
             torch.as_tensor(states, dtype=torch.float32),
             self.centralised,
+            self.num_actors,
         )
-        actions = self.actors(inputs).numpy().astype(np.float64)
+        joint = self.actors(inputs).numpy().astype(np.float64)
+        actions = joint.reshape(*np.shape(observations)[:2], -1)
         if self.noise_std > 0.0:
             if rng is None:
                 raise ValueError("a noisy behaviour policy needs an rng to draw its noise from.")
