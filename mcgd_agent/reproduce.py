@@ -244,6 +244,13 @@ def format_report(results: Mapping[str, Any], command: str) -> str:
         "`100 * (return - random) / (behaviour - random)`, where the task's reference returns are "
         "known, follows in brackets.",
         "",
+        "Every method runs with its default config (`mcgd train --help`), except "
+        + "; ".join(
+            f"{method}: " + ", ".join(f"`{name}` {value}" for name, value in fields.items())
+            for method, fields in SHORT_RUN_CONFIGS.items()
+        )
+        + " (runs this short need larger learning rates than the paper's 2e-4).",
+        "",
     ]
     for env_id, task in results["tasks"].items():
         plan = task["plan"]
