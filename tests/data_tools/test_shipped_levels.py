@@ -16,6 +16,7 @@ SHIPPED = [
         "mcgd/World-v0",
         "mcgd/HalfCheetah-2x3-v0",
         "mcgd/Ant-2x4-v0",
+        "mcgd/Ant-4x2-v0",
     )
     if (POLICY_ROOT / task_slug(env_id) / "levels.json").exists()
 ]
