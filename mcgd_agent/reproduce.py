@@ -22,6 +22,7 @@ import importlib.metadata
 import json
 import math
 import os
+import sys
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -30,6 +31,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from mcgd_agent.commands import INTERRUPTED_EXIT_CODE
 from mcgd_envs.evaluation import SHIFTS, summarize
 
 PACKAGE = "mcgd-suite"
@@ -328,7 +330,15 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    results = run_suite(SUITES[args.suite], out, progress=not args.no_progress)
+    try:
+        results = run_suite(SUITES[args.suite], out, progress=not args.no_progress)
+    except KeyboardInterrupt:
+        print(
+            f"mcgd reproduce: interrupted; what finished is kept in '{out}'. Run the same "
+            "command again to continue.",
+            file=sys.stderr,
+        )
+        return INTERRUPTED_EXIT_CODE
     command = f"mcgd reproduce --suite {args.suite}"
     report = format_report(results, command)
     json_text = json.dumps(results, indent=2) + "\n"
