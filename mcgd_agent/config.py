@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 NODE_UPDATES = ("replace", "ddpm", "ddim")
+NOISE_SCHEDULES = ("linear", "cosine")
 CHAIN_MODES = ("per_agent", "shared")
 
 
@@ -45,13 +46,13 @@ class TrainConfig:
     """CPU threads of torch; one is fastest for networks this small and leaves a core free."""
 
     def __post_init__(self) -> None:
-        _require(self.steps >= 0, "steps", self.steps, "0 or more")
-        _require(self.batch_size >= 1, "batch_size", self.batch_size, "at least 1")
-        _require(self.eval_every >= 0, "eval_every", self.eval_every, "0 or more")
-        _require(self.eval_episodes >= 1, "eval_episodes", self.eval_episodes, "at least 1")
-        _require(self.checkpoint_every >= 1, "checkpoint_every", self.checkpoint_every, ">= 1")
-        _require(self.log_every >= 1, "log_every", self.log_every, "at least 1")
-        _require(self.torch_threads >= 1, "torch_threads", self.torch_threads, "at least 1")
+        require(self.steps >= 0, "steps", self.steps, "0 or more")
+        require(self.batch_size >= 1, "batch_size", self.batch_size, "at least 1")
+        require(self.eval_every >= 0, "eval_every", self.eval_every, "0 or more")
+        require(self.eval_episodes >= 1, "eval_episodes", self.eval_episodes, "at least 1")
+        require(self.checkpoint_every >= 1, "checkpoint_every", self.checkpoint_every, ">= 1")
+        require(self.log_every >= 1, "log_every", self.log_every, "at least 1")
+        require(self.torch_threads >= 1, "torch_threads", self.torch_threads, "at least 1")
 
 
 @dataclass(frozen=True)
@@ -120,33 +121,29 @@ class MCGDConfig:
     N(0, I), Algorithm 1 read literally."""
 
     def __post_init__(self) -> None:
-        _require(self.diffusion_steps >= 2, "diffusion_steps", self.diffusion_steps, ">= 2")
-        _require(self.num_neighbours >= 1, "num_neighbours", self.num_neighbours, ">= 1")
-        _require(0 < self.shrinkage <= 1, "shrinkage", self.shrinkage, "in (0, 1]")
-        _require(self.hidden_dim >= 1, "hidden_dim", self.hidden_dim, "at least 1")
-        _require(self.num_layers >= 1, "num_layers", self.num_layers, "at least 1")
-        _require(
+        require(self.diffusion_steps >= 2, "diffusion_steps", self.diffusion_steps, ">= 2")
+        require(self.num_neighbours >= 1, "num_neighbours", self.num_neighbours, ">= 1")
+        require(0 < self.shrinkage <= 1, "shrinkage", self.shrinkage, "in (0, 1]")
+        check_ranges(self, sizes=("hidden_dim", "num_layers"), rates=())
+        require(
             self.num_heads >= 1 and self.hidden_dim % self.num_heads == 0,
             "num_heads",
             self.num_heads,
             f"a divisor of hidden_dim ({self.hidden_dim})",
         )
-        _require(self.q_weight >= 0, "q_weight", self.q_weight, "0 or more")
-        _require(0 <= self.gamma <= 1, "gamma", self.gamma, "in [0, 1]")
-        _require(0 < self.tau <= 1, "tau", self.tau, "in (0, 1]")
-        _require(0 <= self.ema_decay < 1, "ema_decay", self.ema_decay, "in [0, 1)")
-        _require(self.grad_clip >= 0, "grad_clip", self.grad_clip, "0 or more")
+        require(self.q_weight >= 0, "q_weight", self.q_weight, "0 or more")
+        require(0 <= self.ema_decay < 1, "ema_decay", self.ema_decay, "in [0, 1)")
         for name in ("num_candidates", "target_num_candidates"):
-            _require(getattr(self, name) >= 1, name, getattr(self, name), "at least 1")
+            require(getattr(self, name) >= 1, name, getattr(self, name), "at least 1")
         for name in ("target_sampling_steps", "sampling_steps"):
             value = getattr(self, name)
             wanted = (
                 f"in 1..diffusion_steps (K = {self.diffusion_steps}); set it too when lowering K"
             )
-            _require(1 <= value <= self.diffusion_steps, name, value, wanted)
-        _require_choice("node_update", self.node_update, NODE_UPDATES)
-        _require_choice("chains", self.chains, CHAIN_MODES)
-        _require_choice("noise_schedule", self.noise_schedule, ("linear", "cosine"))
+            require(1 <= value <= self.diffusion_steps, name, value, wanted)
+        require_choice("node_update", self.node_update, NODE_UPDATES)
+        require_choice("chains", self.chains, CHAIN_MODES)
+        require_choice("noise_schedule", self.noise_schedule, NOISE_SCHEDULES)
 
     def sampler_settings(self):
         """The :class:`mcgd_agent.sampler.SamplerSettings` of acting."""
@@ -207,10 +204,27 @@ def read_config_file(path: str | Path) -> dict[str, Any]:
     return values
 
 
-def _require(condition: bool, name: str, value: Any, wanted: str) -> None:
+def require(condition: bool, name: str, value: Any, wanted: str) -> None:
+    """Raises ``ValueError("<name> must be <wanted>, got <value>.")`` unless ``condition``."""
     if not condition:
         raise ValueError(f"{name} must be {wanted}, got {value!r}.")
 
 
-def _require_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
-    _require(value in choices, name, value, f"one of {list(choices)}")
+def require_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
+    """:func:`require` that ``value`` is one of ``choices``."""
+    require(value in choices, name, value, f"one of {list(choices)}")
+
+
+def check_ranges(config: object, sizes: tuple[str, ...], rates: tuple[str, ...]) -> None:
+    """Sizes at least 1, learning rates positive, and ``gamma``, ``tau`` and ``grad_clip`` in
+    range where the config has them."""
+    for name in sizes:
+        require(getattr(config, name) >= 1, name, getattr(config, name), "at least 1")
+    for name in rates:
+        require(getattr(config, name) > 0, name, getattr(config, name), "positive")
+    if hasattr(config, "gamma"):
+        require(0 <= config.gamma <= 1, "gamma", config.gamma, "in [0, 1]")
+    if hasattr(config, "tau"):
+        require(0 < config.tau <= 1, "tau", config.tau, "in (0, 1]")
+    if hasattr(config, "grad_clip"):
+        require(config.grad_clip >= 0, "grad_clip", config.grad_clip, "0 or more")

@@ -13,9 +13,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from mcgd_agent.config import _require, _require_choice
+from mcgd_agent.config import NOISE_SCHEDULES, check_ranges, require, require_choice
 
-NOISE_SCHEDULES = ("linear", "cosine")
 LINEAR_SCHEDULE_MIN_STEPS = 21
 """The linear schedule's last beta is ``20 / K``, which must stay below 1."""
 ACTOR_CRITIC_SIZES = ("actor_hidden_dim", "critic_hidden_dim")
@@ -32,7 +31,7 @@ class BCConfig:
     """Adam learning rate of the actors."""
 
     def __post_init__(self) -> None:
-        _check_common(self, sizes=("actor_hidden_dim",), rates=("actor_lr",))
+        check_ranges(self, sizes=("actor_hidden_dim",), rates=("actor_lr",))
 
 
 @dataclass(frozen=True)
@@ -61,11 +60,11 @@ class MATD3BCConfig:
     """alpha of TD3+BC: the actor loss is -(alpha / mean|Q|) Q + MSE(pi(o), a)."""
 
     def __post_init__(self) -> None:
-        _check_common(self, ACTOR_CRITIC_SIZES, ACTOR_CRITIC_RATES)
-        _require(self.policy_noise >= 0, "policy_noise", self.policy_noise, "0 or more")
-        _require(self.noise_clip >= 0, "noise_clip", self.noise_clip, "0 or more")
-        _require(self.policy_delay >= 1, "policy_delay", self.policy_delay, "at least 1")
-        _require(self.td3_bc_alpha >= 0, "td3_bc_alpha", self.td3_bc_alpha, "0 or more")
+        check_ranges(self, ACTOR_CRITIC_SIZES, ACTOR_CRITIC_RATES)
+        require(self.policy_noise >= 0, "policy_noise", self.policy_noise, "0 or more")
+        require(self.noise_clip >= 0, "noise_clip", self.noise_clip, "0 or more")
+        require(self.policy_delay >= 1, "policy_delay", self.policy_delay, "at least 1")
+        require(self.td3_bc_alpha >= 0, "td3_bc_alpha", self.td3_bc_alpha, "0 or more")
 
 
 @dataclass(frozen=True)
@@ -103,20 +102,20 @@ class OMARConfig:
     """Initial std of the search's Gaussian (mean 0; draws are clipped to [-1, 1])."""
 
     def __post_init__(self) -> None:
-        _check_common(self, ACTOR_CRITIC_SIZES, ACTOR_CRITIC_RATES)
-        _require(self.cql_alpha >= 0, "cql_alpha", self.cql_alpha, "0 or more")
-        _require(self.cql_samples >= 1, "cql_samples", self.cql_samples, "at least 1")
-        _require(
+        check_ranges(self, ACTOR_CRITIC_SIZES, ACTOR_CRITIC_RATES)
+        require(self.cql_alpha >= 0, "cql_alpha", self.cql_alpha, "0 or more")
+        require(self.cql_samples >= 1, "cql_samples", self.cql_samples, "at least 1")
+        require(
             0 <= self.imitation_weight <= 1, "imitation_weight", self.imitation_weight, "in [0, 1]"
         )
-        _require(self.cem_iterations >= 1, "cem_iterations", self.cem_iterations, "at least 1")
-        _require(
+        require(self.cem_iterations >= 1, "cem_iterations", self.cem_iterations, "at least 1")
+        require(
             2 <= self.cem_elites <= self.cem_samples,
             "cem_elites",
             self.cem_elites,
             f"in 2..cem_samples ({self.cem_samples}) to refit a std",
         )
-        _require(self.cem_sigma > 0, "cem_sigma", self.cem_sigma, "positive")
+        require(self.cem_sigma > 0, "cem_sigma", self.cem_sigma, "positive")
 
 
 @dataclass(frozen=True)
@@ -153,28 +152,13 @@ class DiffusionQLConfig:
     of the target critics (Diffusion-QL's selection; 1: a single draw)."""
 
     def __post_init__(self) -> None:
-        _require_choice("noise_schedule", self.noise_schedule, NOISE_SCHEDULES)
+        require_choice("noise_schedule", self.noise_schedule, NOISE_SCHEDULES)
         minimum = LINEAR_SCHEDULE_MIN_STEPS if self.noise_schedule == "linear" else 1
         wanted = f"at least {minimum} with the {self.noise_schedule!r} schedule"
         if self.noise_schedule == "linear":
             wanted += " (its last beta is 20 / K); use 'cosine' for fewer steps"
-        _require(self.diffusion_steps >= minimum, "diffusion_steps", self.diffusion_steps, wanted)
+        require(self.diffusion_steps >= minimum, "diffusion_steps", self.diffusion_steps, wanted)
         sizes = ("denoiser_hidden_dim", "critic_hidden_dim", "action_samples")
-        _check_common(self, sizes, rates=("denoiser_lr", "critic_lr"))
-        _require(self.q_weight >= 0, "q_weight", self.q_weight, "0 or more")
-        _require(0 <= self.ema_decay < 1, "ema_decay", self.ema_decay, "in [0, 1)")
-
-
-def _check_common(config: object, sizes: tuple[str, ...], rates: tuple[str, ...]) -> None:
-    """Sizes at least 1, learning rates positive, and ``gamma``, ``tau`` and ``grad_clip`` in
-    range where the config has them."""
-    for name in sizes:
-        _require(getattr(config, name) >= 1, name, getattr(config, name), "at least 1")
-    for name in rates:
-        _require(getattr(config, name) > 0, name, getattr(config, name), "positive")
-    if hasattr(config, "gamma"):
-        _require(0 <= config.gamma <= 1, "gamma", config.gamma, "in [0, 1]")
-    if hasattr(config, "tau"):
-        _require(0 < config.tau <= 1, "tau", config.tau, "in (0, 1]")
-    if hasattr(config, "grad_clip"):
-        _require(config.grad_clip >= 0, "grad_clip", config.grad_clip, "0 or more")
+        check_ranges(self, sizes, rates=("denoiser_lr", "critic_lr"))
+        require(self.q_weight >= 0, "q_weight", self.q_weight, "0 or more")
+        require(0 <= self.ema_decay < 1, "ema_decay", self.ema_decay, "in [0, 1)")
