@@ -199,13 +199,10 @@ class EdgeDiffusion:
         Returns:
             :class:`ReverseKernels` with ``m`` entries; entry ``j`` moves ``k_j -> k_{j+1}``.
         """
-        table = torch.as_tensor(list(steps))
-        decreasing = table.ndim == 1 and len(table) >= 2 and bool((table[1:] < table[:-1]).all())
-        if not decreasing or table.is_floating_point() or not 0 <= int(table.min()):
-            raise ValueError(
-                f"steps must be integers that decrease strictly, at least two; got {steps}."
-            )
-        self.schedule.step_tensor(table[0], 1)  # k_0 <= K
+        steps = list(steps)
+        table = self.schedule.step_tensor(torch.as_tensor(steps), len(steps))  # ints in 0..K
+        if len(steps) < 2 or bool((table[1:] >= table[:-1]).any()):
+            raise ValueError(f"steps must decrease strictly, at least two; got {steps}.")
         times = self._taus[table].unsqueeze(1) * self.time_scale  # (m + 1, B)
         return ReverseKernels(
             transitions=self.kernel(times[:-1] - times[1:]),
