@@ -14,7 +14,6 @@ ever exists unless every episode was written:
 from __future__ import annotations
 
 import contextlib
-import importlib.metadata
 import math
 import os
 import shlex
@@ -31,6 +30,7 @@ from data_tools.chunked_array import ChunkedArrayBuilder
 from data_tools.errors import DatasetError, SchemaError
 from data_tools.metadata import DatasetMetadata
 from data_tools.schema import ATTRIBUTES_GROUP, EPISODES_GROUP, SHIFT_GROUP, Field, Layout
+from mcgd_envs.package_version import package_version
 
 ArrayLike = Any
 
@@ -95,7 +95,7 @@ class DatasetWriter:
             ref_random_return=ref_returns[0],
             ref_expert_return=ref_returns[1],
             created_by=shlex.join(sys.argv) if created_by is None else created_by,
-            package_version=_package_version(),
+            package_version=package_version(),
         )
         self.metadata.to_attrs()  # fails now, not at close, on values JSON cannot hold
         if not self.path.parent.is_dir():
@@ -359,13 +359,6 @@ def _same_bits(states: np.ndarray, observations: np.ndarray) -> bool:
         return False
     laid_out = np.ascontiguousarray(observations).reshape(states.shape)
     return np.array_equal(np.ascontiguousarray(states).view(np.uint32), laid_out.view(np.uint32))
-
-
-def _package_version() -> str:
-    try:
-        return importlib.metadata.version("mcgd-suite")
-    except importlib.metadata.PackageNotFoundError:
-        return "unknown"
 
 
 def _fsync(path: Path) -> None:

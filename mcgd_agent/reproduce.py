@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import datetime
-import importlib.metadata
 import json
 import math
 import os
@@ -33,8 +32,8 @@ from tqdm import tqdm
 
 from mcgd_agent.commands import INTERRUPTED_EXIT_CODE
 from mcgd_envs.evaluation import SHIFTS, summarize
+from mcgd_envs.package_version import PACKAGE, package_version
 
-PACKAGE = "mcgd-suite"
 EVAL_NAME = "shift-eval.json"
 
 
@@ -154,7 +153,7 @@ def run_suite(suite: Suite, out: Path, progress: bool = True) -> dict[str, Any]:
     return {
         "suite": suite.name,
         "seeds": list(suite.seeds),
-        "package_version": importlib.metadata.version(PACKAGE),
+        "package_version": package_version(),
         "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d"),
         "cpu_count": os.cpu_count(),
         "seconds": time.perf_counter() - started,

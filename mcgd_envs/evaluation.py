@@ -9,7 +9,8 @@ episodes; a shift's result is the mean and the standard deviation of the seeds' 
 where reference returns are given, the same of the normalised scores
 ``100 * (score - random) / (expert - random)``.
 
->>> from mcgd_envs.policies import EnvInfo, RandomPolicy
+>>> from mcgd_envs.package_version import PACKAGE, package_version
+from mcgd_envs.policies import EnvInfo, RandomPolicy
 >>> policy = RandomPolicy(EnvInfo.of("mcgd/Spread-v0"))
 >>> results = evaluate_under_shifts("mcgd/Spread-v0", policy, episodes=2, seeds=[0, 1])
 >>> [len(results[shift]["per_seed"]) for shift in SHIFTS]
@@ -19,12 +20,12 @@ where reference returns are given, the same of the normalised scores
 from __future__ import annotations
 
 import datetime
-import importlib.metadata
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
+from mcgd_envs.package_version import PACKAGE, package_version
 from mcgd_envs.policies import BatchedPolicy, EnvInfo, Policy, batched_act
 from mcgd_envs.registry import registered_ids, spec, vector_env
 from mcgd_envs.rollout import run_episodes
@@ -36,8 +37,6 @@ MAX_WORLDS = 256
 
 METADATA = "metadata"
 """The key of the results' metadata, beside one key per shift."""
-
-PACKAGE = "mcgd-suite"
 
 
 def evaluate_under_shifts(
@@ -94,7 +93,7 @@ def evaluate_under_shifts(
         "episodes": int(episodes),
         "seeds": [int(seed) for seed in seeds],
         "reference_returns": _reference_record(reference_returns),
-        "version": _package_version(),
+        "version": package_version(),
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
     }
     return results
@@ -222,10 +221,3 @@ def _reference_record(reference_returns: tuple[float, float] | None) -> dict[str
     if reference_returns is None:
         return None
     return {"random": float(reference_returns[0]), "expert": float(reference_returns[1])}
-
-
-def _package_version() -> str:
-    try:
-        return importlib.metadata.version(PACKAGE)
-    except importlib.metadata.PackageNotFoundError:
-        return "unknown (not installed)"
