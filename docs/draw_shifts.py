@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from data_tools.behavior.levels import POLICY_ROOT, task_slug
 from data_tools.behavior.policy import BehaviorPolicy
 from mcgd_envs.trajectory_plot import plot_shift_trajectories
 
@@ -23,7 +22,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=3)
     parser.add_argument("--out", default=str(Path(__file__).with_name("shifts.png")))
     args = parser.parse_args()
-    expert = BehaviorPolicy.load(POLICY_ROOT / task_slug(ENV_ID) / "expert.pt")
+    expert = BehaviorPolicy.shipped(ENV_ID, "expert")
     options = {"dropout": {"agent": "agent_1", "dropout_step": 8}}
     path = plot_shift_trajectories(
         ENV_ID,

@@ -50,7 +50,7 @@ class NoisyBehaviorPolicy(SeededPolicy):
 def run_demo(out: Path, episodes: int, steps: int, eval_episodes: int, seed: int) -> str:
     """Runs the four stages into ``out``; returns the printed results table."""
     # torch comes in with these, only when the demo runs, so that `mcgd` starts fast
-    from data_tools.behavior.levels import POLICY_ROOT, ROLLOUT_NOISE, task_slug
+    from data_tools.behavior.levels import ROLLOUT_NOISE
     from data_tools.behavior.policy import BehaviorPolicy
     from data_tools.generate import generate
     from mcgd_agent.algorithms import algorithm, load_policy
@@ -62,9 +62,7 @@ def run_demo(out: Path, episodes: int, steps: int, eval_episodes: int, seed: int
     for algo, config in (("mcgd", demo_config(steps)), ("bc", algorithm("bc").config_class())):
         run_dir = out / f"{algo}-run"
         Trainer(dataset, run_dir, algo, train_config, config).train(progress=True)
-    expert = BehaviorPolicy.load(
-        POLICY_ROOT / task_slug(ENV_ID) / "expert.pt", noise_std=ROLLOUT_NOISE["mpe"]
-    )
+    expert = BehaviorPolicy.shipped(ENV_ID, "expert", noise_std=ROLLOUT_NOISE["mpe"])
     mcgd = load_policy(out / "mcgd-run", seed=seed)
     policies = {
         "uniform random": RandomPolicy(EnvInfo.of(ENV_ID)),

@@ -139,14 +139,7 @@ def _shipped_behavior(env_id: str, level: str) -> Any:
         FileNotFoundError: no behaviour policies are shipped for ``env_id``.
         ValueError: ``env_id``'s family has no such trained level.
     """
-    from data_tools.behavior.levels import (
-        POLICY_ROOT,
-        RANDOM_LEVEL,
-        REPLAY_LEVEL,
-        levels_of,
-        shipped_levels,
-        task_slug,
-    )
+    from data_tools.behavior.levels import RANDOM_LEVEL, REPLAY_LEVEL, levels_of
     from data_tools.behavior.policy import BehaviorPolicy
 
     trained = [name for name in levels_of(env_id) if name not in (RANDOM_LEVEL, REPLAY_LEVEL)]
@@ -155,8 +148,7 @@ def _shipped_behavior(env_id: str, level: str) -> Any:
             f"{env_id} has no behaviour level {level!r}; its shipped levels are {trained} "
             "(or 'random')."
         )
-    entry = shipped_levels(env_id)["levels"][level]
-    return BehaviorPolicy.load(POLICY_ROOT / task_slug(env_id) / entry["file"])
+    return BehaviorPolicy.shipped(env_id, level)
 
 
 def _mcgd_policy(directory: str, env_id: str | None) -> tuple[Any, str]:

@@ -44,6 +44,20 @@ class BehaviorPolicy:
         snapshot = torch.load(path, weights_only=False, map_location="cpu")
         return cls(snapshot, noise_std, hashlib.sha256(data).hexdigest())
 
+    @classmethod
+    def shipped(cls, env_id: str, level: str, noise_std: float = 0.0) -> BehaviorPolicy:
+        """The shipped policy of a trained ``level`` of ``env_id`` (the file its ``levels.json``
+        names).
+
+        Raises:
+            FileNotFoundError: no behaviour policies are shipped for ``env_id``.
+            KeyError: ``env_id`` has no such trained level.
+        """
+        from data_tools.behavior.levels import POLICY_ROOT, shipped_levels, task_slug
+
+        entry = shipped_levels(env_id)["levels"][level]
+        return cls.load(POLICY_ROOT / task_slug(env_id) / entry["file"], noise_std=noise_std)
+
     @torch.no_grad()
     def act(
         self, observations: np.ndarray, states: np.ndarray, rng: np.random.Generator | None = None
