@@ -19,7 +19,6 @@ import argparse
 import dataclasses
 import datetime
 import json
-import math
 import os
 import sys
 import time
@@ -212,20 +211,19 @@ def _train(plan: TaskPlan, method: str, seed: int, dataset: Path, run_dir: Path)
 
 def _evaluate(plan: TaskPlan, method: str, seed: int, run_dir: Path) -> dict[str, Any]:
     from data_tools.atomic import write_atomically
-    from data_tools.generate import reference_returns
     from mcgd_agent.algorithms import load_policy
+    from mcgd_agent.evaluation import known_reference_returns
     from mcgd_envs.evaluation import evaluate_under_shifts
 
     path = run_dir / EVAL_NAME
     if path.exists():
         return json.loads(path.read_text())
-    references = reference_returns(plan.env_id)
     results = evaluate_under_shifts(
         plan.env_id,
         load_policy(run_dir, seed=seed),
         episodes=plan.eval_episodes,
         seeds=(seed,),
-        reference_returns=None if math.isnan(references[0]) else references,
+        reference_returns=known_reference_returns(plan.env_id),
         policy_name=f"{method} ({run_dir})",
     )
     text = json.dumps(results, indent=2) + "\n"
