@@ -54,9 +54,33 @@ class MATD3Config:
     eval_every: int = 10_000
     """Environment steps between evaluations (and snapshots of the actor)."""
     eval_episodes: int = 10
-    """Episodes per evaluation, run with the deterministic actor."""
+    """Episodes per evaluation."""
+    eval_noise: float = 0.0
+    """Std of the Gaussian noise added to the actor's actions in evaluations (0: deterministic).
+    Set it to the rollout noise of the datasets the levels will make (0.2 on MuJoCo) so that
+    snapshots are scored, and levels chosen, as their data will be."""
     checkpoint_every: int = 20_000
     """Environment steps between resumable checkpoints (networks, optimisers, buffer)."""
+
+    ADJUSTABLE_ON_RESUME = (
+        "total_steps",
+        "exploration_noise",
+        "eval_noise",
+        "eval_every",
+        "eval_episodes",
+        "checkpoint_every",
+    )
+    """Fields a resumed run may change: how long it runs, how it explores and how it is scored.
+    The others shape the networks, the buffer or the learning rule and must stay the same."""
+
+    def fixed_fields_differing(self, other: MATD3Config) -> list[str]:
+        """Names of the fields outside :attr:`ADJUSTABLE_ON_RESUME` on which ``other`` differs."""
+        return [
+            field.name
+            for field in dataclasses.fields(self)
+            if field.name not in self.ADJUSTABLE_ON_RESUME
+            and getattr(self, field.name) != getattr(other, field.name)
+        ]
 
     def save(self, path: Path) -> None:
         """Writes the config as JSON to ``path``."""

@@ -27,7 +27,7 @@ from data_tools.atomic import write_atomically
 from data_tools.behavior.config import MATD3Config
 from data_tools.behavior.matd3 import MATD3
 from data_tools.behavior.replay import ReplayBuffer
-from mcgd_envs.rollout import run_episodes
+from mcgd_envs.rollout import ActFunction, run_episodes
 
 EVAL_SEED_OFFSET = 1_000_000
 """Evaluation worlds are seeded with ``config.seed + EVAL_SEED_OFFSET`` (apart from training)."""
@@ -57,13 +57,18 @@ class BehaviorTrainer:
         self.step = 0
 
     def resume(self) -> None:
-        """Loads ``checkpoint.pt`` and ``buffer.npz`` from the run directory."""
+        """Loads ``checkpoint.pt`` and ``buffer.npz`` from the run directory.
+
+        The resumed run may change the fields of ``MATD3Config.ADJUSTABLE_ON_RESUME`` (e.g. a
+        larger ``total_steps`` to train on); any other difference is an error.
+        """
         saved = torch.load(self.run_dir / "checkpoint.pt", weights_only=False)
-        stored = MATD3Config(**saved["config"])
-        if stored != self.config:
+        differing = MATD3Config(**saved["config"]).fixed_fields_differing(self.config)
+        if differing:
             raise ValueError(
-                f"{self.run_dir} was trained with another config; resume with the same options "
-                f"or choose a new --out directory."
+                f"{self.run_dir} was trained with another config ({', '.join(differing)} "
+                f"differ); resume with the same values for these, changing only "
+                f"{', '.join(MATD3Config.ADJUSTABLE_ON_RESUME)}, or choose a new --out directory."
             )
         self.learner.load_state_dict(saved["learner"])
         self.rng.bit_generator.state = saved["rng"]
@@ -124,9 +129,23 @@ class BehaviorTrainer:
         noise = self.rng.normal(0.0, self.config.exploration_noise, size=shape)
         return np.clip(self.learner.act(observations, states) + noise, -1.0, 1.0)
 
+    def _evaluation_policy(self) -> ActFunction:
+        """The actor plus ``eval_noise`` Gaussian noise drawn from a generator of its own, seeded
+        anew for every evaluation (so evaluating leaves the training noise untouched)."""
+        noise_std, act = self.config.eval_noise, self.learner.act
+        if noise_std == 0.0:
+            return act
+        rng = np.random.default_rng(self.config.seed + EVAL_SEED_OFFSET)
+
+        def noisy_act(observations: np.ndarray, states: np.ndarray) -> np.ndarray:
+            actions = act(observations, states)
+            return np.clip(actions + rng.normal(0.0, noise_std, size=actions.shape), -1.0, 1.0)
+
+        return noisy_act
+
     def _evaluate_and_snapshot(self) -> float:
         results = run_episodes(
-            self.eval_env, self.learner.act, seed=self.config.seed + EVAL_SEED_OFFSET
+            self.eval_env, self._evaluation_policy(), seed=self.config.seed + EVAL_SEED_OFFSET
         )
         mean, std = float(results.returns.mean()), float(results.returns.std())
         snapshot = {

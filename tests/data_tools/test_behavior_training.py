@@ -46,8 +46,38 @@ def test_run_writes_a_snapshot_per_evaluation_and_a_resumable_checkpoint(tmp_pat
 def test_resume_with_another_config_is_a_clear_error(tmp_path):
     BehaviorTrainer(SHORT, tmp_path).train(progress=False)
     other = MATD3Config(**{**vars(SHORT), "gamma": 0.5})
-    with pytest.raises(ValueError, match="another config"):
+    with pytest.raises(ValueError, match=r"another config \(gamma differ\)"):
         BehaviorTrainer(other, tmp_path).resume()
+
+
+def test_a_resumed_run_may_train_longer_with_other_noise(tmp_path):
+    BehaviorTrainer(SHORT, tmp_path).train(progress=False)
+    longer = MATD3Config(**{**vars(SHORT), "total_steps": 600, "exploration_noise": 0.3})
+    resumed = BehaviorTrainer(longer, tmp_path)
+    resumed.resume()
+    assert resumed.step == 400
+    resumed.train(progress=False)
+    steps = [
+        json.loads(line)["step"] for line in (tmp_path / "progress.jsonl").read_text().splitlines()
+    ]
+    assert steps == [200, 400, 600] and resumed.buffer.size == 600
+    assert MATD3Config.load(tmp_path / "config.json") == longer
+
+
+def test_evaluation_noise_is_added_to_the_actor_and_seeded_per_evaluation(tmp_path):
+    noisy = BehaviorTrainer(
+        MATD3Config(**{**vars(SHORT), "eval_noise": 0.5, "eval_episodes": 100}), tmp_path
+    )
+    observations, _ = noisy.eval_env.reset(seed=0)
+    states = noisy.eval_env.state()
+    clean = noisy.learner.act(observations, states)
+    first = noisy._evaluation_policy()(observations, states)
+    again = noisy._evaluation_policy()(observations, states)
+    np.testing.assert_array_equal(first, again)
+    assert 0.4 < np.std(first - clean) < 0.55  # 600 draws of 0.5 noise, clipped to [-1, 1]
+    assert np.abs(first).max() <= 1.0
+    deterministic = BehaviorTrainer(SHORT, tmp_path / "deterministic")
+    assert deterministic._evaluation_policy() == deterministic.learner.act
 
 
 def test_levels_are_the_first_snapshots_reaching_their_share_of_the_gain():
