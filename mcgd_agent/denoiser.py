@@ -24,6 +24,10 @@ with one learned logit bias per head for "self" and for "neighbour". Outputs:
   error on Spread stalls at twice its level for hundreds of steps; docs/agent.md);
 - clean actions ``(B, n, d)``, ``tanh``-bounded for continuous actions.
 
+The modules hold the parameters (and name them in checkpoints); the computation runs through
+their maps (:meth:`GraphDenoiser.weights`, :mod:`mcgd_agent.layer_weights`), which a reverse
+chain takes once for all its steps, together with the observations' encoding.
+
 >>> net = GraphDenoiser(num_agents=3, obs_dim=6, act_dim=2)
 >>> encoding, step = net.encode(torch.randn(4, 3, 6)), net.embed_steps(torch.tensor([7]))
 >>> logits, actions = net(torch.randn(4, 3, 2), torch.ones(4, 3, 3) - torch.eye(3), encoding, step)
@@ -40,19 +44,28 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from mcgd_agent.layer_weights import Affine, Norm
 from mcgd_agent.normalization import ObservationNormalizer
 
 
 class ObservationEncoding(NamedTuple):
-    """What the denoiser reads of the observations, computed once per reverse chain.
+    """Everything the denoiser computes from the observations alone, once per reverse chain.
+
+    The input layer is linear in ``[a_k, phi(o_i), mean_j phi(o_j)]``, so its observation terms
+    are projected here and a step only adds the action term and the pooling of the projected
+    neighbour features (the mean commutes with the projection).
 
     Attributes:
-        features: float ``(B, n, hidden_dim)``, ``phi(o_i)``.
-        distances: float ``(B, n, n)``, ``|o_i - o_j|`` of the raw observations.
+        own_input: float ``(B, n, hidden_dim)``, ``W_own phi(o_i) + b`` of the input layer.
+        neighbour_input: float ``(B, n, hidden_dim)``, ``W_neighbour phi(o_i)``, pooled over
+            each agent's neighbours at every step.
+        distance_logits: float ``(B, n, n)``, ``-scale * |o_i - o_j|`` of the raw observations,
+            ``-inf`` on the diagonal: the observation term of the clean-edge logits.
     """
 
-    features: torch.Tensor
-    distances: torch.Tensor
+    own_input: torch.Tensor
+    neighbour_input: torch.Tensor
+    distance_logits: torch.Tensor
 
     def repeat_interleave(self, copies: int) -> ObservationEncoding:
         """Each graph repeated ``copies`` times, copies adjacent (one per chain)."""
@@ -98,15 +111,44 @@ class GraphAttentionLayer(nn.Module):
         self.ffn_norm = nn.LayerNorm(dim)
         self.ffn = nn.Sequential(nn.Linear(dim, 2 * dim), nn.SiLU(), nn.Linear(2 * dim, dim))
 
+    def weights(self) -> LayerWeights:
+        """This layer's maps (see :mod:`mcgd_agent.layer_weights`)."""
+        first, _, second = self.ffn
+        return LayerWeights(
+            Norm.of(self.attention_norm),
+            Affine.of(self.qkv),
+            Affine.of(self.out),
+            Norm.of(self.ffn_norm),
+            Affine.of(first),
+            Affine.of(second),
+            self.num_heads,
+        )
+
     def forward(self, nodes: torch.Tensor, attention_bias: torch.Tensor) -> torch.Tensor:
-        """``nodes (B, n, dim)``, ``attention_bias (B, heads, n, n)`` (``-inf`` = no attention)."""
+        """``nodes (B, n, dim)``, ``attention_bias (B or 1, heads, n, n)`` (``-inf``: none)."""
+        return self.weights()(nodes, attention_bias)
+
+
+class LayerWeights(NamedTuple):
+    """The maps of a :class:`GraphAttentionLayer`, and the layer's computation."""
+
+    attention_norm: Norm
+    qkv: Affine
+    out: Affine
+    ffn_norm: Norm
+    ffn_in: Affine
+    ffn_out: Affine
+    num_heads: int
+
+    def __call__(self, nodes: torch.Tensor, attention_bias: torch.Tensor) -> torch.Tensor:
+        """``nodes (B, n, dim)``, ``attention_bias (B or 1, heads, n, n)`` -> ``(B, n, dim)``."""
         batch, num_agents, dim = nodes.shape
         qkv = self.qkv(self.attention_norm(nodes))
         qkv = qkv.view(batch, num_agents, 3, self.num_heads, dim // self.num_heads)
         query, key, value = qkv.permute(2, 0, 3, 1, 4)
         mixed = F.scaled_dot_product_attention(query, key, value, attn_mask=attention_bias)
         nodes = nodes + self.out(mixed.transpose(1, 2).reshape(batch, num_agents, dim))
-        return nodes + self.ffn(self.ffn_norm(nodes))
+        return nodes + self.ffn_out(F.silu(self.ffn_in(self.ffn_norm(nodes))))
 
 
 class GraphDenoiser(nn.Module):
@@ -140,6 +182,7 @@ class GraphDenoiser(nn.Module):
         super().__init__()
         self.num_agents = num_agents
         self.num_heads = num_heads
+        self.action_dim = act_dim
         self.bounded_actions = bounded_actions
         self.normalizer = normalizer or ObservationNormalizer.identity(obs_dim)
         self.agent_ids = agent_ids
@@ -162,17 +205,27 @@ class GraphDenoiser(nn.Module):
         self.edge_distance_log_scale = nn.Parameter(torch.zeros(()))
 
     def encode(self, observations: torch.Tensor) -> ObservationEncoding:
-        """``phi(o_i)`` and ``|o_i - o_j|`` of ``observations (B, n, obs_dim)``.
+        """The observation terms of every prediction on ``observations (B, n, obs_dim)``.
 
         Observations do not change along a reverse chain, so a sampler encodes them once.
         """
         inputs = self.normalizer(observations)
+        num_agents = observations.shape[1]
         if self.agent_ids:
-            self._check_agent_count(observations.shape[1])
+            self._check_agent_count(num_agents)
             identity = torch.eye(self.num_agents, dtype=inputs.dtype, device=inputs.device)
             inputs = torch.cat([inputs, identity.expand(*inputs.shape[:-2], -1, -1)], dim=-1)
-        distances = torch.cdist(observations, observations)
-        return ObservationEncoding(self.observation_encoder(inputs), distances)
+        features = self.observation_encoder(inputs)
+        hidden_dim = features.shape[-1]
+        own_columns = slice(self.action_dim, self.action_dim + hidden_dim)
+        neighbour_columns = slice(self.action_dim + hidden_dim, None)
+        scaled = -self.edge_distance_log_scale.exp() * torch.cdist(observations, observations)
+        eye = torch.eye(num_agents, dtype=torch.bool, device=observations.device)
+        return ObservationEncoding(
+            own_input=Affine.of(self.input, own_columns)(features) + self.input.bias,
+            neighbour_input=Affine.of(self.input, neighbour_columns)(features),
+            distance_logits=scaled.masked_fill(eye, float("-inf")),
+        )
 
     def embed_steps(self, steps: torch.Tensor) -> torch.Tensor:
         """The embedding of diffusion steps: long ``(S,) -> (S, hidden_dim)``."""
@@ -185,55 +238,30 @@ class GraphDenoiser(nn.Module):
         observations: ObservationEncoding,
         step_features: torch.Tensor,
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """One denoising prediction.
+        """One denoising prediction; see :meth:`DenoiserWeights.__call__` for the arguments.
 
-        Args:
-            noisy_actions: float ``(B, n, d)``, ``a_k``.
-            adjacency: float ``(B, n, n)``, the noisy symmetric adjacency ``E_k``.
-            observations: the :meth:`encode` output of the observations.
-            step_features: float ``(B, hidden_dim)``, or ``(1, hidden_dim)`` for a step shared by
-                the batch, from :meth:`embed_steps`.
-
-        Returns:
-            ``edge_logits`` float ``(B, n, n)`` (diagonal ``-inf``) and ``clean_actions``
-            float ``(B, n, d)``.
+        A reverse chain calls :meth:`weights` once and the result at every step instead, which
+        skips these shape checks and the setting up of the maps.
         """
-        num_agents = noisy_actions.shape[1]
-        features = observations.features
-        self._check_inputs(noisy_actions, adjacency, features)
-        degree = adjacency.sum(-1, keepdim=True).clamp_min(1.0)
-        pooled = adjacency @ features / degree
-        nodes = self.input(torch.cat([noisy_actions, features, pooled], dim=-1))
-        nodes = nodes + step_features.unsqueeze(1)
-        eye = torch.eye(num_agents, dtype=adjacency.dtype, device=adjacency.device)
-        attention_bias = self._attention_bias(adjacency, eye)
-        for layer in self.layers:
-            nodes = layer(nodes, attention_bias)
-        nodes = self.output_norm(nodes)
-        actions = self.action_head(nodes)
-        if self.bounded_actions:
-            actions = torch.tanh(actions)
-        edge_logits = self._edge_logits(nodes.detach(), adjacency, observations.distances, eye)
-        return edge_logits, actions
+        self._check_inputs(noisy_actions, adjacency, observations.own_input)
+        weights = self.weights(noisy_actions.shape[1])
+        return weights(noisy_actions, adjacency, observations, step_features)
 
-    def _attention_bias(self, adjacency: torch.Tensor, eye: torch.Tensor) -> torch.Tensor:
-        """``(B, heads, n, n)``: the self / neighbour bias where ``i`` may attend, else ``-inf``."""
-        edges = adjacency.unsqueeze(1)
-        bias = edges * self.neighbour_bias.view(-1, 1, 1) + eye * self.self_bias.view(-1, 1, 1)
-        return bias.masked_fill((edges + eye) <= 0, float("-inf"))
-
-    def _edge_logits(
-        self,
-        nodes: torch.Tensor,
-        adjacency: torch.Tensor,
-        distances: torch.Tensor,
-        eye: torch.Tensor,
-    ) -> torch.Tensor:
-        query, key = self.edge_query(nodes), self.edge_key(nodes)
-        logits = query @ key.transpose(-1, -2) / math.sqrt(nodes.shape[-1])
-        logits = logits + self.edge_input_weight * adjacency
-        logits = logits - self.edge_distance_log_scale.exp() * distances
-        return logits.masked_fill(eye.bool(), float("-inf"))
+    def weights(self, num_agents: int) -> DenoiserWeights:
+        """The denoiser's maps for predictions on graphs of ``num_agents`` agents."""
+        eye = torch.eye(num_agents, dtype=torch.bool, device=self.self_bias.device)
+        self_attention = (eye * self.self_bias.view(-1, 1, 1)).masked_fill(~eye, float("-inf"))
+        return DenoiserWeights(
+            action_input=Affine.of(self.input, slice(None, self.action_dim)),
+            layers=tuple(layer.weights() for layer in self.layers),
+            output_norm=Norm.of(self.output_norm),
+            action_head=Affine.of(self.action_head),
+            edge_projection=Affine.stacked(self.edge_query, self.edge_key),
+            edge_input_weight=self.edge_input_weight,
+            self_attention=self_attention,
+            neighbour_attention=self.neighbour_bias.view(-1, 1, 1),
+            bounded_actions=self.bounded_actions,
+        )
 
     def _check_agent_count(self, num_agents: int) -> None:
         if num_agents != self.num_agents:
@@ -257,3 +285,71 @@ class GraphDenoiser(nn.Module):
                 f"the observation encoding is for shape {tuple(features.shape[:2])}, not "
                 f"({batch}, {num_agents}); encode these observations with encode()."
             )
+
+
+class DenoiserWeights(NamedTuple):
+    """A :class:`GraphDenoiser`'s maps for graphs of ``n`` agents, and its prediction.
+
+    Attributes:
+        action_input: the input layer's columns reading the noisy actions.
+        layers: the graph-transformer layers.
+        output_norm, action_head: the action output.
+        edge_projection: the edge head's query and key maps, side by side.
+        edge_input_weight: scalar, the weight of the noisy edge in the edge logits.
+        self_attention: float ``(heads, n, n)``, each head's self bias on the diagonal, ``-inf``
+            elsewhere.
+        neighbour_attention: float ``(heads, 1, 1)``, each head's neighbour bias.
+        bounded_actions: ``tanh`` on the actions.
+    """
+
+    action_input: Affine
+    layers: tuple[LayerWeights, ...]
+    output_norm: Norm
+    action_head: Affine
+    edge_projection: Affine
+    edge_input_weight: torch.Tensor
+    self_attention: torch.Tensor
+    neighbour_attention: torch.Tensor
+    bounded_actions: bool
+
+    def __call__(
+        self,
+        noisy_actions: torch.Tensor,
+        adjacency: torch.Tensor,
+        observations: ObservationEncoding,
+        step_features: torch.Tensor,
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """One denoising prediction.
+
+        Args:
+            noisy_actions: float ``(B, n, d)``, ``a_k``.
+            adjacency: float ``(B, n, n)``, the noisy symmetric adjacency ``E_k`` (0/1, zero
+                diagonal).
+            observations: the :meth:`GraphDenoiser.encode` output of the observations.
+            step_features: float ``(B, hidden_dim)``, or ``(1, hidden_dim)`` for a step shared by
+                the batch, from :meth:`GraphDenoiser.embed_steps`.
+
+        Returns:
+            ``edge_logits`` float ``(B, n, n)`` (diagonal ``-inf``) and ``clean_actions``
+            float ``(B, n, d)``.
+        """
+        degree = adjacency.sum(-1, keepdim=True).clamp_min(1.0)
+        nodes = observations.own_input + adjacency @ observations.neighbour_input / degree
+        nodes = nodes + self.action_input(noisy_actions) + step_features.unsqueeze(1)
+        # Agent i attends to itself and to its neighbours: (B, heads, n, n).
+        edges = adjacency.unsqueeze(1)
+        attention_bias = torch.where(edges > 0, self.neighbour_attention, self.self_attention)
+        for layer in self.layers:
+            nodes = layer(nodes, attention_bias)
+        nodes = self.output_norm(nodes)
+        actions = self.action_head(nodes)
+        if self.bounded_actions:
+            actions = torch.tanh(actions)
+        return self._edge_logits(nodes.detach(), adjacency, observations), actions
+
+    def _edge_logits(
+        self, nodes: torch.Tensor, adjacency: torch.Tensor, observations: ObservationEncoding
+    ) -> torch.Tensor:
+        query, key = self.edge_projection(nodes).chunk(2, dim=-1)
+        logits = query @ key.transpose(-1, -2) / math.sqrt(query.shape[-1])
+        return logits + self.edge_input_weight * adjacency + observations.distance_logits

@@ -277,11 +277,23 @@ def posterior_from_kernels(
     Returns:
         float ``(B, n, k, n)``, each slot's distribution of ``x_s`` over agents.
     """
+    joint = posterior_weights(transition, cumulative, noisy_slots, clean_probabilities)
+    return joint / joint.sum(-1, keepdim=True).clamp_min(torch.finfo(joint.dtype).tiny)
+
+
+def posterior_weights(
+    transition: torch.Tensor,
+    cumulative: torch.Tensor,
+    noisy_slots: torch.Tensor,
+    clean_probabilities: torch.Tensor,
+) -> torch.Tensor:
+    """:func:`posterior_from_kernels` before normalisation: float ``(B, n, k, n)``, each slot's
+    ``Q_{s->k}[x_s, x_k] * (p_hat_i Qbar_s)[x_s]`` (what :func:`sample_categorical` draws from as
+    it is)."""
     # Q_{s->k} is symmetric, so its column x_k is its row x_k.
     likelihood = select_agents(transition, noisy_slots)
     prior = (clean_probabilities.to(likelihood.dtype) @ cumulative).unsqueeze(2)
-    joint = likelihood * prior
-    return joint / joint.sum(-1, keepdim=True).clamp_min(torch.finfo(joint.dtype).tiny)
+    return likelihood * prior
 
 
 def sample_categorical(
@@ -290,7 +302,8 @@ def sample_categorical(
     """One draw per row of ``probabilities`` by inverting the cumulative distribution.
 
     Args:
-        probabilities: float ``(..., n)``, non-negative rows with a positive sum.
+        probabilities: float ``(..., n)``, non-negative rows with a positive sum (normalised
+            or not).
         generator: the random stream.
 
     Returns:

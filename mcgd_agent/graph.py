@@ -104,7 +104,8 @@ def slots_to_adjacency(slots: torch.Tensor, num_agents: int) -> torch.Tensor:
         raise ValueError(f"slots must have shape (B, {num_agents}, k), got {tuple(slots.shape)}.")
     adjacency = torch.zeros(*slots.shape[:2], num_agents, device=slots.device)
     adjacency.scatter_(-1, slots, 1.0)
-    return adjacency * (1 - torch.eye(num_agents, device=slots.device))
+    adjacency.diagonal(dim1=-2, dim2=-1).zero_()
+    return adjacency
 
 
 def select_agents(values: torch.Tensor, indices: torch.Tensor) -> torch.Tensor:

@@ -31,7 +31,7 @@ import torch
 from mcgd_agent.config import CHAIN_MODES, NODE_UPDATES
 from mcgd_agent.critics import AgentCritics
 from mcgd_agent.denoiser import GraphDenoiser
-from mcgd_agent.edge_diffusion import posterior_from_kernels, sample_categorical
+from mcgd_agent.edge_diffusion import posterior_weights, sample_categorical
 from mcgd_agent.graph import CoordinationGraph
 from mcgd_agent.node_diffusion import decode_one_hot, one_hot_actions
 from mcgd_agent.processes import GraphDiffusion, slot_adjacency
@@ -198,8 +198,9 @@ def sample_actions(
     steps = processes.schedule.sampling_steps(settings.sampling_steps)
     edges = EdgeChain(processes, graph, copies, steps, generator)
     step_table = denoiser.embed_steps(torch.tensor(steps[:-1]))
+    predict = denoiser.weights(num_agents)
     for index, (step, earlier) in enumerate(zip(steps[:-1], steps[1:])):
-        edge_logits, predicted = denoiser(
+        edge_logits, predicted = predict(
             nodes, edges.adjacency, encoding, step_table[index : index + 1]
         )
         if earlier == 0:
@@ -256,13 +257,13 @@ class EdgeChain:
         ``(B * copies, n, n)``."""
         if self.kernels is None:
             return
-        posterior = posterior_from_kernels(
+        weights = posterior_weights(
             self.kernels.transitions[index],
             self.kernels.cumulatives[index],
             self.slots,
             torch.softmax(edge_logits, dim=-1),
         )
-        self.slots = sample_categorical(posterior, self.generator)
+        self.slots = sample_categorical(weights, self.generator)
         self.adjacency = slot_adjacency(self.slots)
 
 

@@ -121,13 +121,19 @@ def write_scripted_spread(
 
 
 def record_adjacencies(denoiser: torch.nn.Module) -> list[torch.Tensor]:
-    """The adjacency of every later call of ``denoiser``, appended to the returned list."""
+    """The adjacency of every later prediction of ``denoiser`` (its ``forward`` and the sampler's
+    calls of its ``weights``), appended to the returned list."""
     seen: list[torch.Tensor] = []
-    forward = denoiser.forward
+    weights = denoiser.weights
 
-    def recording_forward(*args):
-        seen.append(args[1].clone())
-        return forward(*args)
+    def recording_weights(num_agents: int):
+        predict = weights(num_agents)
 
-    denoiser.forward = recording_forward
+        def recording_predict(*args):
+            seen.append(args[1].clone())
+            return predict(*args)
+
+        return recording_predict
+
+    denoiser.weights = recording_weights
     return seen

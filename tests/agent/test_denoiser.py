@@ -121,3 +121,46 @@ def test_edge_logits_favour_nearer_agents_through_the_distance_weight():
     actions, adjacency = torch.zeros(1, 3, 2), torch.zeros(1, 3, 3)
     logits, _ = predict(net, actions, adjacency, observations, torch.tensor([10]))
     assert logits.softmax(-1)[0].argmax(-1).tolist() == [1, 0, 1]
+
+
+def module_reference(net, actions, adjacency, observations, steps):
+    """The denoiser computed through its modules as the module docs describe it (concatenated
+    input layer, module calls), independently of its maps in ``mcgd_agent.layer_weights``."""
+    inputs = torch.cat([observations, torch.eye(net.num_agents).expand(len(actions), -1, -1)], -1)
+    features = net.observation_encoder(inputs)
+    degree = adjacency.sum(-1, keepdim=True).clamp_min(1.0)
+    pooled = adjacency @ features / degree
+    nodes = net.input(torch.cat([actions, features, pooled], -1))
+    nodes = nodes + net.step_embedding(steps).unsqueeze(1)
+    eye = torch.eye(net.num_agents)
+    edges = adjacency.unsqueeze(1)
+    bias = edges * net.neighbour_bias.view(-1, 1, 1) + eye * net.self_bias.view(-1, 1, 1)
+    bias = bias.masked_fill((edges + eye) <= 0, float("-inf"))
+    for layer in net.layers:
+        batch, count, dim = nodes.shape
+        qkv = layer.qkv(layer.attention_norm(nodes)).view(batch, count, 3, layer.num_heads, -1)
+        query, key, value = qkv.permute(2, 0, 3, 1, 4)
+        mixed = torch.nn.functional.scaled_dot_product_attention(query, key, value, bias)
+        nodes = nodes + layer.out(mixed.transpose(1, 2).reshape(batch, count, dim))
+        nodes = nodes + layer.ffn(layer.ffn_norm(nodes))
+    nodes = net.output_norm(nodes)
+    logits = net.edge_query(nodes) @ net.edge_key(nodes).transpose(-1, -2) / dim**0.5
+    logits = logits + net.edge_input_weight * adjacency
+    logits = logits - net.edge_distance_log_scale.exp() * torch.cdist(observations, observations)
+    return logits.masked_fill(eye.bool(), float("-inf")), torch.tanh(net.action_head(nodes))
+
+
+def test_the_prediction_equals_the_modules_computation():
+    torch.manual_seed(0)
+    net = GraphDenoiser(num_agents=5, obs_dim=6, act_dim=3, hidden_dim=16, num_heads=2)
+    with torch.no_grad():  # non-zero edge weights, so every term of the logits is checked
+        net.edge_input_weight.fill_(0.7)
+        net.edge_distance_log_scale.fill_(0.3)
+        net.self_bias.copy_(torch.tensor([0.5, -0.2]))
+        net.neighbour_bias.copy_(torch.tensor([-0.4, 0.9]))
+    inputs = make_inputs(7, 5)
+    logits, actions = predict(net, *inputs)
+    expected_logits, expected_actions = module_reference(net, *inputs)
+    torch.testing.assert_close(actions, expected_actions, rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(logits, expected_logits, rtol=1e-5, atol=1e-5)
+    assert torch.isinf(logits.diagonal(dim1=1, dim2=2)).all()
