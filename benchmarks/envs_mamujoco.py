@@ -6,6 +6,10 @@ timing covers the environments only; resets are included. For each task:
 * our parallel env (PettingZoo API) against Gymnasium-Robotics' ``mamujoco_v1`` parallel env;
 * our parallel env against raw ``mujoco.mj_step(model, data, 5)`` on the same model with the
   same controls (no observations, rewards or resets: the physics alone);
+* the floor of any PettingZoo step in Python against the same raw physics: ``mj_step``, the
+  joint state copied out, one gather per agent of its observation's size and the five per-agent
+  dicts, with no action checks, rewards or terminations. A parallel env cannot be faster than
+  this row, so its ratio bounds what the PettingZoo API can reach on this machine;
 * ``vector_env`` at B = 1, 16, 64 (two stepping threads where B > 1), counting env-steps
   (worlds x steps) per second, against our single parallel env.
 
@@ -51,6 +55,30 @@ def raw_physics_run(xml_file: str, ctrl: np.ndarray) -> Callable[[], int]:
     return run
 
 
+def api_floor_run(
+    xml_file: str, ctrl: np.ndarray, agents: list[str], obs_dim: int
+) -> Callable[[], int]:
+    """A timed run of the least a PettingZoo step does besides the physics (see the module
+    docs), with ``ctrl[t]`` (``(T, nu)``)."""
+    model = load_model(xml_file)
+    data = mujoco.MjData(model)
+    joint_state = np.zeros(model.nq + model.nv)
+    gathers = [np.arange(obs_dim) % len(joint_state) for _ in agents]
+
+    def run() -> int:
+        mujoco.mj_resetData(model, data)
+        for step_ctrl in ctrl:
+            data.ctrl[:] = step_ctrl
+            mujoco.mj_step(model, data, 5)
+            joint_state[: model.nq] = data.qpos
+            joint_state[model.nq :] = data.qvel
+            observations = {agent: joint_state[gather] for agent, gather in zip(agents, gathers)}
+            _returned = (observations, *(dict.fromkeys(agents, 0.0) for _ in range(4)))
+        return len(ctrl)
+
+    return run
+
+
 def rows(repeats: int = 3) -> list[tuple]:
     """``(name, our steps/s, peer name, peer steps/s, ratio)`` for the three tasks."""
     with warnings.catch_warnings():
@@ -72,6 +100,10 @@ def rows(repeats: int = 3) -> list[tuple]:
         ctrl[:, env.agent_actuators.reshape(-1)] = actions.reshape(steps, -1)
         raw = median_rate(raw_physics_run(env.task.robot.xml_file, ctrl), repeats)
         table.append((f"{label} parallel_env", ours, "raw mj_step(m, d, 5)", raw, ours / raw))
+        obs_dim = env.observation_space("agent_0").shape[0]
+        floor_run = api_floor_run(env.task.robot.xml_file, ctrl, env.possible_agents, obs_dim)
+        floor = median_rate(floor_run, repeats)
+        table.append((f"{label} PettingZoo floor", floor, "raw mj_step(m, d, 5)", raw, floor / raw))
 
         for size in BATCH_SIZES:
             batch_steps = max(VECTOR_ENV_STEPS * steps // size, 20)
