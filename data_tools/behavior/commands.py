@@ -28,7 +28,7 @@ def _export(args: argparse.Namespace) -> int:
     from data_tools.behavior.levels import export_levels
 
     destination = Path(args.to) if args.to else None
-    folder = export_levels(Path(args.run), destination, args.episodes, args.env)
+    folder = export_levels(Path(args.run), destination, args.episodes, args.env, args.rescore)
     print(f"exported behaviour levels to {folder}")
     return 0
 
@@ -59,5 +59,14 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
         "--env",
         help="the task the levels are for (default: the run's); a centralised run also serves "
         "another partition of its robot, e.g. mcgd/Ant-4x2-v0 from an Ant 2x4 run",
+    )
+    export.add_argument(
+        "--rescore",
+        type=int,
+        default=0,
+        metavar="EPISODES",
+        help="score every snapshot afresh over EPISODES episodes with the levels' rollout noise "
+        "(0.1 MPE, 0.2 MuJoCo) and choose by these returns instead of the logged evaluations "
+        "(default 0: the logged ones)",
     )
     export.set_defaults(handler=_export)

@@ -18,7 +18,11 @@ import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+from tqdm import tqdm
+
 import mcgd_envs
+from data_tools.behavior.policy import BehaviorPolicy
 from mcgd_envs.rollout import run_episodes, uniform_random_policy
 
 POLICY_ROOT = Path(__file__).parent / "policies"
@@ -71,6 +75,26 @@ def read_snapshots(run_dir: Path) -> list[SnapshotRecord]:
     return records
 
 
+def rescore_snapshots(
+    records: list[SnapshotRecord], env_id: str, episodes: int, noise_std: float, seed: int
+) -> list[SnapshotRecord]:
+    """``records`` with each return measured afresh: ``episodes`` episodes of ``env_id`` (seeds
+    ``seed ...``) with Gaussian action noise of ``noise_std`` (drawn from a generator seeded with
+    ``seed`` per snapshot), the same episodes for every snapshot.
+
+    For a run whose logged evaluations are not comparable with each other (resumed with another
+    ``eval_noise``) or not with its data (scored without the rollout noise).
+    """
+    env = mcgd_envs.vector_env(env_id, episodes)
+    rescored = []
+    for record in tqdm(records, desc="re-scoring snapshots", unit="snapshot"):
+        policy = BehaviorPolicy.load(record.path, noise_std=noise_std)
+        act = policy.with_noise_from(np.random.default_rng(seed))
+        results = run_episodes(env, act, seed=seed)
+        rescored.append(SnapshotRecord(record.path, record.step, float(results.returns.mean())))
+    return rescored
+
+
 def random_return(env_id: str, episodes: int, seed: int) -> float:
     """Mean team return of uniform random actions over ``episodes`` episodes."""
     env = mcgd_envs.vector_env(env_id, episodes)
@@ -95,7 +119,11 @@ def choose_levels(
 
 
 def export_levels(
-    run_dir: Path, destination: Path | None = None, episodes: int = 50, env_id: str | None = None
+    run_dir: Path,
+    destination: Path | None = None,
+    episodes: int = 50,
+    env_id: str | None = None,
+    rescore_episodes: int = 0,
 ) -> Path:
     """Copies the chosen snapshots of ``run_dir`` into the task's policy folder, with
     ``levels.json`` (steps, returns, the random reference). Returns the folder.
@@ -106,6 +134,9 @@ def export_levels(
         episodes: episodes of uniform random actions for the random reference return.
         env_id: the task the levels are for; by default the run's. Another partition of the
             run's robot is accepted for a centralised run (:func:`check_servable`).
+        rescore_episodes: if positive, every snapshot is scored afresh over this many episodes
+            with its family's rollout noise (:func:`rescore_snapshots`) and the levels are
+            chosen by these returns instead of the logged ones.
     """
     config = json.loads((Path(run_dir) / "config.json").read_text())
     env_id = env_id or config["env_id"]
@@ -113,11 +144,21 @@ def export_levels(
         check_servable(config, env_id)
     family = mcgd_envs.spec(env_id).family
     records = read_snapshots(run_dir)
+    if rescore_episodes > 0:
+        noise_std = ROLLOUT_NOISE[family]
+        records = rescore_snapshots(records, env_id, rescore_episodes, noise_std, config["seed"])
     random_mean = random_return(env_id, episodes, seed=config["seed"])
     chosen = choose_levels(records, family, random_mean)
     folder = Path(destination or POLICY_ROOT / task_slug(env_id))
     folder.mkdir(parents=True, exist_ok=True)
-    summary = {"env_id": env_id, "random_return": random_mean, "training": config, "levels": {}}
+    rescored = {"episodes": rescore_episodes, "noise_std": ROLLOUT_NOISE[family]}
+    summary = {
+        "env_id": env_id,
+        "random_return": random_mean,
+        "training": config,
+        "rescored": rescored if rescore_episodes > 0 else None,
+        "levels": {},
+    }
     for level, record in chosen.items():
         shutil.copyfile(record.path, folder / f"{level}.pt")
         summary["levels"][level] = {

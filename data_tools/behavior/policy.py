@@ -9,6 +9,7 @@ import numpy as np
 import torch
 
 from data_tools.behavior.networks import Actors, actor_inputs
+from mcgd_envs.rollout import ActFunction
 
 
 class BehaviorPolicy:
@@ -57,6 +58,11 @@ class BehaviorPolicy:
 
         entry = shipped_levels(env_id)["levels"][level]
         return cls.load(POLICY_ROOT / task_slug(env_id) / entry["file"], noise_std=noise_std)
+
+    def with_noise_from(self, rng: np.random.Generator) -> ActFunction:
+        """:meth:`act` as a rollout's ``(observations, states) -> actions``, its noise drawn
+        from ``rng``."""
+        return lambda observations, states: self.act(observations, states, rng)
 
     @torch.no_grad()
     def act(

@@ -6,9 +6,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import mcgd_envs
 from data_tools.behavior.config import MATD3Config
-from data_tools.behavior.levels import SnapshotRecord, choose_levels
+from data_tools.behavior.levels import (
+    SnapshotRecord,
+    choose_levels,
+    export_levels,
+    read_snapshots,
+    rescore_snapshots,
+)
+from data_tools.behavior.policy import BehaviorPolicy
 from data_tools.behavior.trainer import BehaviorTrainer
+from mcgd_envs.rollout import run_episodes
 
 SHORT = MATD3Config(
     env_id="mcgd/Spread-v0",
@@ -87,3 +96,22 @@ def test_levels_are_the_first_snapshots_reaching_their_share_of_the_gain():
     assert (mpe["expert"].step, mpe["medium"].step) == (50, 40)  # 100 best; 60 first >= 50
     mujoco = choose_levels(records, "mamujoco", random_mean=0.0)
     assert (mujoco["good"].step, mujoco["medium"].step, mujoco["poor"].step) == (50, 30, 20)
+
+
+def test_rescoring_measures_every_snapshot_with_the_rollout_noise(tmp_path):
+    BehaviorTrainer(SHORT, tmp_path).train(progress=False)
+    records = read_snapshots(tmp_path)
+    rescored = rescore_snapshots(records, SHORT.env_id, episodes=4, noise_std=0.1, seed=SHORT.seed)
+    assert [r.step for r in rescored] == [200, 400]
+    for record, new in zip(records, rescored):
+        policy = BehaviorPolicy.load(record.path, noise_std=0.1)
+        act = policy.with_noise_from(np.random.default_rng(SHORT.seed))
+        env = mcgd_envs.vector_env(SHORT.env_id, 4)
+        expected = run_episodes(env, act, seed=SHORT.seed).returns.mean()
+        assert new.return_mean == pytest.approx(expected, abs=1e-9)
+        assert new.return_mean != pytest.approx(record.return_mean, abs=1e-6)  # 2 noiseless eps
+    folder = export_levels(tmp_path, tmp_path / "levels", episodes=2, rescore_episodes=4)
+    summary = json.loads((folder / "levels.json").read_text())
+    assert summary["rescored"] == {"episodes": 4, "noise_std": 0.1}
+    best = max(rescored, key=lambda r: r.return_mean)
+    assert summary["levels"]["expert"]["eval_return"] == pytest.approx(best.return_mean)
