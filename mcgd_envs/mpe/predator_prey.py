@@ -111,10 +111,10 @@ class PredatorPreyScenario(Scenario):
         self.prey_obs_dim = self.prey_layout.dim + extra_obs
         self._chase_pairs = Offsets(np.arange(NUM_PREDATORS), np.full(NUM_PREDATORS, PREY))
         self.prey_policy = resolve_prey_policy(
-            prey_policy, self.default_prey_policy, NUM_PREDATORS, self.prey_obs_dim
+            prey_policy, self.scripted_evader, NUM_PREDATORS, self.prey_obs_dim
         )
 
-    def default_prey_policy(self) -> ScriptedEvader:
+    def scripted_evader(self) -> ScriptedEvader:
         """The scripted evader, told where the prey's observation holds what."""
         obstacles = [lm for lm in self.landmarks if self.bodies.colliding[lm]]
         landmark_start = OWN_STATE_COLUMNS

@@ -1,14 +1,22 @@
-"""The prey's policies in Tag and World: the shipped scripted evader, or an OMAR checkpoint.
+"""The prey's policies in Tag and World: a still prey, the scripted evader, or an OMAR checkpoint.
 
 A prey policy is any callable mapping the prey's observations, float32 ``(B, prey_obs_dim)``,
 to actions, ``(B, 2)`` in ``[-1, 1]``; the environment applies them with the prey's own force
-(16 per unit action) and speed limit (1.3).
+(16 per unit action) and speed limit (1.3). A task's ``prey_policy=`` takes one of the names of
+:data:`NAMED_PREY_POLICIES`, a path to an OMAR checkpoint, or such a callable.
 
-:class:`ScriptedEvader` is the default. It is a fixed function of the observation, so it needs
-no training data, gives the same numbers on every machine, costs a few array operations per
-step, and runs on a whole batch of worlds at once. It flees the predators (each weighted by the
-inverse square of its distance, so the nearest one dominates), turns away from the arena bound
-before the prey's bound penalty starts, and steers around obstacles.
+``"still"`` (:class:`StillPrey`, the default) applies no force: the prey stays where it spawned
+unless bumped. It is the stand-in for the prey of OMAR's datasets, whose statistics it
+reproduces: uniform random predators score -5.0 ± 10.4 against it in Tag and -7.0 ± 5.8 in World
+(OMAR's scenarios with OMAR's prey: -5.1 ± 9.4 and -7.3 ± 5.5), and MATD3 predators trained with
+the suite's recipe reach about 200 in Tag, as OMAR's expert data (207.9 ± 77.5); docs/mpe.md.
+
+``"evader"`` (:class:`ScriptedEvader`) is a much harder prey. It is a fixed function of the
+observation, so it needs no training data, gives the same numbers on every machine, costs a few
+array operations per step, and runs on a whole batch of worlds at once. It flees the predators
+(each weighted by the inverse square of its distance, so the nearest one dominates), turns away
+from the arena bound before the prey's bound penalty starts, and steers around obstacles.
+Random predators catch it in about 1 episode in 60, and trained ones score about 40 in Tag.
 
 :class:`OmarPreyPolicy` runs the frozen DDPG actor OMAR ships with its datasets
 (``pretrained_adv_model.pt``).
@@ -26,6 +34,13 @@ PreyPolicy = Callable[[np.ndarray], np.ndarray]
 
 POSITION_COLUMNS = slice(2, 4)
 """Every MPE observation holds the observer's own position in columns 2-3."""
+
+
+class StillPrey:
+    """A prey that applies no force (zero actions)."""
+
+    def __call__(self, observations: np.ndarray) -> np.ndarray:
+        return np.zeros((len(observations), 2))
 
 
 class ScriptedEvader:
@@ -157,26 +172,35 @@ class OmarPreyPolicy:
             return torch.tanh(net["fc3"](x)).numpy()
 
 
+NAMED_PREY_POLICIES = ("still", "evader")
+"""The prey policies a task builds itself, by name; the first is the default."""
+
+
 def resolve_prey_policy(
     prey_policy: PreyPolicy | str | PathLike | None,
-    default: Callable[[], PreyPolicy],
+    evader: Callable[[], ScriptedEvader],
     num_predators: int,
     obs_dim: int,
 ) -> PreyPolicy:
     """The prey policy a task's ``prey_policy=`` keyword asks for.
 
     Args:
-        prey_policy: ``None`` for the task's default, a path to an OMAR checkpoint, or a callable.
-        default: builds the task's default policy.
+        prey_policy: ``None`` or ``"still"`` for :class:`StillPrey`, ``"evader"`` for the task's
+            :class:`ScriptedEvader`, another string or a path for an OMAR checkpoint, or a
+            callable.
+        evader: builds the task's scripted evader.
         num_predators, obs_dim: passed to :class:`OmarPreyPolicy` for a checkpoint.
     """
-    if prey_policy is None:
-        return default()
+    if prey_policy is None or prey_policy == "still":
+        return StillPrey()
+    if prey_policy == "evader":
+        return evader()
     if isinstance(prey_policy, str | PathLike):
         return OmarPreyPolicy(prey_policy, num_predators, obs_dim)
     if callable(prey_policy):
         return prey_policy
     raise TypeError(
-        f"prey_policy must be None, a path to an OMAR checkpoint or a callable mapping "
-        f"(B, {obs_dim}) observations to (B, 2) actions; got {type(prey_policy).__name__}."
+        f"prey_policy must be one of {NAMED_PREY_POLICIES}, None, a path to an OMAR checkpoint "
+        f"or a callable mapping (B, {obs_dim}) observations to (B, 2) actions; got "
+        f"{type(prey_policy).__name__}."
     )

@@ -28,7 +28,9 @@ class TagScenario(PredatorPreyScenario):
     """OMAR's predator-prey task (see the module docstring).
 
     Args:
-        prey_policy: ``None`` for the scripted evader, a path to an OMAR checkpoint, or a callable.
+        prey_policy: ``None`` or ``"still"`` (the default still prey), ``"evader"`` (the
+            scripted evader), a path to an OMAR checkpoint, or a callable
+            (:mod:`mcgd_envs.mpe.prey`).
     """
 
     def __init__(self, prey_policy: PreyPolicy | str | PathLike | None = None) -> None:

@@ -17,10 +17,11 @@ touching the prey)``. The prey's own reward (``+0.1 * sum`` of distances, ``-10`
 minus OMAR's bound penalty per axis) is reported in ``infos[agent]["prey_reward"]``.
 
 The prey acts on its own 14-dim observation (own velocity, own position, obstacle offsets,
-predator offsets) through ``prey_policy``: by default the scripted evader of
-:mod:`mcgd_envs.mpe.prey`; a path to OMAR's ``pretrained_adv_model.pt`` or any callable
-``(B, 14) -> (B, 2)`` is accepted. Reset: agents ``U(-1, 1)``, obstacles ``U(-0.9, 0.9)``,
-then the predators' speed multipliers ``U(speed_range)``.
+predator offsets) through ``prey_policy`` (:mod:`mcgd_envs.mpe.prey`): by default
+``"still"``, a prey that applies no force (the stand-in for OMAR's prey, whose statistics it
+reproduces); ``"evader"``, the much harder scripted evader; a path to OMAR's
+``pretrained_adv_model.pt``; or any callable ``(B, 14) -> (B, 2)``. Reset: agents ``U(-1, 1)``,
+obstacles ``U(-0.9, 0.9)``, then the predators' speed multipliers ``U(speed_range)``.
 
 >>> from mcgd_envs.mpe import tag_v0
 >>> env = tag_v0.parallel_env()

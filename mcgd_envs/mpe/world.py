@@ -52,7 +52,9 @@ class WorldScenario(PredatorPreyScenario):
     """OMAR's predator-prey task with food and forests (see the module docstring).
 
     Args:
-        prey_policy: ``None`` for the scripted evader, a path to an OMAR checkpoint, or a callable.
+        prey_policy: ``None`` or ``"still"`` (the default still prey), ``"evader"`` (the
+            scripted evader), a path to an OMAR checkpoint, or a callable
+            (:mod:`mcgd_envs.mpe.prey`).
         forest_hiding: hide agents in forests from observers outside them (not OMAR's rule).
     """
 

@@ -23,10 +23,10 @@ Forests: as in OMAR (whose agents all see everything), nobody is hidden; ``fores
 hides agents in a forest from observers outside it (openai's ``simple_world_comm`` rule for
 non-leaders: the hidden offsets, and the prey velocity, read zero).
 
-The prey acts on its 22-dim observation through ``prey_policy`` (default: the scripted evader
-of :mod:`mcgd_envs.mpe.prey`; or a path to OMAR's ``pretrained_adv_model.pt``, or a callable
-``(B, 22) -> (B, 2)``). Reset: agents ``U(-1, 1)``, landmarks ``U(-0.9, 0.9)``, then the
-predators' speed multipliers ``U(speed_range)``.
+The prey acts on its 22-dim observation through ``prey_policy`` (:mod:`mcgd_envs.mpe.prey`;
+default ``"still"``, the stand-in for OMAR's prey; ``"evader"``, the scripted evader; a path to
+OMAR's ``pretrained_adv_model.pt``; or a callable ``(B, 22) -> (B, 2)``). Reset: agents
+``U(-1, 1)``, landmarks ``U(-0.9, 0.9)``, then the predators' speed multipliers ``U(speed_range)``.
 
 >>> from mcgd_envs.mpe import world_v0
 >>> env = world_v0.parallel_env()

@@ -1,4 +1,5 @@
-"""The prey's policies: the scripted evader's behaviour and strength, and OMAR checkpoints."""
+"""The prey's policies: the still default and its statistics, the scripted evader's behaviour and
+strength, and OMAR checkpoints."""
 
 from __future__ import annotations
 
@@ -7,9 +8,10 @@ import pytest
 import torch
 
 from mcgd_envs.mpe import tag_v0, world_v0
-from mcgd_envs.mpe.prey import OmarPreyPolicy
+from mcgd_envs.mpe.prey import OmarPreyPolicy, StillPrey
 from mcgd_envs.mpe.tag import TagScenario
 from mcgd_envs.mpe.world import WorldScenario
+from mcgd_envs.rollout import run_episodes, uniform_random_policy
 
 PREY_OBS_DIM = {tag_v0: 14, world_v0: 22}
 
@@ -29,7 +31,7 @@ FAR_PREDATORS = [(3.0, 3.0), (3.0, -3.0), (-3.0, 3.0)]
 
 @pytest.fixture(scope="module")
 def evader():
-    return TagScenario().prey_policy
+    return TagScenario(prey_policy="evader").prey_policy
 
 
 def test_evader_runs_straight_away_from_a_close_predator(evader):
@@ -84,16 +86,36 @@ def catch_statistics(module, prey_policy, worlds: int = 400) -> tuple[float, flo
 
 @pytest.mark.parametrize("module", [tag_v0, world_v0])
 def test_random_predators_rarely_catch_the_evader(module):
-    def idle(observations):
-        return np.zeros((len(observations), 2))
-
-    evader_caught, evader_outside = catch_statistics(module, None)
-    idle_caught, _ = catch_statistics(module, idle)
-    # An idle prey is caught in about 1 episode in 6, the evader in about 1 in 60.
-    assert idle_caught > 0.1
+    evader_caught, evader_outside = catch_statistics(module, "evader")
+    still_caught, _ = catch_statistics(module, None)
+    # The default still prey is caught in about 1 episode in 6, the evader in about 1 in 60.
+    assert still_caught > 0.1
     assert evader_caught < 0.03
-    assert evader_caught < 0.2 * idle_caught
+    assert evader_caught < 0.2 * still_caught
     assert evader_outside < 1.0
+
+
+@pytest.mark.parametrize(
+    "module, omar_mean, omar_stds", [(tag_v0, -5.1, (9.4, 10.8)), (world_v0, -7.3, (5.5, 5.7))]
+)
+def test_the_default_still_prey_gives_random_predators_omars_returns(module, omar_mean, omar_stds):
+    """With OMAR's prey, uniform random predators score (agent 0's return) -5.1 ± 9.4 in Tag and
+    -7.3 ± 5.5 in World in OMAR's scenarios; OMAR's Random datasets have stds 10.8 and 5.7
+    (REFERENCE.md section 1)."""
+    batch = module.vector_env(1000, seed=0)
+    assert isinstance(batch.scenario.prey_policy, StillPrey)
+    results = run_episodes(batch, uniform_random_policy(2, seed=0), seed=0)
+    returns = results.agent_returns[:, 0]
+    assert returns.mean() == pytest.approx(omar_mean, abs=1.0)  # standard error about 0.3
+    assert 0.8 * omar_stds[0] < returns.std() < 1.25 * omar_stds[1]
+    evader = module.vector_env(1000, seed=0, prey_policy="evader")
+    evader_returns = run_episodes(evader, uniform_random_policy(2, seed=0), seed=0).agent_returns
+    assert evader_returns[:, 0].mean() < omar_mean - 2.5
+
+
+def test_still_prey_applies_no_force():
+    actions = StillPrey()(np.ones((5, 14), np.float32))
+    np.testing.assert_array_equal(actions, np.zeros((5, 2)))
 
 
 class OmarActor(torch.nn.Module):
