@@ -4,7 +4,8 @@ Every number is the median of ``repeats`` timed runs of random actions (drawn be
 the timing covers the environments only). Single envs step through PettingZoo's parallel API;
 ``vector_env`` rows count env-steps (worlds x steps) per second. The peer is mpe2's
 ``simple_spread_v3`` / ``simple_tag_v3`` parallel env with ``continuous_actions=True`` (its
-Tag steps the prey as a fourth agent; ours runs the scripted evader inside the step).
+Tag steps the prey as a fourth agent; ours runs the scripted evader, ``prey_policy="evader"``,
+inside the step, so that both prey move and are computed every step).
 
 Run from the repository root: ``python -m benchmarks.envs_mpe``
 """
@@ -62,9 +63,9 @@ def rows(repeats: int = 3) -> list[tuple]:
 
     rng = np.random.default_rng(0)
     table = []
-    for label, module, peer_module in (
-        ("Spread", spread_v0, simple_spread_v3),
-        ("Tag", tag_v0, simple_tag_v3),
+    for label, module, peer_module, options in (
+        ("Spread", spread_v0, simple_spread_v3, {}),
+        ("Tag", tag_v0, simple_tag_v3, {"prey_policy": "evader"}),
     ):
         peer_env = peer_module.parallel_env(continuous_actions=True)
         peer_actions = rng.uniform(0, 1, (SINGLE_STEPS, len(peer_env.possible_agents), 5))
@@ -72,12 +73,12 @@ def rows(repeats: int = 3) -> list[tuple]:
         peer = median_rate(parallel_run(peer_env, peer_actions.astype(np.float32)), repeats)
 
         ours_actions = rng.uniform(-1, 1, (SINGLE_STEPS, 3, 2)).astype(np.float32)
-        ours = median_rate(parallel_run(module.parallel_env(), ours_actions), repeats)
+        ours = median_rate(parallel_run(module.parallel_env(**options), ours_actions), repeats)
         table.append((f"{label} parallel_env", ours, peer_name, peer, ours / peer))
         for size in BATCH_SIZES:
             steps = min(SINGLE_STEPS, max(VECTOR_ENV_STEPS // size, 50))
             actions = rng.uniform(-1, 1, (steps, size, 3, 2))
-            batch = module.vector_env(size, seed=0)
+            batch = module.vector_env(size, seed=0, **options)
             rate = median_rate(vector_run(batch, actions), repeats)
             table.append((f"{label} vector_env B={size}", rate, peer_name, peer, rate / peer))
     return table

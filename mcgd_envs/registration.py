@@ -17,7 +17,7 @@ BASE_TASKS: tuple[EnvSpec, ...] = (
         "mcgd/Tag-v0",
         "mcgd_envs.mpe.tag_v0",
         "mpe",
-        "3 slower predators catch a faster scripted prey among 2 obstacles (OMAR's simple_tag)",
+        "3 predators catch a prey among 2 obstacles (OMAR's simple_tag)",
     ),
     EnvSpec(
         "mcgd/World-v0",
