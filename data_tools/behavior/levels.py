@@ -144,19 +144,19 @@ def export_levels(
         check_servable(config, env_id)
     family = mcgd_envs.spec(env_id).family
     records = read_snapshots(run_dir)
+    rescored = None
     if rescore_episodes > 0:
-        noise_std = ROLLOUT_NOISE[family]
-        records = rescore_snapshots(records, env_id, rescore_episodes, noise_std, config["seed"])
+        rescored = {"episodes": rescore_episodes, "noise_std": ROLLOUT_NOISE[family]}
+        records = rescore_snapshots(records, env_id, **rescored, seed=config["seed"])
     random_mean = random_return(env_id, episodes, seed=config["seed"])
     chosen = choose_levels(records, family, random_mean)
     folder = Path(destination or POLICY_ROOT / task_slug(env_id))
     folder.mkdir(parents=True, exist_ok=True)
-    rescored = {"episodes": rescore_episodes, "noise_std": ROLLOUT_NOISE[family]}
     summary = {
         "env_id": env_id,
         "random_return": random_mean,
         "training": config,
-        "rescored": rescored if rescore_episodes > 0 else None,
+        "rescored": rescored,
         "levels": {},
     }
     for level, record in chosen.items():
