@@ -17,8 +17,18 @@ _PARSERS = {"int": int, "float": float, "str": str}
 
 
 def field_docs(config_class: type) -> dict[str, str]:
-    """Maps each field of ``config_class`` to the docstring written under it."""
-    tree = ast.parse(textwrap.dedent(inspect.getsource(config_class)))
+    """Maps each field of ``config_class`` to the docstring written under it, in the class or in
+    the dataclass it inherits the field from."""
+    docs: dict[str, str] = {}
+    for klass in reversed(config_class.__mro__):
+        if dataclasses.is_dataclass(klass):
+            docs.update(_docs_written_in(klass))
+    return docs
+
+
+def _docs_written_in(klass: type) -> dict[str, str]:
+    """The field docstrings in the source of ``klass`` itself."""
+    tree = ast.parse(textwrap.dedent(inspect.getsource(klass)))
     body = tree.body[0].body
     docs = {}
     for statement, following in zip(body, body[1:]):

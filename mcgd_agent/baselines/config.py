@@ -17,8 +17,6 @@ from mcgd_agent.config import NOISE_SCHEDULES, check_ranges, require, require_ch
 
 LINEAR_SCHEDULE_MIN_STEPS = 21
 """The linear schedule's last beta is ``20 / K``, which must stay below 1."""
-ACTOR_CRITIC_SIZES = ("actor_hidden_dim", "critic_hidden_dim")
-ACTOR_CRITIC_RATES = ("actor_lr", "critic_lr")
 
 
 @dataclass(frozen=True)
@@ -35,8 +33,9 @@ class BCConfig:
 
 
 @dataclass(frozen=True)
-class MATD3BCConfig:
-    """MATD3+BC: per-agent TD3+BC (Fujimoto and Gu 2021) with decentralised twin critics."""
+class ActorCriticConfig:
+    """What the actor-critic baselines (MATD3+BC, OMAR) share: per-agent actors and twin critics
+    with target copies."""
 
     actor_hidden_dim: int = 256
     """Width of the two hidden layers of every per-agent actor."""
@@ -50,6 +49,15 @@ class MATD3BCConfig:
     """Discount factor."""
     tau: float = 0.005
     """Polyak rate of the target critics and target actors."""
+
+    def __post_init__(self) -> None:
+        check_ranges(self, ("actor_hidden_dim", "critic_hidden_dim"), ("actor_lr", "critic_lr"))
+
+
+@dataclass(frozen=True)
+class MATD3BCConfig(ActorCriticConfig):
+    """MATD3+BC: per-agent TD3+BC (Fujimoto and Gu 2021) with decentralised twin critics."""
+
     policy_noise: float = 0.2
     """Std of the Gaussian noise on the target actors' next actions (target-policy smoothing)."""
     noise_clip: float = 0.5
@@ -60,7 +68,7 @@ class MATD3BCConfig:
     """alpha of TD3+BC: the actor loss is -(alpha / mean|Q|) Q + MSE(pi(o), a)."""
 
     def __post_init__(self) -> None:
-        check_ranges(self, ACTOR_CRITIC_SIZES, ACTOR_CRITIC_RATES)
+        super().__post_init__()
         require(self.policy_noise >= 0, "policy_noise", self.policy_noise, "0 or more")
         require(self.noise_clip >= 0, "noise_clip", self.noise_clip, "0 or more")
         require(self.policy_delay >= 1, "policy_delay", self.policy_delay, "at least 1")
@@ -68,22 +76,10 @@ class MATD3BCConfig:
 
 
 @dataclass(frozen=True)
-class OMARConfig:
+class OMARConfig(ActorCriticConfig):
     """OMAR (Pan et al. 2022): per-agent CQL critics, and actors pulled towards the best action
     of a cross-entropy search on their own critic."""
 
-    actor_hidden_dim: int = 256
-    """Width of the two hidden layers of every per-agent actor."""
-    critic_hidden_dim: int = 256
-    """Width of the two hidden layers of every per-agent Q network."""
-    actor_lr: float = 3e-4
-    """Adam learning rate of the actors."""
-    critic_lr: float = 3e-4
-    """Adam learning rate of the critics."""
-    gamma: float = 0.99
-    """Discount factor."""
-    tau: float = 0.005
-    """Polyak rate of the target critics and target actors."""
     grad_clip: float = 10.0
     """Largest gradient norm of each network per step (0: no clipping)."""
     cql_alpha: float = 1.0
@@ -102,7 +98,7 @@ class OMARConfig:
     """Initial std of the search's Gaussian (mean 0; draws are clipped to [-1, 1])."""
 
     def __post_init__(self) -> None:
-        check_ranges(self, ACTOR_CRITIC_SIZES, ACTOR_CRITIC_RATES)
+        super().__post_init__()
         require(self.cql_alpha >= 0, "cql_alpha", self.cql_alpha, "0 or more")
         require(self.cql_samples >= 1, "cql_samples", self.cql_samples, "at least 1")
         require(

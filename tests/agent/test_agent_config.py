@@ -3,7 +3,8 @@ import dataclasses
 
 import pytest
 
-from data_tools.config_arguments import add_config_arguments, config_from_arguments
+from data_tools.config_arguments import add_config_arguments, config_from_arguments, field_docs
+from mcgd_agent.baselines.config import OMARConfig
 from mcgd_agent.config import MCGDConfig, TrainConfig, flat_config, split_config
 
 
@@ -46,3 +47,10 @@ def test_a_flat_config_splits_back_into_its_classes():
     assert TrainConfig(**train).seed == 4 and MCGDConfig(**agent).q_weight == 3.0
     with pytest.raises(ValueError, match=r"unknown config field\(s\) \['algo'\]"):
         split_config(values, TrainConfig, MCGDConfig)
+
+
+def test_inherited_fields_keep_the_docstring_of_the_class_that_declares_them():
+    docs = field_docs(OMARConfig)
+    assert docs["critic_lr"] == "Adam learning rate of the critics."  # from ActorCriticConfig
+    assert docs["cql_alpha"] == "Weight of the conservative (CQL) penalty in the critic loss."
+    assert set(docs) == {field.name for field in dataclasses.fields(OMARConfig)}
