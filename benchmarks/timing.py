@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import statistics
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 
 def median_rate(run: Callable[[], int], repeats: int = 3) -> float:
@@ -12,12 +12,26 @@ def median_rate(run: Callable[[], int], repeats: int = 3) -> float:
 
     ``run`` does the timed work and returns how many items (steps, transitions) it processed.
     """
-    rates = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        items = run()
-        rates.append(items / (time.perf_counter() - start))
-    return statistics.median(rates)
+    return interleaved_median_rates({"run": run}, repeats)["run"]
+
+
+def interleaved_median_rates(
+    runs: Mapping[str, Callable[[], int]], repeats: int = 3
+) -> dict[str, float]:
+    """:func:`median_rate` of every run, the runs taking turns: each round times every run
+    once, so a slow spell of a shared machine slows all of them alike and their ratios hold.
+    Round ``r`` starts with run ``r`` (mod the number of runs), so no run is always the one
+    that follows the heaviest."""
+    rates: dict[str, list[float]] = {name: [] for name in runs}
+    names = list(runs)
+    for round_index in range(repeats):
+        first = round_index % len(names)
+        for name in names[first:] + names[:first]:
+            run = runs[name]
+            start = time.perf_counter()
+            items = run()
+            rates[name].append(items / (time.perf_counter() - start))
+    return {name: statistics.median(values) for name, values in rates.items()}
 
 
 def print_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> None:

@@ -1,9 +1,12 @@
 """Rewards and termination of Gymnasium's ``HalfCheetah-v5`` and ``Ant-v5`` with default arguments.
 
-The rules score the step of every world at once from arrays ``(B, ...)``, in Gymnasium's order
-of operations (``gymnasium/envs/mujoco/{half_cheetah,ant}_v5.py``); squared norms are row sums
-of squares, which can differ from Gymnasium's ``np.sum(np.square(.))`` of one world in the last
-bit. Every agent of a task receives the same (team) reward.
+The rules score the step of every world at once from arrays ``(B, ...)`` (``outcome``), or of one
+world from its rows (``outcome_of_one``, for the PettingZoo env, where numpy's per-call cost
+would dominate), in Gymnasium's order of operations
+(``gymnasium/envs/mujoco/{half_cheetah,ant}_v5.py``). Both write each reward through one
+formula and take squared norms as dot products, so they give the same bits; a dot product can
+differ from Gymnasium's ``np.sum(np.square(.))`` in the last bit. Every agent of a task receives
+the same (team) reward.
 """
 
 from __future__ import annotations
@@ -23,9 +26,7 @@ class LocomotionRules(Protocol):
 
     def outcome(
         self,
-        x_before: np.ndarray,
-        x_after: np.ndarray,
-        dt: float,
+        x_velocity: np.ndarray,
         ctrl: np.ndarray,
         joint_state: np.ndarray,
         contact: np.ndarray,
@@ -34,18 +35,24 @@ class LocomotionRules(Protocol):
         worlds.
 
         Args:
-            x_before, x_after: ``forward_position`` before and after the step, m, ``(B,)``.
-            dt: duration of one environment step, s.
+            x_velocity: change of ``forward_position`` over the step / its duration, m/s,
+                ``(B,)``.
             ctrl: the controls applied, ``(B, nu)``.
             joint_state: ``qpos`` and ``qvel`` after the step, ``(B, nq + nv)``.
             contact: clipped ``cfrc_ext`` after the step, ``(B, nbody * 6)`` (no columns for
                 robots that do not use contact forces).
         """
 
+    def outcome_of_one(
+        self, x_velocity: float, ctrl: np.ndarray, joint_state: np.ndarray, contact: np.ndarray
+    ) -> tuple[float, bool]:
+        """:meth:`outcome` of one world, with its rows ``(nu,)``, ``(nq + nv,)`` and
+        ``(nbody * 6,)``; the same numbers as :meth:`outcome`'s row, in a fraction of its time."""
+
 
 def squared_norms(rows: np.ndarray) -> np.ndarray:
-    """``|row|^2`` of every row of ``rows (B, d)``: ``(B,)``."""
-    return np.einsum("bi,bi->b", rows, rows)
+    """``|row|^2`` of every row of ``rows (B, d)``: ``(B,)``, each equal to ``row.dot(row)``."""
+    return np.vecdot(rows, rows)
 
 
 @dataclass(frozen=True)
@@ -58,11 +65,16 @@ class HalfCheetahRules:
     def forward_position(self, data: mujoco.MjData) -> float:
         return data.qpos[0]
 
-    def outcome(self, x_before, x_after, dt, ctrl, joint_state, contact):
-        x_velocity = (x_after - x_before) / dt
-        ctrl_cost = self.ctrl_cost_weight * squared_norms(ctrl)
-        rewards = self.forward_reward_weight * x_velocity - ctrl_cost
+    def reward(self, x_velocity, ctrl_squared_norm):
+        """The reward from its terms: floats for one world or ``(B,)`` arrays."""
+        return self.forward_reward_weight * x_velocity - self.ctrl_cost_weight * ctrl_squared_norm
+
+    def outcome(self, x_velocity, ctrl, joint_state, contact):
+        rewards = self.reward(x_velocity, squared_norms(ctrl))
         return rewards, np.zeros(len(rewards), dtype=bool)
+
+    def outcome_of_one(self, x_velocity, ctrl, joint_state, contact):
+        return float(self.reward(x_velocity, ctrl.dot(ctrl))), False
 
 
 @dataclass(frozen=True)
@@ -91,11 +103,30 @@ class AntRules:
         height = joint_state[:, 2]
         return np.isfinite(joint_state).all(axis=1) & (min_z <= height) & (height <= max_z)
 
-    def outcome(self, x_before, x_after, dt, ctrl, joint_state, contact):
-        healthy = self.is_healthy(joint_state)
-        x_velocity = (x_after - x_before) / dt
+    def reward(self, x_velocity, healthy, ctrl_squared_norm, contact_squared_norm):
+        """The reward from its terms: floats and a bool for one world or ``(B,)`` arrays."""
         forward_reward = x_velocity * self.forward_reward_weight
         healthy_reward = healthy * self.healthy_reward
-        ctrl_cost = self.ctrl_cost_weight * squared_norms(ctrl)
-        contact_cost = self.contact_cost_weight * squared_norms(contact)
-        return (forward_reward + healthy_reward) - (ctrl_cost + contact_cost), ~healthy
+        ctrl_cost = self.ctrl_cost_weight * ctrl_squared_norm
+        contact_cost = self.contact_cost_weight * contact_squared_norm
+        return (forward_reward + healthy_reward) - (ctrl_cost + contact_cost)
+
+    def outcome(self, x_velocity, ctrl, joint_state, contact):
+        healthy = self.is_healthy(joint_state)
+        rewards = self.reward(x_velocity, healthy, squared_norms(ctrl), squared_norms(contact))
+        return rewards, ~healthy
+
+    def outcome_of_one(self, x_velocity, ctrl, joint_state, contact):
+        min_z, max_z = self.healthy_z_range
+        healthy = bool(
+            _all_finite(joint_state) and min_z <= joint_state[2] and joint_state[2] <= max_z
+        )
+        reward = self.reward(x_velocity, healthy, ctrl.dot(ctrl), contact.dot(contact))
+        return float(reward), not healthy
+
+
+def _all_finite(values: np.ndarray) -> bool:
+    """``np.isfinite(values).all()`` of a vector, through one dot product where it can: the
+    squared norm is finite exactly when every value is, unless it overflows."""
+    squared_norm = values.dot(values)
+    return squared_norm < np.inf or bool(np.isfinite(values).all())

@@ -13,7 +13,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from mcgd_envs.actions import stack_agent_actions
+from mcgd_envs.actions import agent_action_values
 from mcgd_envs.mamujoco.rendering import TrackingRenderer
 from mcgd_envs.mamujoco.tasks import Task
 from mcgd_envs.mamujoco.worlds import MujocoWorlds
@@ -114,10 +114,9 @@ class MaMuJoCoParallelEnv(SeededGenerator, ParallelEnv):
                 "step() needs a running episode: call reset() first (episodes end after "
                 f"termination or {MAX_EPISODE_STEPS} steps)."
             )
-        agent_actions = stack_agent_actions(actions, self.possible_agents, self._act_dim)
-        rewards, terminated = self._worlds.step(agent_actions[None])
+        agent_actions = agent_action_values(actions, self.possible_agents, self._act_dim)
+        reward, ended = self._worlds.step_one(agent_actions)
         self._steps += 1
-        reward, ended = float(rewards[0]), bool(terminated[0])
         truncated = self._steps >= MAX_EPISODE_STEPS
         result = (
             self._observations(),

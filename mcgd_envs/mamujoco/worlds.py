@@ -83,21 +83,30 @@ class MujocoWorlds:
         self._flat_state_index = row_offsets[:, None] + self.maps.state
         self._forward = np.zeros(num_worlds)
         self._ctrl_order = _unless_identity(self.maps.ctrl_order)
+        if self._ctrl_order is not None:
+            self._ctrl_order_list = self._ctrl_order.tolist()
         self._ctrl_scale = ctrl_scale(model)
         self._init_qpos = model.qpos0.copy()
         self._init_qvel = np.zeros(model.nv)
         self._rules = robot.rules
         self._frame_skip = robot.frame_skip
+        self._contact_forces = robot.contact_forces
         joint_state = self.physics[:, : self.layout.joint_state_size]
         contact = self.physics[:, self.layout.joint_state_size :]
+        self._joint_state, self._contact = joint_state, contact
+        self._first_world_rows = (joint_state[0], contact[0])
         nq = model.nq
-        # Per world: model, data, data.ctrl, and its rows of physics: qpos, qvel, contact
-        # forces, looked up once to keep attribute access out of the step loop.
+        # Per world: model, data, its arrays ctrl, qpos, qvel and cfrc_ext, and its rows of
+        # physics: qpos, qvel, contact forces; looked up once (MjData's arrays keep their
+        # memory) to keep attribute access out of the step loop.
         self._world_views = [
             (
                 self.models[b],
                 self.datas[b],
                 self.datas[b].ctrl,
+                self.datas[b].qpos,
+                self.datas[b].qvel,
+                self.datas[b].cfrc_ext.reshape(-1),
                 joint_state[b, :nq],
                 joint_state[b, nq:],
                 contact[b],
@@ -123,7 +132,7 @@ class MujocoWorlds:
             data.qpos[:] = self._init_qpos + rng.uniform(low=-noise, high=noise, size=nq)
             data.qvel[:] = self._init_qvel + noise * rng.standard_normal(nv)
             mujoco.mj_forward(model, data)
-            self._record(world)
+            self._record(world, self._world_views[world])
 
     def step(self, agent_actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Steps every world.
@@ -135,23 +144,56 @@ class MujocoWorlds:
             Team rewards ``float64 (B,)`` and terminations ``bool (B,)`` (new arrays).
         """
         num_worlds = len(self.models)
-        ctrl = agent_actions.reshape(num_worlds, -1)
+        ctrl = self._controls(agent_actions.reshape(num_worlds, -1))
+        for views, world_ctrl in zip(self._world_views, ctrl):
+            views[2][:] = world_ctrl  # data.ctrl
+        x_before = self._forward.copy()
+        if self._worker is None:
+            self._physics(0, num_worlds)
+        else:
+            self._worker.start()
+            self._physics(0, self._split)
+            self._worker.wait()
+        for world, views in enumerate(self._world_views):
+            self._record(world, views)
+        x_velocity = (self._forward - x_before) / self.dt
+        return self._rules.outcome(x_velocity, ctrl, self._joint_state, self._contact)
+
+    def step_one(self, agent_actions: list[float]) -> tuple[float, bool]:
+        """Steps the only world of a one-world engine: :meth:`step` with Python scalars, for
+        the PettingZoo env, whose step would otherwise spend more time in numpy calls on
+        one-row arrays than in the physics.
+
+        Args:
+            agent_actions: validated actions in ``[-1, 1]``, ``N * act_dim`` floats, agent
+                after agent.
+
+        Returns:
+            The team reward and whether the episode terminated.
+        """
+        views = self._world_views[0]
+        ctrl = views[2]  # data.ctrl
+        if self._ctrl_order is not None:
+            agent_actions = [agent_actions[index] for index in self._ctrl_order_list]
+        ctrl[:] = agent_actions
+        if self._ctrl_scale is not None:
+            center, half_range = self._ctrl_scale
+            ctrl[:] = center + half_range * ctrl
+        x_before = self._forward[0]
+        self._physics(0, 1)
+        self._record(0, views)
+        x_velocity = (self._forward[0] - x_before) / self.dt
+        return self._rules.outcome_of_one(x_velocity, ctrl, *self._first_world_rows)
+
+    def _controls(self, ctrl: np.ndarray) -> np.ndarray:
+        """``data.ctrl`` of every world, ``(B, nu)``, from the actions of each world's agents
+        one after the other, ``(B, N * act_dim)``."""
         if self._ctrl_order is not None:
             ctrl = ctrl[:, self._ctrl_order]
         if self._ctrl_scale is not None:
             center, half_range = self._ctrl_scale
             ctrl = center + half_range * ctrl
-        self._step_ctrl = ctrl
-        x_before = self._forward.copy()
-        if self._worker is None:
-            self._step_worlds(0, num_worlds)
-        else:
-            self._worker.start()
-            self._step_worlds(0, self._split)
-            self._worker.wait()
-        joint_state = self.physics[:, : self.layout.joint_state_size]
-        contact = self.physics[:, self.layout.joint_state_size :]
-        return self._rules.outcome(x_before, self._forward, self.dt, ctrl, joint_state, contact)
+        return ctrl
 
     def observations(self) -> np.ndarray:
         """Every agent's observation, ``float64 (B, N, obs_dim)`` (a new array)."""
@@ -167,29 +209,28 @@ class MujocoWorlds:
             self._worker.close()
 
     def _step_second_half(self) -> None:
-        self._step_worlds(self._split, len(self.models))
+        self._physics(self._split, len(self.models))
 
-    def _step_worlds(self, start: int, stop: int) -> None:
-        """Physics and the copies into ``physics`` only: the rules score all worlds afterwards,
-        so a thread holds the GIL as briefly as possible between two ``mj_step`` calls."""
-        frame_skip, ctrl = self._frame_skip, self._step_ctrl
-        contact_forces = self.layout.contact_forces
-        for world in range(start, stop):
-            model, data, data_ctrl = self._world_views[world][:3]
-            data_ctrl[:] = ctrl[world]
+    def _physics(self, start: int, stop: int) -> None:
+        """``mj_step`` (and ``mj_rnePostConstraint``) of worlds ``start:stop``, nothing else:
+        between two calls, which run without the GIL, a thread needs the GIL only for the
+        loop, so two threads rarely wait for each other. Controls are written before and the
+        results copied after, by the calling thread."""
+        frame_skip, contact_forces = self._frame_skip, self._contact_forces
+        for model, data, *_ in self._world_views[start:stop]:
             mujoco.mj_step(model, data, frame_skip)
             if contact_forces:
                 mujoco.mj_rnePostConstraint(model, data)
-            self._record(world)
 
-    def _record(self, world: int) -> None:
-        """Copies world ``world``'s joint state and clipped contact forces into ``physics``."""
-        _, data, _, qpos, qvel, contact = self._world_views[world]
-        qpos[:] = data.qpos  # numpy copies keep the GIL: no hand-over to the other thread here
-        qvel[:] = data.qvel
-        if self.layout.contact_forces:
+    def _record(self, world: int, views: tuple) -> None:
+        """Copies world ``world``'s joint state and clipped contact forces into ``physics``
+        (``views``: its entry of ``_world_views``)."""
+        _, data, _, data_qpos, data_qvel, data_contact, qpos, qvel, contact = views
+        qpos[:] = data_qpos
+        qvel[:] = data_qvel
+        if self._contact_forces:
             low, high = CONTACT_FORCE_RANGE  # np.minimum/np.maximum: np.clip, but faster
-            np.maximum(np.minimum(data.cfrc_ext.reshape(-1), high, out=contact), low, out=contact)
+            np.maximum(np.minimum(data_contact, high, out=contact), low, out=contact)
         self._forward[world] = self._rules.forward_position(data)
 
 
