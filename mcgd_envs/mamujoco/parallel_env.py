@@ -168,7 +168,7 @@ class MaMuJoCoParallelEnv(SeededGenerator, ParallelEnv):
                     f"got {array.shape}."
                 )
             values[name] = array[None]
-        self._worlds.attributes.set(_WORLD, **values)
+        self._worlds.set_attributes(_WORLD, **values)
         self._refresh_info()
 
     def render(self) -> np.ndarray | None:

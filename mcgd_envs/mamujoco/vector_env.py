@@ -4,8 +4,9 @@ World ``b`` is seeded with ``seed + b`` and follows exactly the trajectory of th
 environment reset with ``seed + b`` under the same actions (same physics, same reset noise,
 auto-resets drawing from the world's own generator). Observations, states and rewards are
 returned as ``float32`` (the physics runs in ``float64``; the values are the PettingZoo
-environment's, rounded once). With ``threads=2`` the two halves of the worlds are stepped at the
-same time on two cores.
+environment's, rounded once). With ``processes=2`` (the default from
+``TWO_PROCESSES_FROM`` worlds) a child process steps the second half of the worlds while this one
+steps the first, on two cores, with the same numbers.
 """
 
 from __future__ import annotations
@@ -21,6 +22,10 @@ from mcgd_envs.mamujoco.parallel_env import MAX_EPISODE_STEPS
 from mcgd_envs.mamujoco.tasks import Task
 from mcgd_envs.mamujoco.worlds import MujocoWorlds
 
+TWO_PROCESSES_FROM = 16
+"""Worlds from which a second process steps half of them by default (below, handing the
+controls over and the physics back costs about what the second core saves)."""
+
 
 class MaMuJoCoVectorEnv:
     """``num_envs`` worlds of ``task`` stepped with arrays, a :class:`mcgd_envs.vector.VectorEnv`.
@@ -29,18 +34,23 @@ class MaMuJoCoVectorEnv:
         task: the task.
         num_envs: number of worlds ``B``.
         seed: world ``b``'s generator is seeded with ``seed + b`` (``None``: unpredictable).
-        threads: 1 or 2 (default) threads stepping the worlds.
+        processes: 1 or 2 processes stepping the worlds; ``None``: 2 from
+            ``TWO_PROCESSES_FROM`` worlds on, where the second core pays for the hand-over.
 
     >>> import mcgd_envs
     >>> batch = mcgd_envs.vector_env("mcgd/HalfCheetah-2x3-v0", num_envs=16, seed=0)
     >>> obs, infos = batch.reset()
     """
 
-    def __init__(self, task: Task, num_envs: int, seed: int | None = None, threads: int = 2):
+    def __init__(
+        self, task: Task, num_envs: int, seed: int | None = None, processes: int | None = None
+    ):
         if int(num_envs) < 1:
             raise ValueError(f"num_envs must be at least 1, got {num_envs}.")
         self.num_envs = int(num_envs)
-        self._worlds = MujocoWorlds(task, self.num_envs, threads=threads)
+        if processes is None:
+            processes = 2 if self.num_envs >= TWO_PROCESSES_FROM else 1
+        self._worlds = MujocoWorlds(task, self.num_envs, processes=processes)
         maps = self._worlds.maps
         self.possible_agents = task.agents
         self.obs_dim = maps.observation.shape[1]
@@ -65,7 +75,7 @@ class MaMuJoCoVectorEnv:
 
     def set_attributes(self, worlds: np.ndarray, **values: np.ndarray) -> None:
         """Sets ``power (W, N)``, ``density (W,)`` and/or ``friction (W,)`` of ``worlds (W,)``."""
-        self._worlds.attributes.set(worlds, **values)
+        self._worlds.set_attributes(worlds, **values)
 
     def reset(self, seed: int | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """Resets every world; ``seed`` reseeds world ``b`` with ``seed + b``.
@@ -123,7 +133,7 @@ class MaMuJoCoVectorEnv:
         return self._worlds.states().astype(np.float32)
 
     def close(self) -> None:
-        """Stops the stepping thread."""
+        """Ends the child process stepping half of the worlds, if any."""
         self._worlds.close()
 
     def _generators(self, seed: int | None) -> list[np.random.Generator]:

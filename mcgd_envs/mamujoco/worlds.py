@@ -24,7 +24,7 @@ import numpy as np
 from mcgd_envs.mamujoco.attributes import PhysicalAttributes
 from mcgd_envs.mamujoco.index_maps import PhysicsLayout, build_index_maps
 from mcgd_envs.mamujoco.tasks import Task
-from mcgd_envs.mamujoco.worker_thread import WorkerThread
+from mcgd_envs.mamujoco.world_process import WorldProcess
 
 ASSETS_DIR = os.path.join(os.path.dirname(gymnasium.__file__), "envs", "mujoco", "assets")
 RESET_NOISE_SCALE = 0.1  # Gymnasium's default for HalfCheetah-v5 and Ant-v5
@@ -51,37 +51,43 @@ class MujocoWorlds:
     Args:
         task: the task.
         num_worlds: ``B``.
-        threads: 1 steps every world in the calling thread; 2 steps the second half of the
-            worlds in a worker thread at the same time (``mj_step`` runs without the GIL).
+        processes: 1 steps every world in this process; 2 steps the second half of the worlds
+            in a child process at the same time (:mod:`mcgd_envs.mamujoco.world_process`),
+            which gives the same numbers.
 
     Attributes:
-        models, datas: one ``MjModel`` and ``MjData`` per world.
+        models: one ``MjModel`` per world (for worlds in the child process, a copy with the
+            same attributes).
+        datas: one ``MjData`` per world stepped in this process.
         layout, maps: the physics-vector layout and the index maps.
         physics: ``float64 (B, layout.size)``, each world's physics vector after its last
             reset or step.
-        attributes: the physical attributes of every world.
+        forward_positions: ``float64 (B,)``, each world's ``rules.forward_position`` then.
+        attributes: the physical attributes of every world (change them with
+            :meth:`set_attributes`).
         dt: seconds per step (``timestep * frame_skip``).
     """
 
-    def __init__(self, task: Task, num_worlds: int, threads: int = 1):
-        if threads not in (1, 2):
-            raise ValueError(f"threads must be 1 or 2, got {threads}.")
+    def __init__(self, task: Task, num_worlds: int, processes: int = 1):
+        if processes not in (1, 2):
+            raise ValueError(f"processes must be 1 or 2, got {processes}.")
         robot = task.robot
         model = load_model(robot.xml_file)
         self.task = task
         self.models = [model] + [copy.copy(model) for _ in range(num_worlds - 1)]
-        self.datas = [mujoco.MjData(world_model) for world_model in self.models]
+        self._local = num_worlds - num_worlds // 2 if processes == 2 else num_worlds
+        self.datas = [mujoco.MjData(world_model) for world_model in self.models[: self._local]]
         self.layout = PhysicsLayout(model.nq, model.nv, model.nbody, robot.contact_forces)
         self.maps = build_index_maps(task, self.layout, model.nu)
         self.attributes = PhysicalAttributes(self.models, self.maps.actuators)
         self.dt = model.opt.timestep * robot.frame_skip
         self.physics = np.zeros((num_worlds, self.layout.size))
+        self.forward_positions = np.zeros(num_worlds)
         # Gathers from the flat matrix: one 1-D fancy index is much cheaper than physics[:, index].
         self._flat_physics = self.physics.reshape(-1)
         row_offsets = np.arange(num_worlds) * self.layout.size
         self._flat_observation_index = row_offsets[:, None, None] + self.maps.observation
         self._flat_state_index = row_offsets[:, None] + self.maps.state
-        self._forward = np.zeros(num_worlds)
         self._ctrl_order = _unless_identity(self.maps.ctrl_order)
         if self._ctrl_order is not None:
             self._ctrl_order_list = self._ctrl_order.tolist()
@@ -96,43 +102,67 @@ class MujocoWorlds:
         self._joint_state, self._contact = joint_state, contact
         self._first_world_rows = (joint_state[0], contact[0])
         nq = model.nq
-        # Per world: model, data, its arrays ctrl, qpos, qvel and cfrc_ext, and its rows of
-        # physics: qpos, qvel, contact forces; looked up once (MjData's arrays keep their
-        # memory) to keep attribute access out of the step loop.
+        # Per world of this process: model, data, its arrays ctrl, qpos, qvel and cfrc_ext, and
+        # its rows of physics: qpos, qvel, contact forces; looked up once (MjData's arrays keep
+        # their memory) to keep attribute access out of the step loop.
         self._world_views = [
             (
                 self.models[b],
-                self.datas[b],
-                self.datas[b].ctrl,
-                self.datas[b].qpos,
-                self.datas[b].qvel,
-                self.datas[b].cfrc_ext.reshape(-1),
+                data,
+                data.ctrl,
+                data.qpos,
+                data.qvel,
+                data.cfrc_ext.reshape(-1),
                 joint_state[b, :nq],
                 joint_state[b, nq:],
                 contact[b],
             )
-            for b in range(num_worlds)
+            for b, data in enumerate(self.datas)
         ]
-        self._split = num_worlds // 2 if threads == 2 else 0
-        self._worker = WorkerThread(self._step_second_half) if self._split else None
-        if self._worker is not None:
-            weakref.finalize(self, self._worker.close)
+        self._child = None
+        if processes == 2:
+            self._child = WorldProcess(task, num_worlds - self._local, model.nu, self.layout.size)
+            weakref.finalize(self, self._child.close)
 
     def reset(self, worlds: Iterable[int], generators: Sequence[np.random.Generator]) -> None:
         """Resets ``worlds``, world ``b`` drawing its noise from ``generators[b]``; their
         attributes go back to the standard 1.0 first (attributes hold for one episode)."""
         worlds = list(worlds)
-        self.attributes.restore_standard(worlds)
-        nq, nv = self.layout.nq, self.layout.nv
-        for world in worlds:
-            model, data = self.models[world], self.datas[world]
+        nq, nv, noise = self.layout.nq, self.layout.nv, RESET_NOISE_SCALE
+        qpos, qvel = np.empty((len(worlds), nq)), np.empty((len(worlds), nv))
+        for index, world in enumerate(worlds):
             rng = generators[world]
+            qpos[index] = self._init_qpos + rng.uniform(low=-noise, high=noise, size=nq)
+            qvel[index] = self._init_qvel + noise * rng.standard_normal(nv)
+        self.reset_to(worlds, qpos, qvel)
+
+    def reset_to(self, worlds: Sequence[int], qpos: np.ndarray, qvel: np.ndarray) -> None:
+        """Resets ``worlds (W,)`` to joint positions ``qpos (W, nq)`` and velocities
+        ``qvel (W, nv)``, with the standard attributes."""
+        self.attributes.restore_standard(worlds)
+        child_worlds = []
+        for index, world in enumerate(worlds):
+            if world >= self._local:
+                child_worlds.append(index)
+                continue
+            model, data = self.models[world], self.datas[world]
             mujoco.mj_resetData(model, data)
-            noise = RESET_NOISE_SCALE
-            data.qpos[:] = self._init_qpos + rng.uniform(low=-noise, high=noise, size=nq)
-            data.qvel[:] = self._init_qvel + noise * rng.standard_normal(nv)
+            data.qpos[:], data.qvel[:] = qpos[index], qvel[index]
             mujoco.mj_forward(model, data)
             self._record(world, self._world_views[world])
+        if child_worlds:
+            child_world_ids = [worlds[index] - self._local for index in child_worlds]
+            self._child.reset_to(child_world_ids, qpos[child_worlds], qvel[child_worlds])
+            self._collect_child()
+
+    def set_attributes(self, worlds: np.ndarray, **values: np.ndarray) -> None:
+        """:meth:`PhysicalAttributes.set` of ``worlds (W,)``, in the child process too."""
+        self.attributes.set(worlds, **values)
+        worlds = np.asarray(worlds).reshape(-1)
+        in_child = worlds >= self._local
+        if in_child.any():
+            child_values = {name: np.asarray(value)[in_child] for name, value in values.items()}
+            self._child.set_attributes(worlds[in_child] - self._local, child_values)
 
     def step(self, agent_actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Steps every world.
@@ -143,21 +173,24 @@ class MujocoWorlds:
         Returns:
             Team rewards ``float64 (B,)`` and terminations ``bool (B,)`` (new arrays).
         """
-        num_worlds = len(self.models)
-        ctrl = self._controls(agent_actions.reshape(num_worlds, -1))
+        ctrl = self._controls(agent_actions.reshape(len(self.models), -1))
+        x_before = self.forward_positions.copy()
+        if self._child is not None:
+            self._child.start_advance(ctrl[self._local :])
+        self.advance(ctrl[: self._local])
+        if self._child is not None:
+            self._collect_child()
+        x_velocity = (self.forward_positions - x_before) / self.dt
+        return self._rules.outcome(x_velocity, ctrl, self._joint_state, self._contact)
+
+    def advance(self, ctrl: np.ndarray) -> None:
+        """Steps the worlds of this process with controls ``ctrl (B_here, nu)`` and records
+        their physics, without scoring the step."""
         for views, world_ctrl in zip(self._world_views, ctrl):
             views[2][:] = world_ctrl  # data.ctrl
-        x_before = self._forward.copy()
-        if self._worker is None:
-            self._physics(0, num_worlds)
-        else:
-            self._worker.start()
-            self._physics(0, self._split)
-            self._worker.wait()
+        self._physics(0, self._local)
         for world, views in enumerate(self._world_views):
             self._record(world, views)
-        x_velocity = (self._forward - x_before) / self.dt
-        return self._rules.outcome(x_velocity, ctrl, self._joint_state, self._contact)
 
     def step_one(self, agent_actions: list[float]) -> tuple[float, bool]:
         """Steps the only world of a one-world engine: :meth:`step` with Python scalars, for
@@ -179,10 +212,10 @@ class MujocoWorlds:
         if self._ctrl_scale is not None:
             center, half_range = self._ctrl_scale
             ctrl[:] = center + half_range * ctrl
-        x_before = self._forward[0]
+        x_before = self.forward_positions[0]
         self._physics(0, 1)
         self._record(0, views)
-        x_velocity = (self._forward[0] - x_before) / self.dt
+        x_velocity = (self.forward_positions[0] - x_before) / self.dt
         return self._rules.outcome_of_one(x_velocity, ctrl, *self._first_world_rows)
 
     def _controls(self, ctrl: np.ndarray) -> np.ndarray:
@@ -204,18 +237,17 @@ class MujocoWorlds:
         return self._flat_physics[self._flat_state_index]
 
     def close(self) -> None:
-        """Stops the worker thread, if any."""
-        if self._worker is not None:
-            self._worker.close()
+        """Ends the child process, if any."""
+        if self._child is not None:
+            self._child.close()
 
-    def _step_second_half(self) -> None:
-        self._physics(self._split, len(self.models))
+    def _collect_child(self) -> None:
+        """Waits for the child's last job and copies its physics rows into ours."""
+        child_rows = slice(self._local, None)
+        self._child.wait(self.physics[child_rows], self.forward_positions[child_rows])
 
     def _physics(self, start: int, stop: int) -> None:
-        """``mj_step`` (and ``mj_rnePostConstraint``) of worlds ``start:stop``, nothing else:
-        between two calls, which run without the GIL, a thread needs the GIL only for the
-        loop, so two threads rarely wait for each other. Controls are written before and the
-        results copied after, by the calling thread."""
+        """``mj_step`` (and ``mj_rnePostConstraint``) of worlds ``start:stop``."""
         frame_skip, contact_forces = self._frame_skip, self._contact_forces
         for model, data, *_ in self._world_views[start:stop]:
             mujoco.mj_step(model, data, frame_skip)
@@ -231,7 +263,7 @@ class MujocoWorlds:
         if self._contact_forces:
             low, high = CONTACT_FORCE_RANGE  # np.minimum/np.maximum: np.clip, but faster
             np.maximum(np.minimum(data_contact, high, out=contact), low, out=contact)
-        self._forward[world] = self._rules.forward_position(data)
+        self.forward_positions[world] = self._rules.forward_position(data)
 
 
 def _unless_identity(order: np.ndarray) -> np.ndarray | None:

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from multiprocessing import shared_memory
+
 import numpy as np
 import pytest
 
 import mcgd_envs
 from mcgd_envs.actions import InvalidActionError
+from mcgd_envs.mamujoco.vector_env import TWO_PROCESSES_FROM
 
 from .helpers import ENV_IDS, stacked
 
@@ -16,11 +19,11 @@ def bang_bang_actions(rng, shape):
     return np.sign(rng.uniform(-1, 1, shape)).astype(np.float32)
 
 
-@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("processes", [1, 2])
 @pytest.mark.parametrize("env_id", ENV_IDS)
-def test_worlds_follow_single_envs_across_auto_resets(env_id, threads):
+def test_worlds_follow_single_envs_across_auto_resets(env_id, processes):
     num_envs, seed = 3, 20
-    batch = mcgd_envs.vector_env(env_id, num_envs, seed=seed, threads=threads)
+    batch = mcgd_envs.vector_env(env_id, num_envs, seed=seed, processes=processes)
     singles = [mcgd_envs.make_parallel(env_id) for _ in range(num_envs)]
     names = batch.possible_agents
     obs, _ = batch.reset()
@@ -51,10 +54,10 @@ def test_worlds_follow_single_envs_across_auto_resets(env_id, threads):
     assert episodes_ended >= num_envs
 
 
-def test_one_and_two_threads_give_identical_batches():
+def test_one_and_two_processes_give_identical_batches():
     results = []
-    for threads in (1, 2):
-        batch = mcgd_envs.vector_env("mcgd/Ant-2x4-v0", 5, seed=1, threads=threads)
+    for processes in (1, 2):
+        batch = mcgd_envs.vector_env("mcgd/Ant-2x4-v0", 5, seed=1, processes=processes)
         batch.reset()
         rng = np.random.default_rng(2)
         for _ in range(60):
@@ -109,8 +112,9 @@ def test_attributes_differ_per_world():
     assert models[0].actuator_gear[0, 0] == 120.0
 
 
-def test_a_world_with_attributes_follows_a_single_env_with_the_same_attributes():
-    batch = mcgd_envs.vector_env("mcgd/Ant-2x4-v0", 2, seed=5)
+@pytest.mark.parametrize("processes", [1, 2])  # with 2, world 1 lives in the child process
+def test_a_world_with_attributes_follows_a_single_env_with_the_same_attributes(processes):
+    batch = mcgd_envs.vector_env("mcgd/Ant-2x4-v0", 2, seed=5, processes=processes)
     single = mcgd_envs.make_parallel("mcgd/Ant-2x4-v0")
     batch.reset()
     single.reset(seed=6)
@@ -148,3 +152,32 @@ def test_bad_actions_are_rejected():
         batch.step(np.zeros((2, 3)))
     with pytest.raises(InvalidActionError, match="NaN or inf"):
         batch.step(np.full((2, 2, 3), np.inf))
+
+
+def test_two_processes_are_the_default_for_large_batches_only():
+    small = mcgd_envs.vector_env("mcgd/HalfCheetah-2x3-v0", TWO_PROCESSES_FROM - 1)
+    large = mcgd_envs.vector_env("mcgd/HalfCheetah-2x3-v0", TWO_PROCESSES_FROM)
+    assert small._worlds._child is None and large._worlds._child is not None
+    large.close()
+
+
+def test_a_dead_child_process_is_reported():
+    batch = mcgd_envs.vector_env("mcgd/HalfCheetah-2x3-v0", 2, seed=0, processes=2)
+    batch.reset()
+    child = batch._worlds._child._process
+    child.kill()
+    child.join()
+    with pytest.raises(RuntimeError, match="child process .* ended unexpectedly.*processes=1"):
+        batch.step(np.zeros((2, 2, 3), np.float32))
+    batch.close()
+
+
+def test_closing_ends_the_child_process_and_frees_its_memory():
+    batch = mcgd_envs.vector_env("mcgd/HalfCheetah-2x3-v0", 2, seed=0, processes=2)
+    child = batch._worlds._child
+    memory_name = child._memory.name
+    batch.close()
+    batch.close()  # idempotent
+    assert not child._process.is_alive()
+    with pytest.raises(FileNotFoundError):
+        shared_memory.SharedMemory(name=memory_name)

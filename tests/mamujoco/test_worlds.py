@@ -36,6 +36,6 @@ def test_each_world_owns_a_model_copied_from_one_compile():
     assert load_model("ant.xml").geom_friction[0, 0] == 1.0  # the compiled original is untouched
 
 
-def test_threads_must_be_one_or_two():
-    with pytest.raises(ValueError, match="threads must be 1 or 2"):
-        MujocoWorlds(HALFCHEETAH_2X3, 4, threads=3)
+def test_processes_must_be_one_or_two():
+    with pytest.raises(ValueError, match="processes must be 1 or 2"):
+        MujocoWorlds(HALFCHEETAH_2X3, 4, processes=3)

@@ -1,0 +1,176 @@
+"""Worlds stepped in a child process, for :class:`~mcgd_envs.mamujoco.worlds.MujocoWorlds`
+with ``processes=2``.
+
+Two threads do not double the physics rate: ``mj_step`` releases the GIL, but every world
+also needs Python between two calls (writing its controls, copying its state out), and on
+2-core machines the hand-overs of the GIL cost about as much as they save (64 HalfCheetah
+worlds: 1.18x the rate of one thread). A child process has a GIL of its own: it holds its
+worlds' ``MjData`` and steps them while the parent steps the others, 1.45-1.67x.
+
+The parent keeps the generators and draws the reset noise, and holds a copy of every model with
+the same attributes, so the child only ever runs :class:`MujocoWorlds` methods on the numbers
+it is sent, and its worlds follow the very trajectory they would follow in the parent.
+Controls go in and the physics rows come back through shared memory; every job is one message
+on a pipe and one answer, the exception it raised if it failed.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import pickle
+from multiprocessing import shared_memory
+from multiprocessing.connection import Connection
+from typing import Any
+
+import numpy as np
+
+from mcgd_envs.mamujoco.tasks import Task
+
+_ADVANCE = b"advance"
+
+
+def _start_method() -> str:
+    """``fork`` where it exists: it starts in milliseconds and does not re-import the user's
+    main module (``spawn`` would, and needs an ``if __name__ == "__main__":`` guard there).
+    The child runs only MuJoCo and small numpy copies, no BLAS or torch."""
+    return "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+
+
+class WorldProcess:
+    """``num_worlds`` worlds of ``task`` in a child process.
+
+    Args:
+        task: the task.
+        num_worlds: worlds in the child, numbered ``0 .. num_worlds - 1`` here.
+        nu: controls per world.
+        physics_size: length of a world's physics vector.
+    """
+
+    def __init__(self, task: Task, num_worlds: int, nu: int, physics_size: int):
+        sizes = (num_worlds * nu, num_worlds * physics_size, num_worlds)
+        self._memory = shared_memory.SharedMemory(create=True, size=8 * sum(sizes))
+        self._ctrl, self._physics, self._forward = _shared_arrays(
+            self._memory, num_worlds, nu, physics_size
+        )
+        context = multiprocessing.get_context(_start_method())
+        self._connection, child_end = context.Pipe()
+        self._process = context.Process(
+            target=_serve,
+            args=(child_end, task, num_worlds, nu, physics_size, self._memory.name),
+            name="mujoco-worlds",
+            daemon=True,
+        )
+        self._process.start()
+        child_end.close()
+        self._closed = False
+
+    def start_advance(self, ctrl: np.ndarray) -> None:
+        """Starts :meth:`MujocoWorlds.advance` of the child's worlds with ``ctrl (W, nu)``;
+        :meth:`wait` for it."""
+        self._ctrl[:] = ctrl
+        self._send(_ADVANCE)
+
+    def reset_to(self, worlds: list[int], qpos: np.ndarray, qvel: np.ndarray) -> None:
+        """Starts :meth:`MujocoWorlds.reset_to` in the child; :meth:`wait` for it."""
+        self._send(_message("reset_to", worlds, qpos, qvel))
+
+    def set_attributes(self, worlds: np.ndarray, values: dict[str, np.ndarray]) -> None:
+        """:meth:`MujocoWorlds.set_attributes` in the child (values already checked)."""
+        self._send(_message("set_attributes", worlds, values))
+        self.wait(None, None)
+
+    def wait(self, physics: np.ndarray | None, forward_positions: np.ndarray | None) -> None:
+        """Waits for the job started last and copies the child's ``physics (W, size)`` and
+        ``forward_positions (W,)`` into the given arrays.
+
+        Raises:
+            the job's exception, or RuntimeError where the child died.
+        """
+        try:
+            error = self._connection.recv()
+        except EOFError:
+            raise self._ended_error() from None
+        if error is not None:
+            raise error
+        if physics is not None:
+            physics[:] = self._physics
+            forward_positions[:] = self._forward
+
+    def _send(self, message: bytes) -> None:
+        try:
+            self._connection.send_bytes(message)
+        except OSError:  # BrokenPipeError
+            raise self._ended_error() from None
+
+    def _ended_error(self) -> RuntimeError:
+        self._process.join(timeout=1)
+        return RuntimeError(
+            "the child process stepping half of the MuJoCo worlds ended unexpectedly "
+            f"(exit code {self._process.exitcode}); create the environment with "
+            "processes=1 to step every world in this process."
+        )
+
+    def close(self) -> None:
+        """Ends the child and frees the shared memory (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._connection.send_bytes(_message("close"))
+        except OSError:  # the child is gone already
+            pass
+        self._process.join(timeout=5)
+        if self._process.is_alive():
+            self._process.kill()
+        self._connection.close()
+        self._ctrl = self._physics = self._forward = None  # views into the memory
+        self._memory.close()
+        self._memory.unlink()
+
+
+def _shared_arrays(
+    memory: shared_memory.SharedMemory, num_worlds: int, nu: int, physics_size: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``ctrl (W, nu)``, ``physics (W, physics_size)`` and ``forward (W,)`` in ``memory``."""
+    ctrl = np.ndarray((num_worlds, nu), np.float64, memory.buf)
+    physics = np.ndarray((num_worlds, physics_size), np.float64, memory.buf, offset=ctrl.nbytes)
+    forward = np.ndarray((num_worlds,), np.float64, memory.buf, ctrl.nbytes + physics.nbytes)
+    return ctrl, physics, forward
+
+
+def _message(*parts: Any) -> bytes:
+    return pickle.dumps(parts)
+
+
+def _serve(
+    connection: Connection, task: Task, num_worlds: int, nu: int, physics_size: int, name: str
+) -> None:
+    """The child: runs the jobs the parent sends until ``close``."""
+    from mcgd_envs.mamujoco.worlds import MujocoWorlds
+
+    memory = shared_memory.SharedMemory(name=name)  # the parent unlinks it
+    ctrl, physics, forward = _shared_arrays(memory, num_worlds, nu, physics_size)
+    worlds = MujocoWorlds(task, num_worlds)
+    while True:
+        try:
+            message = connection.recv_bytes()
+        except EOFError:  # the parent is gone
+            break
+        command, *arguments = (_ADVANCE,) if message == _ADVANCE else pickle.loads(message)
+        if command == "close":
+            break
+        error = None
+        try:
+            if command == _ADVANCE:
+                worlds.advance(ctrl)
+            elif command == "reset_to":
+                worlds.reset_to(*arguments)
+            else:
+                worlds.set_attributes(*arguments[:1], **arguments[1])
+            physics[:] = worlds.physics
+            forward[:] = worlds.forward_positions
+        except Exception as exception:  # handed to the parent, which raises it
+            error = exception
+        connection.send(error)
+    del ctrl, physics, forward
+    memory.close()
