@@ -49,10 +49,7 @@ def stack_agent_actions(
     names that are not agents of the environment raise :class:`InvalidActionError`.
     """
     if len(actions) == len(agents):
-        values = _values_within_bounds(actions, agents, act_dim)
-        if values is not None:
-            return np.array(values, dtype=np.float64).reshape(len(agents), act_dim)
-        try:  # every agent present: one array, checked as a whole
+        try:  # the common case, every agent present: one array, checked as a whole
             stacked = np.array([actions[name] for name in agents], dtype=np.float64)
         except (KeyError, ValueError, TypeError):
             stacked = None
@@ -65,38 +62,38 @@ def stack_agent_actions(
     return _stack_checked(actions, agents, act_dim)
 
 
-def agent_action_values(
-    actions: Mapping[str, np.ndarray], agents: Sequence[str], act_dim: int
-) -> list[float]:
-    """:func:`stack_agent_actions` as a flat list of ``N * act_dim`` floats, agent after
-    agent: for one world, a list costs less than the numpy calls that build an array."""
+def write_agent_actions(
+    actions: Mapping[str, np.ndarray],
+    agents: Sequence[str],
+    act_dim: int,
+    out: np.ndarray,
+    slots: Sequence[slice | np.ndarray],
+) -> None:
+    """:func:`stack_agent_actions`, agent ``i``'s row written to ``out[slots[i]]``, for one
+    world whose controls ``out`` (e.g. ``data.ctrl``) the slots cover.
+
+    The common case, every agent sending ``act_dim`` finite values in ``[-1, 1]``, is
+    checked on ``out`` in plain Python: for a handful of values Python's ``min``, ``max`` and
+    ``sum`` cost a fraction of numpy's calls. Anything else goes through
+    :func:`stack_agent_actions`, which clips or names the problem.
+    """
     if len(actions) == len(agents):
-        values = _values_within_bounds(actions, agents, act_dim)
-        if values is not None:
-            return values
-    return stack_agent_actions(actions, agents, act_dim).ravel().tolist()
-
-
-def _values_within_bounds(
-    actions: Mapping[str, np.ndarray], agents: Sequence[str], act_dim: int
-) -> list[float] | None:
-    """The common case, checked in plain Python: every agent's action an array of
-    ``act_dim`` finite values in ``[-1, 1]``. ``None`` where it is anything else, for the
-    numpy checks to sort out. A NaN can hide from ``min`` and ``max`` (its comparisons are
-    false) but not from the sum."""
-    values: list[float] = []
-    try:
-        for name in agents:
-            agent_values = actions[name].tolist()
-            if len(agent_values) != act_dim:
-                return None
-            values += agent_values
-        total = sum(values)  # TypeError where an action has more than one dimension
-        if total == total and -1.0 <= min(values) and max(values) <= 1.0:
-            return values
-    except (KeyError, AttributeError, TypeError):
-        pass
-    return None
+        shape = (act_dim,)
+        try:
+            for name, slot in zip(agents, slots):
+                action = actions[name]
+                if action.shape != shape:
+                    break
+                out[slot] = action
+            else:
+                values = out.tolist()
+                total = sum(values)  # a NaN hides from min and max, not from the sum
+                if total == total and -1.0 <= min(values) and max(values) <= 1.0:
+                    return
+        except (KeyError, AttributeError, TypeError, ValueError):
+            pass
+    for row, slot in zip(stack_agent_actions(actions, agents, act_dim), slots):
+        out[slot] = row
 
 
 def _stack_checked(

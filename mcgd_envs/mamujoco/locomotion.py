@@ -21,8 +21,9 @@ import numpy as np
 class LocomotionRules(Protocol):
     """What a robot's rules compute; one implementation per robot."""
 
-    def forward_position(self, data: mujoco.MjData) -> float:
-        """The x coordinate (m) whose change per step is the forward velocity."""
+    def forward_coordinate(self, data: mujoco.MjData) -> np.ndarray:
+        """A view ``(1,)`` into ``data`` of the x coordinate (m) whose change per step is the
+        forward velocity."""
 
     def outcome(
         self,
@@ -35,7 +36,7 @@ class LocomotionRules(Protocol):
         worlds.
 
         Args:
-            x_velocity: change of ``forward_position`` over the step / its duration, m/s,
+            x_velocity: change of the forward coordinate over the step / its duration, m/s,
                 ``(B,)``.
             ctrl: the controls applied, ``(B, nu)``.
             joint_state: ``qpos`` and ``qvel`` after the step, ``(B, nq + nv)``.
@@ -62,8 +63,8 @@ class HalfCheetahRules:
     forward_reward_weight: float = 1.0
     ctrl_cost_weight: float = 0.1
 
-    def forward_position(self, data: mujoco.MjData) -> float:
-        return data.qpos[0]
+    def forward_coordinate(self, data: mujoco.MjData) -> np.ndarray:
+        return data.qpos[0:1]
 
     def reward(self, x_velocity, ctrl_squared_norm):
         """The reward from its terms: floats for one world or ``(B,)`` arrays."""
@@ -93,8 +94,8 @@ class AntRules:
     healthy_z_range: tuple[float, float] = (0.2, 1.0)
     main_body: int = 1
 
-    def forward_position(self, data: mujoco.MjData) -> float:
-        return data.xpos[self.main_body, 0]
+    def forward_coordinate(self, data: mujoco.MjData) -> np.ndarray:
+        return data.xpos[self.main_body, 0:1]
 
     def is_healthy(self, joint_state: np.ndarray) -> np.ndarray:
         """``bool (B,)``: finite ``qpos``/``qvel`` ``(B, nq + nv)`` and torso height inside

@@ -13,7 +13,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from mcgd_envs.actions import agent_action_values
+from mcgd_envs.actions import write_agent_actions
 from mcgd_envs.mamujoco.rendering import TrackingRenderer
 from mcgd_envs.mamujoco.tasks import Task
 from mcgd_envs.mamujoco.worlds import MujocoWorlds
@@ -114,8 +114,11 @@ class MaMuJoCoParallelEnv(SeededGenerator, ParallelEnv):
                 "step() needs a running episode: call reset() first (episodes end after "
                 f"termination or {MAX_EPISODE_STEPS} steps)."
             )
-        agent_actions = agent_action_values(actions, self.possible_agents, self._act_dim)
-        reward, ended = self._worlds.step_one(agent_actions)
+        worlds = self._worlds
+        write_agent_actions(
+            actions, self.possible_agents, self._act_dim, worlds.first_ctrl, worlds.agent_ctrl_slots
+        )
+        reward, ended = worlds.step_one()
         self._steps += 1
         truncated = self._steps >= MAX_EPISODE_STEPS
         result = (

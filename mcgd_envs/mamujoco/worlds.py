@@ -62,7 +62,11 @@ class MujocoWorlds:
         layout, maps: the physics-vector layout and the index maps.
         physics: ``float64 (B, layout.size)``, each world's physics vector after its last
             reset or step.
-        forward_positions: ``float64 (B,)``, each world's ``rules.forward_position`` then.
+        forward_positions: ``float64 (B,)``, each world's forward coordinate then (see
+            ``LocomotionRules.forward_coordinate``).
+        agent_ctrl_slots: per agent, where its action goes in ``data.ctrl``: a slice or an
+            index array.
+        first_ctrl: world 0's ``data.ctrl``, where :meth:`step_one` finds its actions.
         attributes: the physical attributes of every world (change them with
             :meth:`set_attributes`).
         dt: seconds per step (``timestep * frame_skip``).
@@ -89,8 +93,7 @@ class MujocoWorlds:
         self._flat_observation_index = row_offsets[:, None, None] + self.maps.observation
         self._flat_state_index = row_offsets[:, None] + self.maps.state
         self._ctrl_order = _unless_identity(self.maps.ctrl_order)
-        if self._ctrl_order is not None:
-            self._ctrl_order_list = self._ctrl_order.tolist()
+        self.agent_ctrl_slots = [_as_slice(actuators) for actuators in self.maps.actuators]
         self._ctrl_scale = ctrl_scale(model)
         self._init_qpos = model.qpos0.copy()
         self._init_qvel = np.zeros(model.nv)
@@ -102,9 +105,9 @@ class MujocoWorlds:
         self._joint_state, self._contact = joint_state, contact
         self._first_world_rows = (joint_state[0], contact[0])
         nq = model.nq
-        # Per world of this process: model, data, its arrays ctrl, qpos, qvel and cfrc_ext, and
-        # its rows of physics: qpos, qvel, contact forces; looked up once (MjData's arrays keep
-        # their memory) to keep attribute access out of the step loop.
+        # Per world of this process: model, data, its arrays ctrl, qpos, qvel, cfrc_ext and
+        # forward coordinate, and its rows of physics: qpos, qvel, contact forces; looked up
+        # once (MjData's arrays keep their memory) to keep attribute access out of the loop.
         self._world_views = [
             (
                 self.models[b],
@@ -113,12 +116,15 @@ class MujocoWorlds:
                 data.qpos,
                 data.qvel,
                 data.cfrc_ext.reshape(-1),
+                robot.rules.forward_coordinate(data),
                 joint_state[b, :nq],
                 joint_state[b, nq:],
                 contact[b],
             )
             for b, data in enumerate(self.datas)
         ]
+        if self.datas:
+            self.first_ctrl = self.datas[0].ctrl
         self._child = None
         if processes == 2:
             self._child = WorldProcess(task, num_worlds - self._local, model.nu, self.layout.size)
@@ -192,23 +198,17 @@ class MujocoWorlds:
         for world, views in enumerate(self._world_views):
             self._record(world, views)
 
-    def step_one(self, agent_actions: list[float]) -> tuple[float, bool]:
-        """Steps the only world of a one-world engine: :meth:`step` with Python scalars, for
-        the PettingZoo env, whose step would otherwise spend more time in numpy calls on
-        one-row arrays than in the physics.
-
-        Args:
-            agent_actions: validated actions in ``[-1, 1]``, ``N * act_dim`` floats, agent
-                after agent.
+    def step_one(self) -> tuple[float, bool]:
+        """Steps the only world of a one-world engine with the actions already written to
+        :attr:`first_ctrl`: :meth:`step` with Python scalars, for the PettingZoo env, whose
+        step would otherwise spend more time in numpy calls on one-row arrays than in the
+        physics.
 
         Returns:
             The team reward and whether the episode terminated.
         """
         views = self._world_views[0]
-        ctrl = views[2]  # data.ctrl
-        if self._ctrl_order is not None:
-            agent_actions = [agent_actions[index] for index in self._ctrl_order_list]
-        ctrl[:] = agent_actions
+        ctrl = views[2]
         if self._ctrl_scale is not None:
             center, half_range = self._ctrl_scale
             ctrl[:] = center + half_range * ctrl
@@ -257,13 +257,21 @@ class MujocoWorlds:
     def _record(self, world: int, views: tuple) -> None:
         """Copies world ``world``'s joint state and clipped contact forces into ``physics``
         (``views``: its entry of ``_world_views``)."""
-        _, data, _, data_qpos, data_qvel, data_contact, qpos, qvel, contact = views
+        _, _, _, data_qpos, data_qvel, data_contact, forward, qpos, qvel, contact = views
         qpos[:] = data_qpos
         qvel[:] = data_qvel
         if self._contact_forces:
             low, high = CONTACT_FORCE_RANGE  # np.minimum/np.maximum: np.clip, but faster
             np.maximum(np.minimum(data_contact, high, out=contact), low, out=contact)
-        self.forward_positions[world] = self._rules.forward_position(data)
+        self.forward_positions[world] = forward[0]
+
+
+def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
+    """``indices`` as a slice where they are consecutive (assigning to a slice is cheaper)."""
+    first = int(indices[0])
+    if np.array_equal(indices, np.arange(first, first + len(indices))):
+        return slice(first, first + len(indices))
+    return indices
 
 
 def _unless_identity(order: np.ndarray) -> np.ndarray | None:
