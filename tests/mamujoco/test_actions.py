@@ -82,3 +82,40 @@ def test_stepping_without_a_running_episode_is_an_error():
 def test_agent_actuators_reports_the_partition(env_id):
     env = mcgd_envs.make_parallel(env_id)
     np.testing.assert_array_equal(env.agent_actuators, AGENT_ACTUATORS[env_id])
+
+
+@pytest.mark.parametrize(
+    "convert",
+    [
+        lambda action: action.astype(np.float64),
+        lambda action: action.tolist(),  # plain lists take the checked path
+        lambda action: np.round(action).astype(np.int64),
+    ],
+)
+def test_other_array_types_step_like_float32_arrays_of_the_same_values(convert):
+    converted, reference = fresh(), fresh()
+    actions = {
+        name: convert(a) for name, a in random_actions(reference, np.random.default_rng(3)).items()
+    }
+    result = converted.step(actions)
+    expected = reference.step({name: np.asarray(a, np.float32) for name, a in actions.items()})
+    np.testing.assert_array_equal(converted.data.ctrl, reference.data.ctrl)
+    np.testing.assert_array_equal(converted.state(), reference.state())
+    assert result[1] == expected[1]
+
+
+@pytest.mark.parametrize(
+    ("bad", "message"),
+    [
+        (np.zeros((3, 1)), r"'agent_1' has shape \(3, 1\), expected \(3,\)"),
+        (np.array([0.0, np.inf, 0.0]), "NaN or inf"),
+        (np.array([np.inf, -np.inf, 0.0]), "NaN or inf"),
+        (np.float32(0.5), r"'agent_1' has shape \(\), expected \(3,\)"),
+    ],
+)
+def test_bad_actions_are_rejected_before_anything_moves(bad, message):
+    env = fresh()
+    state = env.state()
+    with pytest.raises(InvalidActionError, match=message):
+        env.step({"agent_0": np.zeros(3, np.float32), "agent_1": bad})
+    np.testing.assert_array_equal(env.state(), state)
