@@ -8,7 +8,7 @@ Task modules (``halfcheetah_2x3_v0``, ``ant_2x4_v0``, ``ant_4x2_v0``) export ``p
 * :mod:`~mcgd_envs.mamujoco.locomotion`: rewards and termination of ``HalfCheetah-v5``/``Ant-v5``;
 * :mod:`~mcgd_envs.mamujoco.attributes`: power, density and friction multipliers;
 * :mod:`~mcgd_envs.mamujoco.worlds`: the engine stepping ``B`` worlds (with
-  :mod:`~mcgd_envs.mamujoco.worker_thread` for the second core);
+  :mod:`~mcgd_envs.mamujoco.world_process` stepping half of them on the second core);
 * :mod:`~mcgd_envs.mamujoco.parallel_env` / :mod:`~mcgd_envs.mamujoco.vector_env`: the APIs,
   and :mod:`~mcgd_envs.mamujoco.constructors`, which makes each task module's exports;
 * :mod:`~mcgd_envs.mamujoco.rendering`: off-screen pictures.

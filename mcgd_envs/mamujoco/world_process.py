@@ -1,11 +1,10 @@
 """Worlds stepped in a child process, for :class:`~mcgd_envs.mamujoco.worlds.MujocoWorlds`
 with ``processes=2``.
 
-Two threads do not double the physics rate: ``mj_step`` releases the GIL, but every world
-also needs Python between two calls (writing its controls, copying its state out), and on
-2-core machines the hand-overs of the GIL cost about as much as they save (64 HalfCheetah
-worlds: 1.18x the rate of one thread). A child process has a GIL of its own: it holds its
-worlds' ``MjData`` and steps them while the parent steps the others, 1.45-1.67x.
+``mj_step`` releases the GIL, but every world also needs Python between two calls (writing its
+controls, copying its state out), for which two threads hand the GIL to each other; a child
+process has a GIL of its own, holds its worlds' ``MjData`` and steps them while the parent steps
+the others.
 
 The parent keeps the generators and draws the reset noise, and holds a copy of every model with
 the same attributes, so the child only ever runs :class:`MujocoWorlds` methods on the numbers
