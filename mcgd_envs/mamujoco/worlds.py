@@ -52,8 +52,8 @@ class MujocoWorlds:
         task: the task.
         num_worlds: ``B``.
         processes: 1 steps every world in this process; 2 steps the second half of the worlds
-            in a child process at the same time (:mod:`mcgd_envs.mamujoco.world_process`),
-            which gives the same numbers.
+            (``B // 2``: none of a single world) in a child process at the same time
+            (:mod:`mcgd_envs.mamujoco.world_process`), which gives the same numbers.
 
     Attributes:
         models: one ``MjModel`` per world (for worlds in the child process, a copy with the
@@ -123,10 +123,9 @@ class MujocoWorlds:
             )
             for b, data in enumerate(self.datas)
         ]
-        if self.datas:
-            self.first_ctrl = self.datas[0].ctrl
+        self.first_ctrl = self.datas[0].ctrl
         self._child = None
-        if processes == 2:
+        if self._local < num_worlds:
             self._child = WorldProcess(task, num_worlds - self._local, model.nu, self.layout.size)
             weakref.finalize(self, self._child.close)
 
