@@ -22,7 +22,7 @@ from mcgd_envs.mamujoco.parallel_env import MAX_EPISODE_STEPS
 from mcgd_envs.mamujoco.tasks import Task
 from mcgd_envs.mamujoco.worlds import MujocoWorlds
 
-TWO_PROCESSES_FROM = 16
+TWO_PROCESSES_FROM = 8
 """Worlds from which a second process steps half of them by default (below, handing the
 controls over and the physics back costs about what the second core saves)."""
 

@@ -10,13 +10,15 @@ The parent keeps the generators and draws the reset noise, and holds a copy of e
 the same attributes, so the child only ever runs :class:`MujocoWorlds` methods on the numbers
 it is sent, and its worlds follow the very trajectory they would follow in the parent.
 Controls go in and the physics rows come back through shared memory; every job is one message
-on a pipe and one answer, the exception it raised if it failed.
+on a pipe and one answer, the exception it raised if it failed; both sides poll the pipe for a
+moment before they sleep (``SPIN_SECONDS``).
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import pickle
+import time
 from multiprocessing import shared_memory
 from multiprocessing.connection import Connection
 from typing import Any
@@ -26,6 +28,11 @@ import numpy as np
 from mcgd_envs.mamujoco.tasks import Task
 
 _ADVANCE = b"advance"
+SPIN_SECONDS = 0.002
+"""How long each side polls the pipe before it sleeps in ``recv``: on these VMs a sleeping process
+takes 50-150 us to wake, a tenth of a 64-world HalfCheetah step, and polling made the vector
+env 1.25-1.5x faster. Past this long the waiting side sleeps, so a pause between steps (a
+policy update) costs at most this much of a core."""
 
 
 def _start_method() -> str:
@@ -85,6 +92,7 @@ class WorldProcess:
         Raises:
             the job's exception, or RuntimeError where the child died.
         """
+        _poll(self._connection, SPIN_SECONDS)
         try:
             error = self._connection.recv()
         except EOFError:
@@ -137,6 +145,13 @@ def _shared_arrays(
     return ctrl, physics, forward
 
 
+def _poll(connection: Connection, seconds: float) -> None:
+    """Returns once ``connection`` has something to read, or after ``seconds``."""
+    deadline = time.perf_counter() + seconds
+    while not connection.poll() and time.perf_counter() < deadline:
+        pass
+
+
 def _message(*parts: Any) -> bytes:
     return pickle.dumps(parts)
 
@@ -151,6 +166,7 @@ def _serve(
     ctrl, physics, forward = _shared_arrays(memory, num_worlds, nu, physics_size)
     worlds = MujocoWorlds(task, num_worlds)
     while True:
+        _poll(connection, SPIN_SECONDS)
         try:
             message = connection.recv_bytes()
         except EOFError:  # the parent is gone
