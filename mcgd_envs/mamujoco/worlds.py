@@ -124,6 +124,7 @@ class MujocoWorlds:
             for b, data in enumerate(self.datas)
         ]
         self.first_ctrl = self.datas[0].ctrl
+        self._first_world_views = self._world_views[:1]
         self._child = None
         if self._local < num_worlds:
             self._child = WorldProcess(task, num_worlds - self._local, model.nu, self.layout.size)
@@ -193,7 +194,7 @@ class MujocoWorlds:
         their physics, without scoring the step."""
         for views, world_ctrl in zip(self._world_views, ctrl):
             views[2][:] = world_ctrl  # data.ctrl
-        self._physics(0, self._local)
+        self._physics(self._world_views)
         for world, views in enumerate(self._world_views):
             self._record(world, views)
 
@@ -212,7 +213,7 @@ class MujocoWorlds:
             center, half_range = self._ctrl_scale
             ctrl[:] = center + half_range * ctrl
         x_before = self.forward_positions[0]
-        self._physics(0, 1)
+        self._physics(self._first_world_views)
         self._record(0, views)
         x_velocity = (self.forward_positions[0] - x_before) / self.dt
         return self._rules.outcome_of_one(x_velocity, ctrl, *self._first_world_rows)
@@ -245,13 +246,13 @@ class MujocoWorlds:
         child_rows = slice(self._local, None)
         self._child.wait(self.physics[child_rows], self.forward_positions[child_rows])
 
-    def _physics(self, start: int, stop: int) -> None:
-        """``mj_step`` (and ``mj_rnePostConstraint``) of worlds ``start:stop``."""
+    def _physics(self, world_views: list[tuple]) -> None:
+        """``mj_step`` (and ``mj_rnePostConstraint``) of the worlds of ``world_views``."""
         frame_skip, contact_forces = self._frame_skip, self._contact_forces
-        for model, data, *_ in self._world_views[start:stop]:
-            mujoco.mj_step(model, data, frame_skip)
+        for views in world_views:
+            mujoco.mj_step(views[0], views[1], frame_skip)  # model, data
             if contact_forces:
-                mujoco.mj_rnePostConstraint(model, data)
+                mujoco.mj_rnePostConstraint(views[0], views[1])
 
     def _record(self, world: int, views: tuple) -> None:
         """Copies world ``world``'s joint state and clipped contact forces into ``physics``
