@@ -221,8 +221,8 @@ class MujocoWorlds:
     def _controls(self, ctrl: np.ndarray) -> np.ndarray:
         """``data.ctrl`` of every world, ``(B, nu)``, from the actions of each world's agents
         one after the other, ``(B, N * act_dim)``."""
-        if self._ctrl_order is not None:
-            ctrl = ctrl[:, self._ctrl_order]
+        if self._ctrl_order is not None:  # take: C order, so each row's dot product is the
+            ctrl = ctrl.take(self._ctrl_order, axis=1)  # one ``step_one`` takes of data.ctrl
         if self._ctrl_scale is not None:
             center, half_range = self._ctrl_scale
             ctrl = center + half_range * ctrl

@@ -39,3 +39,39 @@ def test_each_world_owns_a_model_copied_from_one_compile():
 def test_processes_must_be_one_or_two():
     with pytest.raises(ValueError, match="processes must be 1 or 2"):
         MujocoWorlds(HALFCHEETAH_2X3, 4, processes=3)
+
+
+def test_step_one_maps_actions_onto_other_control_ranges(monkeypatch):
+    def model_with_ranges(xml_file):
+        model = load_model(xml_file)
+        model.actuator_ctrlrange[:] = [[0.0, 2.0], [-3.0, 1.0], [-1, 1], [-1, 1], [-1, 1], [5, 6]]
+        return model
+
+    monkeypatch.setattr(worlds_module, "load_model", model_with_ranges)
+    worlds = MujocoWorlds(HALFCHEETAH_2X3, 1)
+    worlds.reset([0], [np.random.default_rng(0)])
+    worlds.first_ctrl[:] = [-1.0, 1.0, 0.5, 0.0, 0.0, 0.0]
+    worlds.step_one()
+    np.testing.assert_array_equal(worlds.datas[0].ctrl, [0.0, 1.0, 0.5, 0.0, 0.0, 5.5])
+
+
+@pytest.mark.parametrize("task", [HALFCHEETAH_2X3, ANT_2X4])
+def test_step_one_gives_the_bits_of_a_batch_step(task):
+    one, batch = MujocoWorlds(task, 1), MujocoWorlds(task, 2)
+    one.reset([0], [np.random.default_rng(0)])
+    batch.reset([0, 1], [np.random.default_rng(0), np.random.default_rng(1)])
+    rng = np.random.default_rng(2)
+    terminations = 0
+    for episode_seed in range(3, 300):
+        actions = rng.uniform(-1, 1, (2, task.num_agents, len(task.partition[0])))
+        for slot, action in zip(one.agent_ctrl_slots, actions[0]):
+            one.first_ctrl[slot] = action
+        reward, ended = one.step_one()
+        rewards, terminated = batch.step(actions)
+        assert reward == rewards[0] and ended == terminated[0]
+        np.testing.assert_array_equal(one.physics[0], batch.physics[0])
+        if ended:
+            terminations += 1
+            one.reset([0], [np.random.default_rng(episode_seed)])
+            batch.reset([0], [np.random.default_rng(episode_seed), None])
+    assert terminations > 0 or task is HALFCHEETAH_2X3
