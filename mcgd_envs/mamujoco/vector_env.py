@@ -11,6 +11,7 @@ steps the first, on two cores, with the same numbers.
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import numpy as np
@@ -22,6 +23,8 @@ from mcgd_envs.mamujoco.parallel_env import MAX_EPISODE_STEPS
 from mcgd_envs.mamujoco.tasks import Task
 from mcgd_envs.mamujoco.worlds import MujocoWorlds
 
+TIGHT_LOOP_SECONDS = 50e-6
+"""A caller back in ``step`` this soon after its last return is stepping in a tight loop."""
 TWO_PROCESSES_FROM = 8
 """Worlds from which a second process steps half of them by default (below, handing the
 controls over and the physics back costs about what the second core saves)."""
@@ -61,6 +64,7 @@ class MaMuJoCoVectorEnv:
         self._action_shape = (self.num_envs, len(self.possible_agents), self.act_dim)
         self.np_random = self._generators(seed)
         self._steps = np.zeros(self.num_envs, dtype=np.int64)
+        self._returned_at = -np.inf  # when step() last returned (time.perf_counter)
         self._reset_once = False
 
     @property
@@ -106,7 +110,10 @@ class MaMuJoCoVectorEnv:
         if not self._reset_once:
             raise RuntimeError("step() needs reset() first.")
         agent_actions = check_batch_actions(actions, self._action_shape)
-        team_rewards, terminated = self._worlds.step(agent_actions)
+        # Stepped again within TIGHT_LOOP_SECONDS of the last return: the caller does no work
+        # of its own between steps, so the child process may hold the second core for the next.
+        next_step_soon = time.perf_counter() - self._returned_at < TIGHT_LOOP_SECONDS
+        team_rewards, terminated = self._worlds.step(agent_actions, next_step_soon)
         self._steps += 1
         truncated = self._steps >= MAX_EPISODE_STEPS
         final_obs = self._worlds.observations().astype(np.float32)
@@ -124,6 +131,7 @@ class MaMuJoCoVectorEnv:
             "final_state": final_state,
             "attributes": self._worlds.attributes.snapshot,
         }
+        self._returned_at = time.perf_counter()
         return obs, rewards, terminated, truncated, infos
 
     def state(self) -> np.ndarray:

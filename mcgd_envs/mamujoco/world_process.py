@@ -10,8 +10,8 @@ The parent keeps the generators and draws the reset noise, and holds a copy of e
 the same attributes, so the child only ever runs :class:`MujocoWorlds` methods on the numbers
 it is sent, and its worlds follow the very trajectory they would follow in the parent.
 Controls go in and the physics rows come back through shared memory; every job is one message
-on a pipe and one answer, the exception it raised if it failed; both sides poll the pipe for a
-moment before they sleep (``SPIN_SECONDS``).
+on a pipe and one answer, the exception it raised if it failed; a waiting side polls the pipe for
+a moment before it sleeps (``SPIN_SECONDS``).
 """
 
 from __future__ import annotations
@@ -28,11 +28,14 @@ import numpy as np
 from mcgd_envs.mamujoco.tasks import Task
 
 _ADVANCE = b"advance"
+_ADVANCE_AND_STAY_READY = b"advance, stay ready"
 SPIN_SECONDS = 0.002
-"""How long each side polls the pipe before it sleeps in ``recv``: on these VMs a sleeping process
-takes 50-150 us to wake, a tenth of a 64-world HalfCheetah step, and polling made the vector
-env 1.25-1.5x faster. Past this long the waiting side sleeps, so a pause between steps (a
-policy update) costs at most this much of a core."""
+"""How long a side polls the pipe before it sleeps in ``recv``: on these VMs a sleeping process
+takes 50-150 us to wake, a tenth of a 64-world HalfCheetah step. The parent polls while it
+waits for the child's answer (it has nothing else to do). The child polls for the next job only
+when the parent asked it to stay ready: a polling child holds the second core, which the
+caller's own work between two steps (a torch forward pass on two threads) may need; it made
+such a loop 4x slower."""
 
 
 def _start_method() -> str:
@@ -70,11 +73,12 @@ class WorldProcess:
         child_end.close()
         self._closed = False
 
-    def start_advance(self, ctrl: np.ndarray) -> None:
+    def start_advance(self, ctrl: np.ndarray, stay_ready: bool = False) -> None:
         """Starts :meth:`MujocoWorlds.advance` of the child's worlds with ``ctrl (W, nu)``;
-        :meth:`wait` for it."""
+        :meth:`wait` for it. ``stay_ready``: the next job follows at once, so the child polls
+        for it afterwards instead of sleeping (``SPIN_SECONDS``)."""
         self._ctrl[:] = ctrl
-        self._send(_ADVANCE)
+        self._send(_ADVANCE_AND_STAY_READY if stay_ready else _ADVANCE)
 
     def reset_to(self, worlds: list[int], qpos: np.ndarray, qvel: np.ndarray) -> None:
         """Starts :meth:`MujocoWorlds.reset_to` in the child; :meth:`wait` for it."""
@@ -165,18 +169,22 @@ def _serve(
     memory = shared_memory.SharedMemory(name=name)  # the parent unlinks it
     ctrl, physics, forward = _shared_arrays(memory, num_worlds, nu, physics_size)
     worlds = MujocoWorlds(task, num_worlds)
+    stay_ready = False
     while True:
-        _poll(connection, SPIN_SECONDS)
+        if stay_ready:
+            _poll(connection, SPIN_SECONDS)
         try:
             message = connection.recv_bytes()
         except EOFError:  # the parent is gone
             break
-        command, *arguments = (_ADVANCE,) if message == _ADVANCE else pickle.loads(message)
+        stay_ready = message == _ADVANCE_AND_STAY_READY
+        advance = stay_ready or message == _ADVANCE
+        command, *arguments = (None,) if advance else pickle.loads(message)
         if command == "close":
             break
         error = None
         try:
-            if command == _ADVANCE:
+            if advance:
                 worlds.advance(ctrl)
             elif command == "reset_to":
                 worlds.reset_to(*arguments)

@@ -170,11 +170,15 @@ class MujocoWorlds:
             child_values = {name: np.asarray(value)[in_child] for name, value in values.items()}
             self._child.set_attributes(worlds[in_child] - self._local, child_values)
 
-    def step(self, agent_actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def step(
+        self, agent_actions: np.ndarray, next_step_soon: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Steps every world.
 
         Args:
             agent_actions: validated actions in ``[-1, 1]``, ``float64 (B, N, act_dim)``.
+            next_step_soon: the caller will step again right away, with no work of its own in
+                between: the child process stays ready for it instead of sleeping.
 
         Returns:
             Team rewards ``float64 (B,)`` and terminations ``bool (B,)`` (new arrays).
@@ -182,7 +186,7 @@ class MujocoWorlds:
         ctrl = self._controls(agent_actions.reshape(len(self.models), -1))
         x_before = self.forward_positions.copy()
         if self._child is not None:
-            self._child.start_advance(ctrl[self._local :])
+            self._child.start_advance(ctrl[self._local :], stay_ready=next_step_soon)
         self.advance(ctrl[: self._local])
         if self._child is not None:
             self._collect_child()

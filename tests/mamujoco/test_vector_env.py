@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from multiprocessing import shared_memory
 
 import numpy as np
@@ -10,6 +11,7 @@ import pytest
 import mcgd_envs
 from mcgd_envs.actions import InvalidActionError
 from mcgd_envs.mamujoco.vector_env import TWO_PROCESSES_FROM
+from mcgd_envs.mamujoco.world_process import WorldProcess
 
 from .helpers import ENV_IDS, stacked
 
@@ -181,3 +183,23 @@ def test_closing_ends_the_child_process_and_frees_its_memory():
     assert not child._process.is_alive()
     with pytest.raises(FileNotFoundError):
         shared_memory.SharedMemory(name=memory_name)
+
+
+def test_the_child_stays_ready_only_in_a_tight_loop(monkeypatch):
+    hints = []
+    start_advance = WorldProcess.start_advance
+
+    def recording(self, ctrl, stay_ready=False):
+        hints.append(stay_ready)
+        start_advance(self, ctrl, stay_ready)
+
+    monkeypatch.setattr(WorldProcess, "start_advance", recording)
+    batch = mcgd_envs.vector_env("mcgd/HalfCheetah-2x3-v0", 2, seed=0, processes=2)
+    batch.reset()
+    actions = np.zeros((2, 2, 3), np.float32)
+    for _ in range(20):
+        batch.step(actions)
+    time.sleep(0.01)  # the caller's own work between two steps
+    batch.step(actions)
+    batch.close()
+    assert not hints[0] and any(hints[1:20]) and not hints[20]
