@@ -23,6 +23,7 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+import torch
 
 from benchmarks.timing import median_rate, print_table
 from data_tools import DatasetWriter, load
@@ -188,6 +189,7 @@ GENERATION_WORLDS = {"mpe": 1024, "mamujoco": 16}
 def generation_rows(repeats: int = 3) -> list[tuple]:
     """Transitions/s of rolling out each task's top shipped level (the rollout that
     ``mcgd data generate`` runs, file writing excluded), and of the whole command on Spread."""
+    torch.set_num_threads(1)  # as generate() does
     rows = []
     for env_id in registered_ids():
         if spec(env_id).kwargs:
