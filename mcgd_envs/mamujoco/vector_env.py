@@ -4,9 +4,9 @@ World ``b`` is seeded with ``seed + b`` and follows exactly the trajectory of th
 environment reset with ``seed + b`` under the same actions (same physics, same reset noise,
 auto-resets drawing from the world's own generator). Observations, states and rewards are
 returned as ``float32`` (the physics runs in ``float64``; the values are the PettingZoo
-environment's, rounded once). With ``processes=2`` (the default from
-``TWO_PROCESSES_FROM`` worlds) a child process steps the second half of the worlds while this one
-steps the first, on two cores, with the same numbers.
+environment's, rounded once). With ``processes=2`` (the default from ``TWO_PROCESSES_FROM``
+worlds) a child process steps the second half of the worlds while this one steps the first, on
+two cores, with the same numbers.
 """
 
 from __future__ import annotations
@@ -25,9 +25,12 @@ from mcgd_envs.mamujoco.worlds import MujocoWorlds
 
 TIGHT_LOOP_SECONDS = 50e-6
 """A caller back in ``step`` this soon after its last return is stepping in a tight loop."""
-TWO_PROCESSES_FROM = 8
-"""Worlds from which a second process steps half of them by default (below, handing the
-controls over and the physics back costs about what the second core saves)."""
+TWO_PROCESSES_FROM = {"half_cheetah.xml": 32, "ant.xml": 8}
+"""Per robot, the worlds from which a second process steps half of them by default: below,
+handing the controls over and the physics back costs about what the second core saves. With a
+policy run between steps (the child then sleeps between jobs), two processes against one
+measured 0.72x / 0.80x / 1.01x at 8 / 16 / 32 HalfCheetah worlds (27 us of physics a world)
+and 1.23x / 1.36x / 1.46x for the Ant (165 us)."""
 
 
 class MaMuJoCoVectorEnv:
@@ -52,7 +55,7 @@ class MaMuJoCoVectorEnv:
             raise ValueError(f"num_envs must be at least 1, got {num_envs}.")
         self.num_envs = int(num_envs)
         if processes is None:
-            processes = 2 if self.num_envs >= TWO_PROCESSES_FROM else 1
+            processes = 2 if self.num_envs >= TWO_PROCESSES_FROM[task.robot.xml_file] else 1
         self._worlds = MujocoWorlds(task, self.num_envs, processes=processes)
         maps = self._worlds.maps
         self.possible_agents = task.agents

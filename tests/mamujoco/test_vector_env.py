@@ -157,10 +157,14 @@ def test_bad_actions_are_rejected():
 
 
 def test_two_processes_are_the_default_for_large_batches_only():
-    small = mcgd_envs.vector_env("mcgd/HalfCheetah-2x3-v0", TWO_PROCESSES_FROM - 1)
-    large = mcgd_envs.vector_env("mcgd/HalfCheetah-2x3-v0", TWO_PROCESSES_FROM)
+    threshold = TWO_PROCESSES_FROM["half_cheetah.xml"]
+    small = mcgd_envs.vector_env("mcgd/HalfCheetah-2x3-v0", threshold - 1)
+    large = mcgd_envs.vector_env("mcgd/HalfCheetah-2x3-v0", threshold)
+    ant = mcgd_envs.vector_env("mcgd/Ant-2x4-v0", TWO_PROCESSES_FROM["ant.xml"])
     assert small._worlds._child is None and large._worlds._child is not None
+    assert ant._worlds._child is not None and threshold > TWO_PROCESSES_FROM["ant.xml"]
     large.close()
+    ant.close()
 
 
 def test_a_dead_child_process_is_reported():
