@@ -11,6 +11,7 @@ two cores, with the same numbers.
 
 from __future__ import annotations
 
+import multiprocessing
 import time
 from typing import Any
 
@@ -41,7 +42,8 @@ class MaMuJoCoVectorEnv:
         num_envs: number of worlds ``B``.
         seed: world ``b``'s generator is seeded with ``seed + b`` (``None``: unpredictable).
         processes: 1 or 2 processes stepping the worlds; ``None``: 2 from
-            ``TWO_PROCESSES_FROM`` worlds on, where the second core pays for the hand-over.
+            ``TWO_PROCESSES_FROM`` worlds on, where the second core pays for the hand-over
+            (1 inside a daemonic process, which may not start children).
 
     >>> import mcgd_envs
     >>> batch = mcgd_envs.vector_env("mcgd/HalfCheetah-2x3-v0", num_envs=16, seed=0)
@@ -54,8 +56,9 @@ class MaMuJoCoVectorEnv:
         if int(num_envs) < 1:
             raise ValueError(f"num_envs must be at least 1, got {num_envs}.")
         self.num_envs = int(num_envs)
-        if processes is None:
-            processes = 2 if self.num_envs >= TWO_PROCESSES_FROM[task.robot.xml_file] else 1
+        if processes is None:  # a daemonic process (a Pool's worker) may not start children
+            large = self.num_envs >= TWO_PROCESSES_FROM[task.robot.xml_file]
+            processes = 2 if large and not multiprocessing.current_process().daemon else 1
         self._worlds = MujocoWorlds(task, self.num_envs, processes=processes)
         maps = self._worlds.maps
         self.possible_agents = task.agents

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import multiprocessing
 import pickle
+import sys
 import time
 from multiprocessing import shared_memory
 from multiprocessing.connection import Connection
@@ -39,10 +40,11 @@ such a loop 4x slower."""
 
 
 def _start_method() -> str:
-    """``fork`` where it exists: it starts in milliseconds and does not re-import the user's
-    main module (``spawn`` would, and needs an ``if __name__ == "__main__":`` guard there).
-    The child runs only MuJoCo and small numpy copies, no BLAS or torch."""
-    return "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+    """``fork`` on Linux: it starts in milliseconds and does not re-import the user's main
+    module (``spawn`` would, and needs an ``if __name__ == "__main__":`` guard there); the
+    child runs only MuJoCo and small numpy copies, no BLAS or torch. ``spawn`` elsewhere
+    (macOS's system libraries do not survive a fork)."""
+    return "fork" if sys.platform.startswith("linux") else "spawn"
 
 
 class WorldProcess:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import multiprocessing
 import time
 from multiprocessing import shared_memory
 
@@ -207,3 +208,13 @@ def test_the_child_stays_ready_only_in_a_tight_loop(monkeypatch):
     batch.step(actions)
     batch.close()
     assert not hints[0] and any(hints[1:20]) and not hints[20]
+
+
+def _child_of_a_vector_env_built_here(_) -> bool:
+    batch = mcgd_envs.vector_env("mcgd/Ant-2x4-v0", TWO_PROCESSES_FROM["ant.xml"], seed=0)
+    return batch._worlds._child is not None
+
+
+def test_a_daemonic_process_steps_every_world_itself():
+    with multiprocessing.get_context("fork").Pool(1) as pool:  # Pool workers are daemonic
+        assert pool.map(_child_of_a_vector_env_built_here, [0]) == [False]
