@@ -190,8 +190,9 @@ def _serve(
                 worlds.advance(ctrl)
             elif command == "reset_to":
                 worlds.reset_to(*arguments)
-            else:
-                worlds.set_attributes(*arguments[:1], **arguments[1])
+            else:  # set_attributes
+                child_worlds, values = arguments
+                worlds.set_attributes(child_worlds, **values)
             physics[:] = worlds.physics
             forward[:] = worlds.forward_positions
         except Exception as exception:  # handed to the parent, which raises it
