@@ -113,12 +113,12 @@ class MaMuJoCoVectorEnv:
         Raises:
             InvalidActionError: for a wrong shape or non-finite values.
         """
+        # Back within TIGHT_LOOP_SECONDS of the last return: the caller does no work of its own
+        # between steps, so the child process may hold the second core for the next one.
+        next_step_soon = time.perf_counter() - self._returned_at < TIGHT_LOOP_SECONDS
         if not self._reset_once:
             raise RuntimeError("step() needs reset() first.")
         agent_actions = check_batch_actions(actions, self._action_shape)
-        # Stepped again within TIGHT_LOOP_SECONDS of the last return: the caller does no work
-        # of its own between steps, so the child process may hold the second core for the next.
-        next_step_soon = time.perf_counter() - self._returned_at < TIGHT_LOOP_SECONDS
         team_rewards, terminated = self._worlds.step(agent_actions, next_step_soon)
         self._steps += 1
         truncated = self._steps >= MAX_EPISODE_STEPS
