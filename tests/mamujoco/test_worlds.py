@@ -15,7 +15,10 @@ def test_unit_control_ranges_need_no_scaling(xml_file):
     assert ctrl_scale(load_model(xml_file)) is None
 
 
-def test_actions_are_mapped_onto_other_control_ranges(monkeypatch):
+@pytest.fixture
+def worlds_with_other_control_ranges(monkeypatch):
+    """One HalfCheetah world whose actuators have control ranges other than ``[-1, 1]``."""
+
     def model_with_ranges(xml_file):
         model = load_model(xml_file)
         model.actuator_ctrlrange[:] = [[0.0, 2.0], [-3.0, 1.0], [-1, 1], [-1, 1], [-1, 1], [5, 6]]
@@ -24,6 +27,11 @@ def test_actions_are_mapped_onto_other_control_ranges(monkeypatch):
     monkeypatch.setattr(worlds_module, "load_model", model_with_ranges)
     worlds = MujocoWorlds(HALFCHEETAH_2X3, 1)
     worlds.reset([0], [np.random.default_rng(0)])
+    return worlds
+
+
+def test_actions_are_mapped_onto_other_control_ranges(worlds_with_other_control_ranges):
+    worlds = worlds_with_other_control_ranges
     worlds.step(np.array([[[-1.0, 1.0, 0.5], [0.0, 0.0, 0.0]]]))
     np.testing.assert_array_equal(worlds.datas[0].ctrl, [0.0, 1.0, 0.5, 0.0, 0.0, 5.5])
 
@@ -41,15 +49,8 @@ def test_processes_must_be_one_or_two():
         MujocoWorlds(HALFCHEETAH_2X3, 4, processes=3)
 
 
-def test_step_one_maps_actions_onto_other_control_ranges(monkeypatch):
-    def model_with_ranges(xml_file):
-        model = load_model(xml_file)
-        model.actuator_ctrlrange[:] = [[0.0, 2.0], [-3.0, 1.0], [-1, 1], [-1, 1], [-1, 1], [5, 6]]
-        return model
-
-    monkeypatch.setattr(worlds_module, "load_model", model_with_ranges)
-    worlds = MujocoWorlds(HALFCHEETAH_2X3, 1)
-    worlds.reset([0], [np.random.default_rng(0)])
+def test_step_one_maps_actions_onto_other_control_ranges(worlds_with_other_control_ranges):
+    worlds = worlds_with_other_control_ranges
     worlds.first_ctrl[:] = [-1.0, 1.0, 0.5, 0.0, 0.0, 0.0]
     worlds.step_one()
     np.testing.assert_array_equal(worlds.datas[0].ctrl, [0.0, 1.0, 0.5, 0.0, 0.0, 5.5])
