@@ -214,8 +214,7 @@ class MujocoWorlds:
         views = self._world_views[0]
         ctrl = views[2]
         if self._ctrl_scale is not None:
-            center, half_range = self._ctrl_scale
-            ctrl[:] = center + half_range * ctrl
+            ctrl[:] = self._scaled(ctrl)
         x_before = self.forward_positions[0]
         self._physics(self._first_world_views)
         self._record(0, views)
@@ -225,12 +224,18 @@ class MujocoWorlds:
     def _controls(self, ctrl: np.ndarray) -> np.ndarray:
         """``data.ctrl`` of every world, ``(B, nu)``, from the actions of each world's agents
         one after the other, ``(B, N * act_dim)``."""
-        if self._ctrl_order is not None:  # take: C order, so each row's dot product is the
-            ctrl = ctrl.take(self._ctrl_order, axis=1)  # one ``step_one`` takes of data.ctrl
-        if self._ctrl_scale is not None:
-            center, half_range = self._ctrl_scale
-            ctrl = center + half_range * ctrl
-        return ctrl
+        if self._ctrl_order is not None:
+            # take returns C order, so each row's dot product is the one step_one takes of
+            # the contiguous data.ctrl (a strided row can sum in another order).
+            ctrl = ctrl.take(self._ctrl_order, axis=1)
+        return self._scaled(ctrl)
+
+    def _scaled(self, ctrl: np.ndarray) -> np.ndarray:
+        """Actions in ``[-1, 1]`` (``(..., nu)``) mapped onto each actuator's ``ctrlrange``."""
+        if self._ctrl_scale is None:
+            return ctrl
+        center, half_range = self._ctrl_scale
+        return center + half_range * ctrl
 
     def observations(self) -> np.ndarray:
         """Every agent's observation, ``float64 (B, N, obs_dim)`` (a new array)."""
