@@ -12,8 +12,9 @@ slow spell of the machine slows every row alike. For each task:
   joint state copied out, one gather per agent of its observation's size and the five per-agent
   dicts, with no action checks, rewards or terminations. A parallel env cannot be faster than
   this row, so its ratio bounds what the PettingZoo API can reach on this machine;
-* ``vector_env`` at B = 1, 16, 64 (two stepping processes from 16 worlds on, the default),
-  counting env-steps (worlds x steps) per second, against our single parallel env.
+* ``vector_env`` at B = 1, 16, 64 (two stepping processes by default from 32 HalfCheetah or 8
+  Ant worlds on), counting env-steps (worlds x steps) per second, against our single parallel
+  env.
 
 Run from the repository root: ``python -m benchmarks.envs_mamujoco``
 """

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import statistics
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Mapping, Sequence
 
 
 def median_rate(run: Callable[[], int], repeats: int = 3) -> float:
@@ -16,13 +16,13 @@ def median_rate(run: Callable[[], int], repeats: int = 3) -> float:
 
 
 def interleaved_median_rates(
-    runs: Mapping[str, Callable[[], int]], repeats: int = 3
-) -> dict[str, float]:
+    runs: Mapping[Hashable, Callable[[], int]], repeats: int = 3
+) -> dict[Hashable, float]:
     """:func:`median_rate` of every run, the runs taking turns: each round times every run
     once, so a slow spell of a shared machine slows all of them alike and their ratios hold.
     Round ``r`` starts with run ``r`` (mod the number of runs), so no run is always the one
     that follows the heaviest."""
-    rates: dict[str, list[float]] = {name: [] for name in runs}
+    rates: dict[Hashable, list[float]] = {name: [] for name in runs}
     names = list(runs)
     for round_index in range(repeats):
         first = round_index % len(names)
