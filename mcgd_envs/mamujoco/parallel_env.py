@@ -68,6 +68,17 @@ class MaMuJoCoParallelEnv(SeededGenerator, ParallelEnv):
         self._reset_once = False
         self._refresh_info()
 
+    def __getstate__(self) -> dict:
+        """The state without the view of the world's physics row and the renderer
+        (:mod:`mcgd_envs.copying`); a copy renders with a renderer of its own."""
+        dropped = ("_physics", "_renderer")
+        return {name: value for name, value in self.__dict__.items() if name not in dropped}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._renderer = None
+        self._physics = self._worlds.physics[0]
+
     @property
     def model(self):
         """The world's ``mujoco.MjModel`` (change attributes through :meth:`set_attributes`)."""

@@ -20,6 +20,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 
 from mcgd_envs.actions import check_batch_actions
+from mcgd_envs.copying import WritableWhenUnpickled
 from mcgd_envs.mamujoco.parallel_env import MAX_EPISODE_STEPS
 from mcgd_envs.mamujoco.tasks import Task
 from mcgd_envs.mamujoco.worlds import MujocoWorlds
@@ -34,7 +35,7 @@ measured 0.72x / 0.80x / 1.01x at 8 / 16 / 32 HalfCheetah worlds (27 us of physi
 and 1.23x / 1.36x / 1.46x for the Ant (165 us)."""
 
 
-class MaMuJoCoVectorEnv:
+class MaMuJoCoVectorEnv(WritableWhenUnpickled):
     """``num_envs`` worlds of ``task`` stepped with arrays, a :class:`mcgd_envs.vector.VectorEnv`.
 
     Args:

@@ -10,8 +10,8 @@ The parent keeps the generators and draws the reset noise, and holds a copy of e
 the same attributes, so the child only ever runs :class:`MujocoWorlds` methods on the numbers
 it is sent, and its worlds follow the very trajectory they would follow in the parent.
 Controls go in and the physics rows come back through shared memory; every job is one message
-on a pipe and one answer, the exception it raised if it failed; a waiting side polls the pipe for
-a moment before it sleeps (``SPIN_SECONDS``).
+on a pipe and one answer: the exception it raised if it failed, and what it returned; a waiting
+side polls the pipe for a moment before it sleeps (``SPIN_SECONDS``).
 """
 
 from __future__ import annotations
@@ -91,16 +91,29 @@ class WorldProcess:
         self._send(_message("set_attributes", worlds, values))
         self.wait(None, None)
 
-    def wait(self, physics: np.ndarray | None, forward_positions: np.ndarray | None) -> None:
+    def integration_states(self) -> np.ndarray:
+        """:meth:`MujocoWorlds.integration_states` of the child's worlds."""
+        self._send(_message("integration_states"))
+        return self.wait(None, None)
+
+    def set_integration_states(self, states: np.ndarray) -> None:
+        """:meth:`MujocoWorlds.set_integration_states` of the child's worlds."""
+        self._send(_message("set_integration_states", states))
+        self.wait(None, None)
+
+    def wait(self, physics: np.ndarray | None, forward_positions: np.ndarray | None) -> Any:
         """Waits for the job started last and copies the child's ``physics (W, size)`` and
         ``forward_positions (W,)`` into the given arrays.
+
+        Returns:
+            what the job returned (``None`` but for :meth:`integration_states`).
 
         Raises:
             the job's exception, or RuntimeError where the child died.
         """
         _poll(self._connection, SPIN_SECONDS)
         try:
-            error = self._connection.recv()
+            error, value = self._connection.recv()
         except EOFError:
             raise self._ended_error() from None
         if error is not None:
@@ -108,6 +121,7 @@ class WorldProcess:
         if physics is not None:
             physics[:] = self._physics
             forward_positions[:] = self._forward
+        return value
 
     def _send(self, message: bytes) -> None:
         try:
@@ -184,19 +198,19 @@ def _serve(
         command, *arguments = (None,) if advance else pickle.loads(message)
         if command == "close":
             break
-        error = None
+        error = value = None
         try:
             if advance:
                 worlds.advance(ctrl)
-            elif command == "reset_to":
-                worlds.reset_to(*arguments)
-            else:  # set_attributes
+            elif command == "set_attributes":
                 child_worlds, values = arguments
                 worlds.set_attributes(child_worlds, **values)
+            else:  # reset_to, integration_states, set_integration_states
+                value = getattr(worlds, command)(*arguments)
             physics[:] = worlds.physics
             forward[:] = worlds.forward_positions
         except Exception as exception:  # handed to the parent, which raises it
             error = exception
-        connection.send(error)
+        connection.send((error, value))
     del ctrl, physics, forward
     memory.close()

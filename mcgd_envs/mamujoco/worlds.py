@@ -21,7 +21,7 @@ import gymnasium
 import mujoco
 import numpy as np
 
-from mcgd_envs.mamujoco.attributes import PhysicalAttributes
+from mcgd_envs.mamujoco.attributes import ATTRIBUTE_NAMES, PhysicalAttributes
 from mcgd_envs.mamujoco.index_maps import PhysicsLayout, build_index_maps
 from mcgd_envs.mamujoco.tasks import Task
 from mcgd_envs.mamujoco.world_process import WorldProcess
@@ -29,6 +29,8 @@ from mcgd_envs.mamujoco.world_process import WorldProcess
 ASSETS_DIR = os.path.join(os.path.dirname(gymnasium.__file__), "envs", "mujoco", "assets")
 RESET_NOISE_SCALE = 0.1  # Gymnasium's default for HalfCheetah-v5 and Ant-v5
 CONTACT_FORCE_RANGE = (-1.0, 1.0)  # Ant-v5's default, also MaMuJoCo's observation clip
+INTEGRATION_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+"""The part of ``MjData`` from which MuJoCo continues a simulation exactly (``mj_getState``)."""
 
 
 def load_model(xml_file: str) -> mujoco.MjModel:
@@ -129,6 +131,50 @@ class MujocoWorlds:
         if self._local < num_worlds:
             self._child = WorldProcess(task, num_worlds - self._local, model.nu, self.layout.size)
             weakref.finalize(self, self._child.close)
+
+    def __getstate__(self) -> dict:
+        """What a copy is rebuilt from (:mod:`mcgd_envs.copying`): the constructor's arguments,
+        the attributes, every world's integration state and the recorded physics."""
+        return {
+            "arguments": (self.task, len(self.models), 1 if self._child is None else 2),
+            "attributes": {name: getattr(self.attributes, name).copy() for name in ATTRIBUTE_NAMES},
+            "integration_states": self.integration_states(),
+            "physics": self.physics.copy(),
+            "forward_positions": self.forward_positions.copy(),
+        }
+
+    def __setstate__(self, state: dict) -> None:
+        """Builds the worlds anew (a child process of their own included) and puts them where
+        the original's stood."""
+        self.__init__(*state["arguments"])
+        for world in range(len(self.models)):
+            changed = {
+                name: values[world : world + 1]
+                for name, values in state["attributes"].items()
+                if (values[world] != 1.0).any()
+            }
+            if changed:
+                self.set_attributes(np.array([world]), **changed)
+        self.set_integration_states(state["integration_states"])
+        self.physics[:] = state["physics"]
+        self.forward_positions[:] = state["forward_positions"]
+
+    def integration_states(self) -> np.ndarray:
+        """``float64 (B, size)``: every world's ``INTEGRATION_STATE``."""
+        size = mujoco.mj_stateSize(self.models[0], INTEGRATION_STATE)
+        states = np.empty((len(self.models), size))
+        for world, data in enumerate(self.datas):
+            mujoco.mj_getState(self.models[world], data, states[world], INTEGRATION_STATE)
+        if self._child is not None:
+            states[self._local :] = self._child.integration_states()
+        return states
+
+    def set_integration_states(self, states: np.ndarray) -> None:
+        """Puts every world in the ``INTEGRATION_STATE`` ``states (B, size)``."""
+        for world, data in enumerate(self.datas):
+            mujoco.mj_setState(self.models[world], data, states[world], INTEGRATION_STATE)
+        if self._child is not None:
+            self._child.set_integration_states(states[self._local :])
 
     def reset(self, worlds: Iterable[int], generators: Sequence[np.random.Generator]) -> None:
         """Resets ``worlds``, world ``b`` drawing its noise from ``generators[b]``; their

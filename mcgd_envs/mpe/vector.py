@@ -22,6 +22,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from mcgd_envs.actions import check_batch_actions
+from mcgd_envs.copying import WritableWhenUnpickled
 from mcgd_envs.mpe.parallel import (
     ACT_DIM,
     DEFAULT_MAX_CYCLES,
@@ -34,7 +35,7 @@ from mcgd_envs.mpe.scenario import Scenario
 from mcgd_envs.mpe.worlds import WorldBatch, check_speed_range, check_speeds
 
 
-class MPEVectorEnv:
+class MPEVectorEnv(WritableWhenUnpickled):
     """``num_envs`` worlds of ``scenario`` (see the module docstring and
     :class:`mcgd_envs.vector.VectorEnv`).
 

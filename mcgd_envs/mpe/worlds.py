@@ -17,6 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from mcgd_envs.copying import WritableWhenUnpickled
 from mcgd_envs.mpe.physics import advance
 from mcgd_envs.mpe.scenario import Scenario
 
@@ -52,7 +53,7 @@ def check_speeds(speed: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     return values
 
 
-class WorldBatch:
+class WorldBatch(WritableWhenUnpickled):
     """B worlds of ``scenario``, stepped together with arrays.
 
     Args:
@@ -78,11 +79,27 @@ class WorldBatch:
         bodies = scenario.bodies
         entities, agents = bodies.num_entities, bodies.num_agents
         self.kinematics = np.zeros((2 * entities + 1, 2, num_worlds))
-        self.positions = self.kinematics[:entities].transpose(2, 0, 1)
-        self.velocities = self.kinematics[entities : 2 * entities].transpose(2, 0, 1)
         # Speed multipliers of every agent: learners first, scripted agents fixed at 1.
         self._agent_speed = np.ones((num_worlds, agents))
         self._prey_obs: np.ndarray | None = None
+        self._bind_views()
+
+    def __getstate__(self) -> dict:
+        """The state without the views and the factors derived from the speeds
+        (:mod:`mcgd_envs.copying`)."""
+        derived = ("positions", "velocities", "_force_scale", "_max_speed", "_mobile")
+        return {name: value for name, value in self.__dict__.items() if name not in derived}
+
+    def __setstate__(self, state: dict) -> None:
+        super().__setstate__(state)
+        self._bind_views()
+
+    def _bind_views(self) -> None:
+        """Points ``positions`` and ``velocities`` into ``kinematics`` and derives the
+        per-agent factors of the step from the speeds."""
+        entities = self.scenario.bodies.num_entities
+        self.positions = self.kinematics[:entities].transpose(2, 0, 1)
+        self.velocities = self.kinematics[entities : 2 * entities].transpose(2, 0, 1)
         self._update_dynamics()
 
     @property

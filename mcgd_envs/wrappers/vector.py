@@ -18,12 +18,13 @@ from typing import Any
 
 import numpy as np
 
+from mcgd_envs.copying import WritableWhenUnpickled
 from mcgd_envs.vector import VectorEnv
 from mcgd_envs.wrappers.parallel import shift_report
 from mcgd_envs.wrappers.rules import ShiftPlan, ShiftRule
 
 
-class ShiftedVectorEnv:
+class ShiftedVectorEnv(WritableWhenUnpickled):
     """``env`` with ``rule`` planned for every episode of every world."""
 
     def __init__(self, env: VectorEnv, rule: ShiftRule):
@@ -35,6 +36,8 @@ class ShiftedVectorEnv:
         self._steps = np.zeros(env.num_envs, dtype=np.int64)
 
     def __getattr__(self, name: str) -> Any:
+        if name.startswith("_") or "env" not in self.__dict__:  # e.g. while being unpickled
+            raise AttributeError(name)
         return getattr(self.env, name)
 
     def reset(self, seed: int | None = None) -> tuple[np.ndarray, dict[str, Any]]:
