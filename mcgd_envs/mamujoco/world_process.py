@@ -91,14 +91,14 @@ class WorldProcess:
         self._send(_message("set_attributes", worlds, values))
         self.wait(None, None)
 
-    def integration_states(self) -> np.ndarray:
-        """:meth:`MujocoWorlds.integration_states` of the child's worlds."""
-        self._send(_message("integration_states"))
+    def data_copies(self) -> list:
+        """:meth:`MujocoWorlds.data_copies` of the child's worlds."""
+        self._send(_message("data_copies"))
         return self.wait(None, None)
 
-    def set_integration_states(self, states: np.ndarray) -> None:
-        """:meth:`MujocoWorlds.set_integration_states` of the child's worlds."""
-        self._send(_message("set_integration_states", states))
+    def load_datas(self, datas: list) -> None:
+        """:meth:`MujocoWorlds.load_datas` of the child's worlds."""
+        self._send(_message("load_datas", datas))
         self.wait(None, None)
 
     def wait(self, physics: np.ndarray | None, forward_positions: np.ndarray | None) -> Any:
@@ -106,7 +106,7 @@ class WorldProcess:
         ``forward_positions (W,)`` into the given arrays.
 
         Returns:
-            what the job returned (``None`` but for :meth:`integration_states`).
+            what the job returned (``None`` but for :meth:`data_copies`).
 
         Raises:
             the job's exception, or RuntimeError where the child died.
@@ -205,7 +205,7 @@ def _serve(
             elif command == "set_attributes":
                 child_worlds, values = arguments
                 worlds.set_attributes(child_worlds, **values)
-            else:  # reset_to, integration_states, set_integration_states
+            else:  # reset_to, data_copies, load_datas
                 value = getattr(worlds, command)(*arguments)
             physics[:] = worlds.physics
             forward[:] = worlds.forward_positions

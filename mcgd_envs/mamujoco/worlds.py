@@ -29,8 +29,6 @@ from mcgd_envs.mamujoco.world_process import WorldProcess
 ASSETS_DIR = os.path.join(os.path.dirname(gymnasium.__file__), "envs", "mujoco", "assets")
 RESET_NOISE_SCALE = 0.1  # Gymnasium's default for HalfCheetah-v5 and Ant-v5
 CONTACT_FORCE_RANGE = (-1.0, 1.0)  # Ant-v5's default, also MaMuJoCo's observation clip
-INTEGRATION_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
-"""The part of ``MjData`` from which MuJoCo continues a simulation exactly (``mj_getState``)."""
 
 
 def load_model(xml_file: str) -> mujoco.MjModel:
@@ -134,11 +132,11 @@ class MujocoWorlds:
 
     def __getstate__(self) -> dict:
         """What a copy is rebuilt from (:mod:`mcgd_envs.copying`): the constructor's arguments,
-        the attributes, every world's integration state and the recorded physics."""
+        the attributes, a copy of every world's ``MjData`` and the recorded physics."""
         return {
             "arguments": (self.task, len(self.models), 1 if self._child is None else 2),
             "attributes": {name: getattr(self.attributes, name).copy() for name in ATTRIBUTE_NAMES},
-            "integration_states": self.integration_states(),
+            "datas": self.data_copies(),
             "physics": self.physics.copy(),
             "forward_positions": self.forward_positions.copy(),
         }
@@ -155,26 +153,24 @@ class MujocoWorlds:
             }
             if changed:
                 self.set_attributes(np.array([world]), **changed)
-        self.set_integration_states(state["integration_states"])
+        self.load_datas(state["datas"])
         self.physics[:] = state["physics"]
         self.forward_positions[:] = state["forward_positions"]
 
-    def integration_states(self) -> np.ndarray:
-        """``float64 (B, size)``: every world's ``INTEGRATION_STATE``."""
-        size = mujoco.mj_stateSize(self.models[0], INTEGRATION_STATE)
-        states = np.empty((len(self.models), size))
-        for world, data in enumerate(self.datas):
-            mujoco.mj_getState(self.models[world], data, states[world], INTEGRATION_STATE)
+    def data_copies(self) -> list[mujoco.MjData]:
+        """A copy of every world's ``MjData`` (the child's worlds' too), in world order."""
+        copies = [copy.copy(data) for data in self.datas]
         if self._child is not None:
-            states[self._local :] = self._child.integration_states()
-        return states
+            copies += self._child.data_copies()
+        return copies
 
-    def set_integration_states(self, states: np.ndarray) -> None:
-        """Puts every world in the ``INTEGRATION_STATE`` ``states (B, size)``."""
+    def load_datas(self, datas: Sequence[mujoco.MjData]) -> None:
+        """Copies ``datas`` (one per world, of models of the same robot) into the worlds'
+        own ``MjData`` (``mj_copyData``, which keeps their arrays, so every view stays)."""
         for world, data in enumerate(self.datas):
-            mujoco.mj_setState(self.models[world], data, states[world], INTEGRATION_STATE)
+            mujoco.mj_copyData(data, self.models[world], datas[world])
         if self._child is not None:
-            self._child.set_integration_states(states[self._local :])
+            self._child.load_datas(list(datas[self._local :]))
 
     def reset(self, worlds: Iterable[int], generators: Sequence[np.random.Generator]) -> None:
         """Resets ``worlds``, world ``b`` drawing its noise from ``generators[b]``; their

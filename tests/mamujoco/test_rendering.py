@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import functools
 
 import mujoco
@@ -62,6 +63,18 @@ def test_picture_shows_the_robot_and_follows_it(env_id):
             break
     assert not np.array_equal(env.render(), first)
     env.close()
+
+
+def test_a_copy_of_a_rendering_env_draws_the_same_picture_with_its_own_renderer():
+    needs_rendering()
+    env = mcgd_envs.make_parallel("mcgd/Ant-2x4-v0", render_mode="rgb_array", width=64, height=48)
+    env.reset(seed=0)
+    env.step(random_actions(env, np.random.default_rng(0)))
+    picture = env.render()
+    clone = copy.deepcopy(env)
+    env.close()  # closes the original's renderer only
+    np.testing.assert_array_equal(clone.render(), picture)
+    clone.close()
 
 
 def test_without_a_render_mode_render_warns_and_returns_none():
