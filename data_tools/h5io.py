@@ -1,12 +1,18 @@
-"""Opening dataset files for reading, and reading rows from chunked HDF5 arrays.
+"""Opening dataset files for reading and for writing, and reading rows from chunked HDF5 arrays.
 
 Low-level HDF5 failures (a truncated file, random bytes, an unreadable chunk) surface as
 :class:`~data_tools.errors.CorruptDatasetError` naming the file.
+
+A file being written (:class:`HDF5Output`) goes through a Python file object that hides a failed
+write (a full disk) from HDF5 and keeps it for the caller to raise: HDF5 2.0, after a failed
+write, can crash the interpreter (segmentation fault) when the file or one of its arrays is
+closed or freed.
 """
 
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 from collections.abc import Iterator
 
@@ -46,6 +52,82 @@ def reading_errors_as_corrupt(path: str | os.PathLike) -> Iterator[None]:
             f"is not a readable HDF5 file (truncated or corrupt: {_first_line(error)}). "
             + REGENERATE_HINT,
         ) from None
+
+
+class _AbandonableFile(io.FileIO):
+    """A raw file that keeps its first failed write as :attr:`write_error` instead of raising
+    it, and from then on (or once :attr:`abandoned` is set) takes every write as done without
+    writing: HDF5, which writes through it, never sees a write fail."""
+
+    abandoned = False
+    write_error: OSError | None = None
+
+    def write(self, data) -> int:
+        view = memoryview(data).cast("B")
+        if not self.abandoned:
+            try:
+                _write_fully(self, view)
+            except OSError as error:
+                self.write_error, self.abandoned = error, True
+        return view.nbytes
+
+
+def _write_fully(file: io.FileIO, view: memoryview) -> None:
+    """Writes all of ``view`` at the position of ``file`` (a raw write may write only part)."""
+    written = 0
+    while written < view.nbytes:
+        written += io.FileIO.write(file, view[written:])
+
+
+class HDF5Output:
+    """A new HDF5 file at ``path`` (replacing any file there), open for writing as ``file``.
+
+    A write that fails (a full disk) is not reported by the HDF5 call that made it, which
+    carries on as if it had succeeded; :meth:`raise_write_error` raises it, and :meth:`close`
+    too, after HDF5 has closed the file.
+
+    >>> output = HDF5Output(temporary)  # doctest: +SKIP
+    >>> output.file.create_dataset("x", data=np.zeros(3))  # doctest: +SKIP
+    >>> output.close()  # or output.discard() to give it up  # doctest: +SKIP
+    """
+
+    def __init__(self, path: str | os.PathLike) -> None:
+        self.path = os.fspath(path)
+        self._raw = _AbandonableFile(self.path, "w+")
+        try:
+            self.file = h5py.File(self._raw, "w")
+        except BaseException:
+            self._raw.close()
+            raise
+
+    @property
+    def write_error(self) -> OSError | None:
+        """The first write to the disk that failed, or ``None``."""
+        return self._raw.write_error
+
+    def raise_write_error(self) -> None:
+        """Raises :attr:`write_error`, if any."""
+        if self._raw.write_error is not None:
+            raise self._raw.write_error
+
+    def close(self) -> None:
+        """Writes everything HDF5 still holds, closes the file and flushes it to disk.
+
+        Raises:
+            OSError: a write failed, now or before (the file is closed but incomplete).
+        """
+        self.file.close()
+        self.raise_write_error()
+        os.fsync(self._raw.fileno())
+        self._raw.close()
+
+    def discard(self) -> None:
+        """Closes the file without writing anything more to it (its content is left undefined;
+        the caller deletes it)."""
+        self._raw.abandoned = True
+        with contextlib.suppress(Exception):
+            self.file.close()
+        self._raw.close()
 
 
 def gather_rows(array: h5py.Dataset, indices: np.ndarray) -> np.ndarray:

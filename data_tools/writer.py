@@ -1,9 +1,12 @@
 """Writing datasets: complete episodes are appended in batches; the file appears only on success.
 
-The writer fills a temporary file beside the target (``.<name>.tmp-<pid>``) and renames it onto
-the target when :meth:`DatasetWriter.close` succeeds. An exception (``KeyboardInterrupt``
-included) inside its ``with`` block deletes the temporary file, so no file that looks complete
-ever exists unless every episode was written:
+The writer fills a temporary file beside the target (:func:`data_tools.atomic.temporary_path`)
+and publishes it onto the target when :meth:`DatasetWriter.close` succeeds
+(:func:`data_tools.atomic.publish`: without ``overwrite``, a target that appeared meanwhile is
+refused with :class:`~data_tools.atomic.TargetExistsError`, never replaced). An exception
+(``KeyboardInterrupt`` included) inside its ``with`` block deletes the temporary file, so no file
+that looks complete ever exists unless every episode was written; a full disk raises
+:class:`~data_tools.atomic.NoSpaceError` naming the target and leaves nothing behind:
 
 >>> with DatasetWriter("spread.h5", env_id="mcgd/Spread-v0", agents=names, obs_dim=18,
 ...                    act_dim=2, state_dim=54, quality="random",
@@ -18,7 +21,7 @@ import math
 import os
 import shlex
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -26,8 +29,17 @@ import h5py
 import numpy as np
 
 from data_tools import checks
+from data_tools.atomic import (
+    NoSpaceError,
+    check_target,
+    is_no_space,
+    no_space_as_error,
+    publish,
+    temporary_path,
+)
 from data_tools.chunked_array import ChunkedArrayBuilder
 from data_tools.errors import DatasetError, SchemaError
+from data_tools.h5io import HDF5Output
 from data_tools.metadata import DatasetMetadata
 from data_tools.schema import ATTRIBUTES_GROUP, EPISODES_GROUP, SHIFT_GROUP, Field, Layout
 from mcgd_envs.package_version import package_version
@@ -60,8 +72,10 @@ class DatasetWriter:
         overwrite: replace an existing file at ``path`` (on success only).
 
     Raises:
-        DatasetError: ``path`` exists and ``overwrite`` is false.
+        TargetExistsError: ``path`` exists and ``overwrite`` is false (here, or at
+            :meth:`close` if another writer published it meanwhile).
         FileNotFoundError: the folder of ``path`` does not exist.
+        NoSpaceError: the disk filled up (here, in :meth:`append_episodes` or in :meth:`close`).
     """
 
     def __init__(
@@ -103,10 +117,16 @@ class DatasetWriter:
                 f"Folder '{self.path.parent}' does not exist; create it before writing "
                 f"'{self.path}'."
             )
-        if self.path.exists() and not overwrite:
-            raise DatasetError(self.path, "already exists; choose another path or overwrite it.")
-        self.temp_path = self.path.with_name(f".{self.path.name}.tmp-{os.getpid()}")
-        self._file: h5py.File | None = h5py.File(self.temp_path, "w")
+        check_target(self.path, overwrite=overwrite)
+        self._overwrite = overwrite
+        self.temp_path = temporary_path(self.path)
+        try:
+            with no_space_as_error(self.path):
+                self._output: HDF5Output | None = HDF5Output(self.temp_path)
+        except BaseException:
+            self.temp_path.unlink(missing_ok=True)
+            raise
+        self._file: h5py.File | None = self._output.file
         self._compression = compression
         self._fields = {**self.layout.transition_fields(), **self.layout.episode_fields()}
         self._arrays = {
@@ -168,6 +188,7 @@ class DatasetWriter:
 
         Raises:
             SchemaError: a shape, dtype, flag or boundary is wrong, or a value is NaN or inf.
+            NoSpaceError: the disk filled up (the temporary file is deleted).
         """
         if self._file is None:
             raise DatasetError(self.path, "is already closed; open a new DatasetWriter.")
@@ -204,21 +225,25 @@ class DatasetWriter:
             path = f"{EPISODES_GROUP}/{name}"
             batch[path] = self._checked(path, value, episodes, leading_axis="episodes")
         batch.update(self._checked_shift(shift or {}, episodes))
-        self._settle_state_storage(batch)
-        for name, rows_of_batch in batch.items():
-            if not (self._states_are_observations and name in DERIVABLE_STATES):
-                self._arrays[name].append(rows_of_batch)
+        with self._writing():
+            self._settle_state_storage(batch)
+            for name, rows_of_batch in batch.items():
+                if not (self._states_are_observations and name in DERIVABLE_STATES):
+                    self._arrays[name].append(rows_of_batch)
         self.num_episodes += episodes
         self.num_transitions += rows
 
     def close(self) -> Path:
-        """Writes the remaining rows and the attributes, then renames the file onto ``path``.
+        """Writes the remaining rows and the attributes, then publishes the file onto ``path``.
 
         Returns:
             the path of the finished file.
 
         Raises:
             DatasetError: no episode was appended (nothing is written).
+            TargetExistsError: ``path`` appeared meanwhile and ``overwrite`` is false (the
+                file there is kept, this one is deleted).
+            NoSpaceError: the disk filled up (nothing is left behind).
         """
         if self._file is None:
             return self.path
@@ -227,30 +252,40 @@ class DatasetWriter:
             raise DatasetError(
                 self.path, "received no episodes; nothing was written. Append episodes first."
             )
-        try:
+        with self._writing():
             for array in self._arrays.values():
                 array.finish()
             attrs = self.metadata.finished(
                 self.num_episodes, self.num_transitions, self._states_are_observations
             ).to_attrs()
             self._file.attrs.update(attrs)
-            self._file.close()
-            self._file = None
-            _fsync(self.temp_path)
-            os.replace(self.temp_path, self.path)
-        except BaseException:
-            self.abort()
-            raise
-        return self.path
+            self._output.close()
+        self._file = self._output = None
+        return publish(self.temp_path, self.path, overwrite=self._overwrite)
 
     def abort(self) -> None:
         """Discards everything written: closes and deletes the temporary file."""
-        if self._file is not None:
-            with contextlib.suppress(Exception):
-                self._file.close()
-            self._file = None
-        with contextlib.suppress(FileNotFoundError):
-            os.remove(self.temp_path)
+        if self._output is not None:
+            self._output.discard()
+            self._file = self._output = None
+        self.temp_path.unlink(missing_ok=True)
+
+    @contextlib.contextmanager
+    def _writing(self) -> Iterator[None]:
+        """Around writes to the file: raises the disk's failed write, if any (a full disk as
+        :class:`NoSpaceError`), and on any exception (an interruption included) discards the
+        file, whose state is unknown then."""
+        try:
+            yield
+            self._output.raise_write_error()
+        except BaseException as error:
+            cause = self._output.write_error or error  # a failed write explains what followed
+            self.abort()
+            if is_no_space(cause):
+                raise NoSpaceError(self.path) from cause
+            if cause is not error:
+                raise cause from error
+            raise
 
     def _settle_state_storage(self, batch: dict[str, np.ndarray]) -> None:
         """Stores states only where they differ from the concatenated observations.
@@ -359,8 +394,3 @@ def _same_bits(states: np.ndarray, observations: np.ndarray) -> bool:
         return False
     laid_out = np.ascontiguousarray(observations).reshape(states.shape)
     return np.array_equal(np.ascontiguousarray(states).view(np.uint32), laid_out.view(np.uint32))
-
-
-def _fsync(path: Path) -> None:
-    with open(path, "rb") as handle:
-        os.fsync(handle.fileno())

@@ -165,7 +165,7 @@ def test_existing_file_is_kept_unless_overwrite(
     dataset_path, episodes, writer_options, open_writer
 ):
     before = dataset_path.read_bytes()
-    with pytest.raises(DatasetError, match="already exists"):
+    with pytest.raises(FileExistsError, match="already exists; .*--overwrite"):
         open_writer(dataset_path)
     assert dataset_path.read_bytes() == before
     write_dataset(dataset_path, episodes, **writer_options(quality="expert"), overwrite=True)
