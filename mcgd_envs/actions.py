@@ -26,7 +26,13 @@ def check_batch_actions(actions: np.ndarray, expected_shape: tuple[int, ...]) ->
     Returns:
         float64 array of ``expected_shape`` with values clipped to ``[-1, 1]``.
     """
-    array = np.asarray(actions, dtype=np.float64)
+    try:
+        array = np.asarray(actions, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidActionError(
+            f"actions must be a numeric array of shape {expected_shape} (worlds, agents, "
+            f"action dimensions), got {_kind(actions)}."
+        ) from None
     if array.shape != expected_shape:
         raise InvalidActionError(
             f"actions have shape {array.shape}, expected {expected_shape} "
@@ -46,18 +52,17 @@ def stack_agent_actions(
     """Turns a PettingZoo action dict into one validated ``(N, act_dim)`` array.
 
     Agents missing from ``actions`` act with zeros (PettingZoo lets a dict omit agents);
-    names that are not agents of the environment raise :class:`InvalidActionError`.
+    names that are not agents of the environment, and anything but a dict, raise
+    :class:`InvalidActionError`.
     """
-    if len(actions) == len(agents):
-        try:  # the common case, every agent present: one array, checked as a whole
+    try:  # the common case, every agent present: one array, checked as a whole
+        stacked = None
+        if len(actions) == len(agents):
             stacked = np.array([actions[name] for name in agents], dtype=np.float64)
-        except (KeyError, ValueError, TypeError):
-            stacked = None
-        if (
-            stacked is not None
-            and stacked.shape == (len(agents), act_dim)
-            and np.isfinite(stacked).all()
-        ):
+    except (KeyError, ValueError, TypeError, IndexError):
+        pass
+    if stacked is not None:
+        if stacked.shape == (len(agents), act_dim) and np.isfinite(stacked).all():
             return np.minimum(np.maximum(stacked, -1.0), 1.0)
     return _stack_checked(actions, agents, act_dim)
 
@@ -77,9 +82,9 @@ def write_agent_actions(
     ``sum`` cost a fraction of numpy's calls. Anything else goes through
     :func:`stack_agent_actions`, which clips or names the problem.
     """
-    if len(actions) == len(agents):
-        shape = (act_dim,)
-        try:
+    shape = (act_dim,)
+    try:
+        if len(actions) == len(agents):
             for name, slot in zip(agents, slots):
                 action = actions[name]
                 if action.shape != shape:
@@ -90,8 +95,8 @@ def write_agent_actions(
                 total = sum(values)  # a NaN hides from min and max, not from the sum
                 if total == total and -1.0 <= min(values) and max(values) <= 1.0:
                     return
-        except (KeyError, AttributeError, TypeError, ValueError):
-            pass
+    except (KeyError, AttributeError, TypeError, ValueError, IndexError):
+        pass
     for row, slot in zip(stack_agent_actions(actions, agents, act_dim), slots):
         out[slot] = row
 
@@ -100,6 +105,11 @@ def _stack_checked(
     actions: Mapping[str, np.ndarray], agents: Sequence[str], act_dim: int
 ) -> np.ndarray:
     """:func:`stack_agent_actions` one agent at a time, naming what is wrong."""
+    if not isinstance(actions, Mapping):
+        raise InvalidActionError(
+            f"actions must be a dict of agent name -> array of shape ({act_dim},), one entry "
+            f"per agent of {list(agents)}, got {_kind(actions)}."
+        )
     unknown = [name for name in actions if name not in agents]
     if unknown:
         raise InvalidActionError(
@@ -108,10 +118,22 @@ def _stack_checked(
     stacked = np.zeros((len(agents), act_dim), dtype=np.float64)
     for index, name in enumerate(agents):
         if name in actions:
-            action = np.asarray(actions[name], dtype=np.float64)
+            try:
+                action = np.asarray(actions[name], dtype=np.float64)
+            except (TypeError, ValueError):
+                raise InvalidActionError(
+                    f"action of {name!r} must be a numeric array of shape ({act_dim},), got "
+                    f"{_kind(actions[name])}."
+                ) from None
             if action.shape != (act_dim,):
                 raise InvalidActionError(
                     f"action of {name!r} has shape {action.shape}, expected ({act_dim},)."
                 )
             stacked[index] = action
     return check_batch_actions(stacked, (len(agents), act_dim))
+
+
+def _kind(value: object) -> str:
+    """What ``value`` is, for an error message: its type, and its shape where it has one."""
+    shape = getattr(value, "shape", None)
+    return f"{type(value).__name__} of shape {shape}" if shape is not None else repr(value)[:60]

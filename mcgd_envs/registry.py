@@ -13,12 +13,15 @@ from __future__ import annotations
 
 import difflib
 import importlib
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
 import gymnasium
+
+from mcgd_envs.sizes import checked_num_worlds
 
 
 class UnknownEnvironmentError(ValueError):
@@ -67,6 +70,11 @@ def registered_ids() -> list[str]:
 
 def spec(env_id: str) -> EnvSpec:
     """The spec of ``env_id``; raises :class:`UnknownEnvironmentError` with close matches."""
+    if not isinstance(env_id, str):
+        raise UnknownEnvironmentError(
+            f"an environment id is a string such as 'mcgd/Spread-v0', got {env_id!r} "
+            f"({type(env_id).__name__}). Run 'mcgd envs' to list the registered ids."
+        )
     try:
         return _SPECS[env_id]
     except KeyError:
@@ -78,21 +86,58 @@ def spec(env_id: str) -> EnvSpec:
 
 
 def _resolve(env_id: str, kwargs: Mapping[str, Any]):
-    """The task module, its keyword arguments, and the shift rule (or ``None``) for a call."""
+    """The task module, its keyword arguments, and the shift rule (or ``None``) for a call.
+
+    Raises:
+        ValueError: for a shift that contradicts the one ``env_id`` fixes, and for bad
+            ``shift`` / ``shift_options`` values.
+    """
     env_spec = spec(env_id)
+    fixed_shift = env_spec.kwargs.get("shift")
+    if "shift" in kwargs and fixed_shift is not None and kwargs["shift"] != fixed_shift:
+        base_id = next(
+            other.env_id
+            for other in _SPECS.values()
+            if other.module == env_spec.module and not other.kwargs
+        )
+        raise ValueError(
+            f"{env_id!r} is the {fixed_shift} shift and cannot take shift={kwargs['shift']!r}; "
+            f"use {base_id!r} with shift={kwargs['shift']!r}."
+        )
     merged = {**env_spec.kwargs, **kwargs}
     shift = merged.pop("shift", None)
-    options = merged.pop("shift_options", None) or {}
+    options = merged.pop("shift_options", None)
     rule = None
     if shift not in (None, "none"):
         from mcgd_envs.wrappers.rules import make_rule
 
-        rule = make_rule(shift, **options)
+        rule = make_rule(shift, options)
     elif options:
         raise ValueError(
             "shift_options were given without a shift; pass shift='attribute' or shift='dropout'."
         )
     return importlib.import_module(env_spec.module), merged, rule
+
+
+def _construct(env_id: str, constructor, *arguments: Any, **kwargs: Any):
+    """``constructor(*arguments, **kwargs)``, with a keyword of the caller's that the env does
+    not take reported as a ValueError naming it (and ``shift_options`` where it is a shift's)."""
+    try:
+        return constructor(*arguments, **kwargs)
+    except TypeError as error:
+        unexpected = re.search(r"unexpected keyword argument '(\w+)'", str(error))
+        if unexpected is None or unexpected.group(1) not in kwargs:
+            raise
+        name = unexpected.group(1)
+    from mcgd_envs.wrappers.rules import RULES, rule_options
+
+    shifts = [shift for shift in RULES if name in rule_options(shift)]
+    route = (
+        f"it is an option of the {shifts[0]} shift: pass shift_options={{{name!r}: ...}}"
+        if shifts
+        else f"help({spec(env_id).module}) lists the keywords this environment takes"
+    )
+    raise ValueError(f"{env_id!r} takes no keyword {name!r}; {route}.") from None
 
 
 def make_parallel(env_id: str, **kwargs: Any):
@@ -106,7 +151,7 @@ def make_parallel(env_id: str, **kwargs: Any):
     >>> env = mcgd_envs.make_parallel("mcgd/Spread-v0", shift="dropout")
     """
     module, merged, rule = _resolve(env_id, kwargs)
-    env = module.parallel_env(**merged)
+    env = _construct(env_id, module.parallel_env, **merged)
     if rule is None:
         return env
     from mcgd_envs.wrappers.parallel import ShiftWrapper
@@ -119,7 +164,7 @@ def make_aec(env_id: str, **kwargs: Any):
     into an AEC env by PettingZoo's ``parallel_to_aec``)."""
     module, merged, rule = _resolve(env_id, kwargs)
     if rule is None:
-        return module.env(**merged)
+        return _construct(env_id, module.env, **merged)
     from pettingzoo.utils.conversions import parallel_to_aec
 
     return parallel_to_aec(make_parallel(env_id, **kwargs))
@@ -133,10 +178,9 @@ def vector_env(env_id: str, num_envs: int, seed: int | None = None, **kwargs: An
     (a later reset draws from the world's own generator, like ``reset()`` without a seed).
     See :class:`mcgd_envs.vector.VectorEnv` for the interface.
     """
-    if int(num_envs) < 1:
-        raise ValueError(f"num_envs must be at least 1, got {num_envs}.")
+    num_envs = checked_num_worlds(num_envs)
     module, merged, rule = _resolve(env_id, kwargs)
-    env = module.vector_env(num_envs=int(num_envs), seed=seed, **merged)
+    env = _construct(env_id, module.vector_env, num_envs, seed, **merged)
     if rule is None:
         return env
     from mcgd_envs.wrappers.vector import ShiftedVectorEnv

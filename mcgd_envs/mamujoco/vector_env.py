@@ -23,7 +23,8 @@ from mcgd_envs.actions import check_batch_actions
 from mcgd_envs.copying import WritableWhenUnpickled
 from mcgd_envs.mamujoco.parallel_env import MAX_EPISODE_STEPS
 from mcgd_envs.mamujoco.tasks import Task
-from mcgd_envs.mamujoco.worlds import MujocoWorlds
+from mcgd_envs.mamujoco.worlds import MujocoWorlds, bytes_per_world
+from mcgd_envs.sizes import check_worlds_fit, checked_num_worlds
 
 TIGHT_LOOP_SECONDS = 50e-6
 """A caller back in ``step`` this soon after its last return is stepping in a tight loop."""
@@ -54,9 +55,8 @@ class MaMuJoCoVectorEnv(WritableWhenUnpickled):
     def __init__(
         self, task: Task, num_envs: int, seed: int | None = None, processes: int | None = None
     ):
-        if int(num_envs) < 1:
-            raise ValueError(f"num_envs must be at least 1, got {num_envs}.")
-        self.num_envs = int(num_envs)
+        self.num_envs = checked_num_worlds(num_envs)
+        check_worlds_fit(self.num_envs, bytes_per_world(task), task.name)
         if processes is None:  # a daemonic process (a Pool's worker) may not start children
             large = self.num_envs >= TWO_PROCESSES_FROM[task.robot.xml_file]
             processes = 2 if large and not multiprocessing.current_process().daemon else 1

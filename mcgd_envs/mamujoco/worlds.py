@@ -40,6 +40,18 @@ def load_model(xml_file: str) -> mujoco.MjModel:
     return copy.copy(_compiled_model(xml_file))
 
 
+def bytes_per_world(task: Task) -> int:
+    """Memory one world of ``task`` takes, estimated (:mod:`mcgd_envs.sizes`): twice its
+    model's and data's buffers."""
+    model = _compiled_model(task.robot.xml_file)
+    return 2 * (model.nbuffer + _data_buffer_size(task.robot.xml_file))
+
+
+@functools.cache
+def _data_buffer_size(xml_file: str) -> int:
+    return mujoco.MjData(_compiled_model(xml_file)).nbuffer
+
+
 @functools.cache
 def _compiled_model(xml_file: str) -> mujoco.MjModel:
     return mujoco.MjModel.from_xml_path(os.path.join(ASSETS_DIR, xml_file))

@@ -33,6 +33,7 @@ from mcgd_envs.mpe.parallel import (
 )
 from mcgd_envs.mpe.scenario import Scenario
 from mcgd_envs.mpe.worlds import WorldBatch, check_speed_range, check_speeds
+from mcgd_envs.sizes import MPE_BYTES_PER_WORLD, check_worlds_fit, checked_num_worlds
 
 
 class MPEVectorEnv(WritableWhenUnpickled):
@@ -55,10 +56,11 @@ class MPEVectorEnv(WritableWhenUnpickled):
         max_cycles: int = DEFAULT_MAX_CYCLES,
         speed_range: Sequence[float] = DEFAULT_SPEED_RANGE,
     ) -> None:
-        if int(num_envs) < 1:
-            raise ValueError(f"num_envs must be at least 1, got {num_envs}.")
+        self.num_envs = checked_num_worlds(num_envs)
+        check_worlds_fit(
+            self.num_envs, MPE_BYTES_PER_WORLD, type(scenario).__name__.removesuffix("Scenario")
+        )
         self.scenario = scenario
-        self.num_envs = int(num_envs)
         self.max_cycles = check_max_cycles(max_cycles)
         self.possible_agents = tuple(scenario.learner_names)
         self.obs_dim = scenario.obs_dim

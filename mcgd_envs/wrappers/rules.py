@@ -11,6 +11,7 @@ and ``friction ()``. All are multipliers of the standard value (see the family d
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -181,9 +182,33 @@ class DropoutRule:
         )
 
 
-def make_rule(shift: str, **options: Any) -> ShiftRule:
-    """The rule called ``shift`` (``"attribute"`` or ``"dropout"``) with its options."""
-    rules = {"attribute": AttributeShiftRule, "dropout": DropoutRule}
-    if shift not in rules:
-        raise ValueError(f"unknown shift {shift!r}; choose one of {sorted(rules)} (or None).")
-    return rules[shift](**options)
+RULES: dict[str, type] = {"attribute": AttributeShiftRule, "dropout": DropoutRule}
+"""Every shift by name, as ``shift=`` takes it."""
+
+
+def rule_options(shift: str) -> list[str]:
+    """The keyword arguments the rule called ``shift`` takes (its ``shift_options``)."""
+    return list(inspect.signature(RULES[shift]).parameters)
+
+
+def make_rule(shift: str, options: Mapping[str, Any] | None = None) -> ShiftRule:
+    """The rule called ``shift`` (``"attribute"`` or ``"dropout"``) with ``options``.
+
+    Raises:
+        ValueError: for an unknown shift, options that are not a mapping, or an option the
+            rule does not take.
+    """
+    if not isinstance(shift, str) or shift not in RULES:
+        raise ValueError(f"unknown shift {shift!r}; choose one of {sorted(RULES)} (or None).")
+    options = {} if options is None else options
+    if not isinstance(options, Mapping):
+        raise ValueError(
+            f"shift_options must be a dict of the {shift} shift's options, got "
+            f"{options!r}; e.g. shift_options={{{rule_options(shift)[0]!r}: ...}}."
+        )
+    unknown = sorted(set(options) - set(rule_options(shift)))
+    if unknown:
+        raise ValueError(
+            f"the {shift} shift has no option(s) {unknown}; its options are {rule_options(shift)}."
+        )
+    return RULES[shift](**options)
