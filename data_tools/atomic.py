@@ -155,11 +155,12 @@ def write_atomically(
     return publish(temporary, path, overwrite=overwrite)
 
 
-def save_torch_atomically(path: str | os.PathLike, obj: Any, *, overwrite: bool = True) -> Path:
-    """``torch.save(obj)`` to ``path`` through :func:`write_atomically`.
+def torch_save_to(obj: Any) -> Callable[[Path], None]:
+    """A ``write`` for :func:`write_atomically` that ``torch.save``-s ``obj``.
 
     Torch writes through a Python file here, so a full disk surfaces as :class:`NoSpaceError`
     (``torch.save`` to a path raises a bare ``RuntimeError`` instead).
+    Example: ``write_atomically(run_dir / "ckpt.pt", torch_save_to(state))``.
     """
     import torch
 
@@ -167,7 +168,7 @@ def save_torch_atomically(path: str | os.PathLike, obj: Any, *, overwrite: bool 
         with open(temporary, "wb") as handle:
             torch.save(obj, handle)
 
-    return write_atomically(path, save, overwrite=overwrite)
+    return save
 
 
 def _link_exclusively(temporary: Path, path: Path) -> None:

@@ -21,13 +21,12 @@ from tqdm import tqdm
 
 import mcgd_envs
 from data_tools.behavior.levels import (
-    POLICY_ROOT,
     RANDOM_LEVEL,
     REPLAY_LEVEL,
     ROLLOUT_NOISE,
     levels_of,
+    load_shipped_policy,
     shipped_levels,
-    task_slug,
 )
 from data_tools.behavior.policy import BehaviorPolicy
 from data_tools.writer import DatasetWriter
@@ -61,14 +60,13 @@ def load_level(env_id: str, quality: str) -> BehaviorLevel:
     if quality == RANDOM_LEVEL:
         return BehaviorLevel(quality, (), {"name": quality, "algorithm": "uniform random actions"})
     shipped = shipped_levels(env_id)
-    folder = POLICY_ROOT / task_slug(env_id)
     family = mcgd_envs.spec(env_id).family
     entry = shipped["levels"][quality]
     if quality == REPLAY_LEVEL:
         files, noise = entry["files"], entry["noise_std"]
     else:
         files, noise = [entry["file"]], ROLLOUT_NOISE[family]
-    policies = tuple(BehaviorPolicy.load(folder / f, noise_std=noise) for f in files)
+    policies = tuple(load_shipped_policy(env_id, file, noise) for file in files)
     description = {
         "name": quality,
         "algorithm": "MATD3",

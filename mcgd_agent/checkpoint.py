@@ -1,53 +1,56 @@
-"""Run directories: the checkpoint file, its atomic writing and reading, and dataset fingerprints.
+"""Run directories: the checkpoint file, its atomic writing and checked reading, and dataset
+fingerprints.
 
 A run directory holds ``config.json`` (the flat config and the algorithm), ``checkpoint.pt``
-(everything to resume and to act: see :func:`checkpoint_payload` in :mod:`mcgd_agent.trainer`)
-and ``progress.jsonl``. The checkpoint names the dataset by the SHA-256 of its file, so a resume
-on another dataset is refused.
+(everything to resume and to act: see :func:`checkpoint_payload` in :mod:`mcgd_agent.trainer`),
+``checkpoint.pt.sha256.json`` (the SHA-256 of ``checkpoint.pt``, see :mod:`data_tools.digests`)
+and ``progress.jsonl``. Every reader of a checkpoint (``mcgd eval``, ``mcgd train --resume``,
+the policies) goes through :func:`load_checkpoint`, which refuses a file that does not match its
+recorded SHA-256; a checkpoint written before digests were recorded has no sidecar and loads
+unchecked. The checkpoint names the dataset by the SHA-256 of its file, so a resume on another
+dataset is refused.
 """
 
 from __future__ import annotations
 
-import hashlib
+import io
 import os
 from pathlib import Path
 from typing import Any
 
 import torch
 
-from data_tools.atomic import write_atomically
+from data_tools.atomic import torch_save_to
+from data_tools.digests import file_sha256, read_verified, write_with_digest
 
 CHECKPOINT_NAME = "checkpoint.pt"
 CHECKPOINT_FORMAT = "mcgd-agent-checkpoint"
 CHECKPOINT_VERSION = 1
 
-
-def file_fingerprint(path: str | os.PathLike) -> str:
-    """The SHA-256 of a file's bytes, as 64 hex digits."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
+file_fingerprint = file_sha256
+"""The SHA-256 of a file's bytes, as 64 hex digits (how a checkpoint names its dataset)."""
 
 
 def save_checkpoint(directory: str | os.PathLike, payload: dict[str, Any]) -> Path:
-    """Writes ``payload`` to ``directory/checkpoint.pt`` atomically (a crash leaves the old one).
+    """Writes ``payload`` to ``directory/checkpoint.pt`` atomically (a crash leaves the old one),
+    with its SHA-256 in ``checkpoint.pt.sha256.json``.
 
     Returns:
         the path written.
+
+    Raises:
+        NoSpaceError: the disk filled up (the old checkpoint is kept, nothing else is left).
     """
     stamped = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, **payload}
-    return write_atomically(
-        Path(directory) / CHECKPOINT_NAME, lambda temporary: torch.save(stamped, temporary)
-    )
+    return write_with_digest(Path(directory) / CHECKPOINT_NAME, torch_save_to(stamped))
 
 
 def load_checkpoint(directory: str | os.PathLike) -> dict[str, Any]:
-    """The checkpoint of a run directory.
+    """The checkpoint of a run directory, checked against its recorded SHA-256 if it has one.
 
     Raises:
         FileNotFoundError: the directory or its checkpoint does not exist.
+        DigestMismatchError: the file does not match its recorded SHA-256 (a ``ValueError``).
         ValueError: the file is not an MCGD agent checkpoint of a supported version.
     """
     directory = Path(directory)
@@ -61,8 +64,9 @@ def load_checkpoint(directory: str | os.PathLike) -> dict[str, Any]:
             f"'{directory}' holds no {CHECKPOINT_NAME}; train into it with "
             f"'mcgd train --dataset FILE --out {directory}'."
         )
+    data = read_verified(path, "restore it from a copy, or train again into another --out.")
     try:
-        payload = torch.load(path, map_location="cpu", weights_only=False)
+        payload = torch.load(io.BytesIO(data), map_location="cpu", weights_only=False)
     except Exception as error:  # torch raises several types for unreadable files
         raise ValueError(f"'{path}' is not a readable checkpoint ({error}).") from None
     if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:

@@ -8,13 +8,14 @@
   its Good policy over random): ``good``, ``medium``, ``poor``; each rolled out with Gaussian
   action noise of std 0.2; and ``random`` (uniform actions) for both families.
 
-The shipped policies live in ``data_tools/behavior/policies/<task>/`` with a ``levels.json``.
+The shipped policies live in ``data_tools/behavior/policies/<task>/`` with a ``levels.json``,
+whose ``"sha256"`` maps every policy file (``"expert.pt"``, ``"replay/step_000010000.pt"``) to
+the SHA-256 of its bytes; :func:`load_shipped_policy` refuses a file that does not match.
 """
 
 from __future__ import annotations
 
 import json
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,7 +23,9 @@ import numpy as np
 from tqdm import tqdm
 
 import mcgd_envs
-from data_tools.behavior.policy import BehaviorPolicy
+from data_tools.atomic import write_atomically
+from data_tools.behavior.policy import DAMAGED_POLICY_FIX, BehaviorPolicy
+from data_tools.digests import read_verified, sha256_hex
 from mcgd_envs.rollout import run_episodes, uniform_random_policy
 
 POLICY_ROOT = Path(__file__).parent / "policies"
@@ -126,7 +129,8 @@ def export_levels(
     rescore_episodes: int = 0,
 ) -> Path:
     """Copies the chosen snapshots of ``run_dir`` into the task's policy folder, with
-    ``levels.json`` (steps, returns, the random reference). Returns the folder.
+    ``levels.json`` (steps, returns, the random reference, the files' SHA-256). Returns the
+    folder.
 
     Args:
         run_dir: a ``train-behavior`` run.
@@ -137,6 +141,9 @@ def export_levels(
         rescore_episodes: if positive, every snapshot is scored afresh over this many episodes
             with its family's rollout noise (:func:`rescore_snapshots`) and the levels are
             chosen by these returns instead of the logged ones.
+
+    Raises:
+        DigestMismatchError: a chosen snapshot does not match the SHA-256 the run recorded.
     """
     config = json.loads((Path(run_dir) / "config.json").read_text())
     env_id = env_id or config["env_id"]
@@ -158,26 +165,36 @@ def export_levels(
         "training": config,
         "rescored": rescored,
         "levels": {},
+        "sha256": {},
     }
     for level, record in chosen.items():
-        shutil.copyfile(record.path, folder / f"{level}.pt")
+        summary["sha256"][f"{level}.pt"] = _ship(record.path, folder / f"{level}.pt")
         summary["levels"][level] = {
             "file": f"{level}.pt",
             "step": record.step,
             "eval_return": record.return_mean,
         }
     if family == "mpe":
-        replay_dir = folder / "replay"
-        replay_dir.mkdir(exist_ok=True)
+        (folder / "replay").mkdir(exist_ok=True)
         replay = [r for r in records if r.step <= chosen["medium"].step]
-        for record in replay:
-            shutil.copyfile(record.path, replay_dir / record.path.name)
+        files = [f"replay/{r.path.name}" for r in replay]
+        for record, file in zip(replay, files):
+            summary["sha256"][file] = _ship(record.path, folder / file)
         summary["levels"][REPLAY_LEVEL] = {
-            "files": [f"replay/{r.path.name}" for r in replay],
+            "files": files,
             "noise_std": config["exploration_noise"],
         }
-    (folder / "levels.json").write_text(json.dumps(summary, indent=2))
+    text = json.dumps(summary, indent=2)
+    write_atomically(folder / "levels.json", lambda temporary: temporary.write_text(text))
     return folder
+
+
+def _ship(snapshot: Path, destination: Path) -> str:
+    """Copies a run's snapshot (checked against its sidecar) to ``destination``; returns the
+    SHA-256 of its bytes."""
+    data = read_verified(snapshot, DAMAGED_POLICY_FIX)
+    write_atomically(destination, lambda temporary: temporary.write_bytes(data))
+    return sha256_hex(data)
 
 
 def check_servable(config: dict, env_id: str) -> None:
@@ -216,3 +233,21 @@ def shipped_levels(env_id: str) -> dict:
             f"'mcgd data export-behavior RUN'."
         )
     return json.loads(path.read_text())
+
+
+def load_shipped_policy(env_id: str, file: str, noise_std: float = 0.0) -> BehaviorPolicy:
+    """The shipped policy ``file`` of ``env_id`` (relative to its folder, as ``levels.json``
+    names it), checked against the SHA-256 ``levels.json`` records for it (a ``levels.json``
+    exported before digests were recorded has none: the file loads unchecked).
+
+    Raises:
+        FileNotFoundError: no behaviour policies are shipped for ``env_id``.
+        DigestMismatchError: the file does not match its recorded SHA-256.
+    """
+    folder = POLICY_ROOT / task_slug(env_id)
+    return BehaviorPolicy.load(
+        folder / file,
+        noise_std,
+        sha256=shipped_levels(env_id).get("sha256", {}).get(file),
+        recorded_in=f"'{folder / 'levels.json'}'",
+    )

@@ -2,14 +2,20 @@
 
 from __future__ import annotations
 
-import hashlib
+import io
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from data_tools.behavior.networks import Actors, actor_inputs
+from data_tools.digests import read_verified, sha256_hex, verified_bytes
 from mcgd_envs.rollout import ActFunction
+
+DAMAGED_POLICY_FIX = (
+    "restore the file (reinstall the package for a shipped policy), or train and export the "
+    "levels again ('mcgd data train-behavior', 'mcgd data export-behavior')."
+)
 
 
 class BehaviorPolicy:
@@ -39,11 +45,33 @@ class BehaviorPolicy:
         self.eval_return = float(snapshot.get("eval_return_mean", float("nan")))
 
     @classmethod
-    def load(cls, path: Path, noise_std: float = 0.0) -> BehaviorPolicy:
-        """Reads a snapshot file; ``fingerprint`` is the SHA-256 of its bytes."""
-        data = Path(path).read_bytes()
-        snapshot = torch.load(path, weights_only=False, map_location="cpu")
-        return cls(snapshot, noise_std, hashlib.sha256(data).hexdigest())
+    def load(
+        cls,
+        path: Path,
+        noise_std: float = 0.0,
+        *,
+        sha256: str | None = None,
+        recorded_in: str = "",
+    ) -> BehaviorPolicy:
+        """Reads a snapshot file; ``fingerprint`` is the SHA-256 of its bytes.
+
+        Args:
+            path: the snapshot.
+            noise_std: Gaussian action-noise std.
+            sha256: the digest recorded for the file, in ``recorded_in`` (e.g. its
+                ``levels.json``). Without it, the file's own sidecar (a run's snapshots, see
+                :mod:`data_tools.digests`) is checked, if it has one.
+            recorded_in: where ``sha256`` was recorded, for the message.
+
+        Raises:
+            DigestMismatchError: the file does not match its recorded SHA-256.
+        """
+        if sha256 is None:
+            data = read_verified(path, DAMAGED_POLICY_FIX)
+        else:
+            data = verified_bytes(path, {sha256}, recorded_in, DAMAGED_POLICY_FIX)
+        snapshot = torch.load(io.BytesIO(data), weights_only=False, map_location="cpu")
+        return cls(snapshot, noise_std, sha256_hex(data))
 
     @classmethod
     def shipped(cls, env_id: str, level: str, noise_std: float = 0.0) -> BehaviorPolicy:
@@ -53,11 +81,13 @@ class BehaviorPolicy:
         Raises:
             FileNotFoundError: no behaviour policies are shipped for ``env_id``.
             KeyError: ``env_id`` has no such trained level.
+            DigestMismatchError: the file does not match the SHA-256 its ``levels.json``
+                records.
         """
-        from data_tools.behavior.levels import POLICY_ROOT, shipped_levels, task_slug
+        from data_tools.behavior.levels import load_shipped_policy, shipped_levels
 
         entry = shipped_levels(env_id)["levels"][level]
-        return cls.load(POLICY_ROOT / task_slug(env_id) / entry["file"], noise_std=noise_std)
+        return load_shipped_policy(env_id, entry["file"], noise_std)
 
     def with_noise_from(self, rng: np.random.Generator) -> ActFunction:
         """:meth:`act` as a rollout's ``(observations, states) -> actions``, its noise drawn

@@ -6,6 +6,8 @@ A run directory holds:
 * ``config.json`` - the :class:`MATD3Config` of the run;
 * ``checkpoint.pt`` + ``buffer.npz`` - the latest resumable state (written atomically);
 * ``snapshots/step_<n>.pt`` - the actors after every evaluation (what levels are chosen from);
+* ``*.pt.sha256.json`` beside each ``.pt`` - its SHA-256 (:mod:`data_tools.digests`), checked
+  when the checkpoint is resumed and when a snapshot is loaded or exported;
 * ``progress.jsonl`` - one line per evaluation: step, mean and std of the team return.
 
 An interrupted run (Ctrl-C included) writes its checkpoint before stopping; ``resume=True``
@@ -15,6 +17,7 @@ reset with ``seed + step``.
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 
@@ -23,10 +26,11 @@ import torch
 from tqdm import tqdm
 
 import mcgd_envs
-from data_tools.atomic import write_atomically
+from data_tools.atomic import torch_save_to, write_atomically
 from data_tools.behavior.config import MATD3Config
 from data_tools.behavior.matd3 import MATD3
 from data_tools.behavior.replay import ReplayBuffer
+from data_tools.digests import read_verified, write_with_digest
 from mcgd_envs.rollout import ActFunction, run_episodes
 
 EVAL_SEED_OFFSET = 1_000_000
@@ -61,8 +65,14 @@ class BehaviorTrainer:
 
         The resumed run may change the fields of ``MATD3Config.ADJUSTABLE_ON_RESUME`` (e.g. a
         larger ``total_steps`` to train on); any other difference is an error.
+
+        Raises:
+            DigestMismatchError: ``checkpoint.pt`` does not match its recorded SHA-256.
         """
-        saved = torch.load(self.run_dir / "checkpoint.pt", weights_only=False)
+        data = read_verified(
+            self.run_dir / "checkpoint.pt", "restore it from a copy, or train into a new --out."
+        )
+        saved = torch.load(io.BytesIO(data), weights_only=False)
         differing = MATD3Config(**saved["config"]).fixed_fields_differing(self.config)
         if differing:
             raise ValueError(
@@ -156,9 +166,8 @@ class BehaviorTrainer:
             "eval_return_mean": mean,
             "eval_return_std": std,
         }
-        write_atomically(
-            self.run_dir / "snapshots" / f"step_{self.step:09d}.pt",
-            lambda temporary: torch.save(snapshot, temporary),
+        write_with_digest(
+            self.run_dir / "snapshots" / f"step_{self.step:09d}.pt", torch_save_to(snapshot)
         )
         with open(self.run_dir / "progress.jsonl", "a") as log:
             log.write(
@@ -176,6 +185,4 @@ class BehaviorTrainer:
             "rng": self.rng.bit_generator.state,
             "torch_rng": torch.get_rng_state(),
         }
-        write_atomically(
-            self.run_dir / "checkpoint.pt", lambda temporary: torch.save(state, temporary)
-        )
+        write_with_digest(self.run_dir / "checkpoint.pt", torch_save_to(state))

@@ -37,7 +37,7 @@ def test_run_writes_a_snapshot_per_evaluation_and_a_resumable_checkpoint(tmp_pat
         json.loads(line)["step"] for line in (tmp_path / "progress.jsonl").read_text().splitlines()
     ]
     assert steps == [200, 400]
-    assert sorted(p.name for p in (tmp_path / "snapshots").iterdir()) == [
+    assert sorted(p.name for p in (tmp_path / "snapshots").glob("*.pt")) == [
         "step_000000200.pt",
         "step_000000400.pt",
     ]
