@@ -31,7 +31,7 @@ import numpy as np
 from benchmarks.envs_mpe import HEADER, parallel_run, vector_run
 from benchmarks.timing import interleaved_median_rates, print_table
 from mcgd_envs.mamujoco import ant_2x4_v0, ant_4x2_v0, halfcheetah_2x3_v0
-from mcgd_envs.mamujoco.worlds import load_model
+from mcgd_envs.mamujoco.models import load_model
 
 TASKS = (
     ("HalfCheetah 2x3", halfcheetah_2x3_v0, ("HalfCheetah", "2x3"), 3000),

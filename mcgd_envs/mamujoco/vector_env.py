@@ -21,9 +21,10 @@ from gymnasium.utils import seeding
 
 from mcgd_envs.actions import check_batch_actions
 from mcgd_envs.copying import WritableWhenUnpickled
+from mcgd_envs.mamujoco.models import bytes_per_world
 from mcgd_envs.mamujoco.parallel_env import MAX_EPISODE_STEPS
 from mcgd_envs.mamujoco.tasks import Task
-from mcgd_envs.mamujoco.worlds import MujocoWorlds, bytes_per_world
+from mcgd_envs.mamujoco.worlds import MujocoWorlds
 from mcgd_envs.sizes import check_worlds_fit, checked_num_worlds
 
 TIGHT_LOOP_SECONDS = 50e-6

@@ -12,49 +12,20 @@ Resets draw the same noise as Gymnasium's ``MujocoEnv``: ``qpos0 + U(-0.1, 0.1)`
 from __future__ import annotations
 
 import copy
-import functools
-import os
 import weakref
 from collections.abc import Iterable, Sequence
 
-import gymnasium
 import mujoco
 import numpy as np
 
 from mcgd_envs.mamujoco.attributes import ATTRIBUTE_NAMES, PhysicalAttributes
 from mcgd_envs.mamujoco.index_maps import PhysicsLayout, build_index_maps
+from mcgd_envs.mamujoco.models import load_model
 from mcgd_envs.mamujoco.tasks import Task
 from mcgd_envs.mamujoco.world_process import WorldProcess
 
-ASSETS_DIR = os.path.join(os.path.dirname(gymnasium.__file__), "envs", "mujoco", "assets")
 RESET_NOISE_SCALE = 0.1  # Gymnasium's default for HalfCheetah-v5 and Ant-v5
 CONTACT_FORCE_RANGE = (-1.0, 1.0)  # Ant-v5's default, also MaMuJoCo's observation clip
-
-
-def load_model(xml_file: str) -> mujoco.MjModel:
-    """A fresh copy of ``xml_file`` from Gymnasium's installed MuJoCo assets.
-
-    Each file is compiled once per process (MuJoCo prints its ``settotalmass`` deprecation
-    warning for ``half_cheetah.xml`` then, not for every environment) and copied after that.
-    """
-    return copy.copy(_compiled_model(xml_file))
-
-
-def bytes_per_world(task: Task) -> int:
-    """Memory one world of ``task`` takes, estimated (:mod:`mcgd_envs.sizes`): twice its
-    model's and data's buffers."""
-    model = _compiled_model(task.robot.xml_file)
-    return 2 * (model.nbuffer + _data_buffer_size(task.robot.xml_file))
-
-
-@functools.cache
-def _data_buffer_size(xml_file: str) -> int:
-    return mujoco.MjData(_compiled_model(xml_file)).nbuffer
-
-
-@functools.cache
-def _compiled_model(xml_file: str) -> mujoco.MjModel:
-    return mujoco.MjModel.from_xml_path(os.path.join(ASSETS_DIR, xml_file))
 
 
 class MujocoWorlds:

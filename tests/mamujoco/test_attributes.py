@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import mcgd_envs
-from mcgd_envs.mamujoco.worlds import load_model
+from mcgd_envs.mamujoco.models import load_model
 
 from .helpers import AGENT_ACTUATORS, ENV_IDS, random_actions
 

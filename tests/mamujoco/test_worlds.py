@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 import mcgd_envs.mamujoco.worlds as worlds_module
+from mcgd_envs.mamujoco.models import load_model
 from mcgd_envs.mamujoco.tasks import ANT_2X4, HALFCHEETAH_2X3
-from mcgd_envs.mamujoco.worlds import MujocoWorlds, ctrl_scale, load_model
+from mcgd_envs.mamujoco.worlds import MujocoWorlds, ctrl_scale
 
 
 @pytest.mark.parametrize("xml_file", ["half_cheetah.xml", "ant.xml"])
