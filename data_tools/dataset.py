@@ -29,6 +29,7 @@ import h5py
 import numpy as np
 
 from data_tools import checks
+from data_tools.env_fit import check_fits_env
 from data_tools.episodes import EpisodeTable
 from data_tools.errors import REGENERATE_HINT, DatasetError, EnvMismatchError, SchemaError
 from data_tools.h5io import gather_rows, open_for_reading, reading_errors_as_corrupt
@@ -362,14 +363,17 @@ def load(
 
     Raises:
         FileNotFoundError: no file at ``path``.
-        CorruptDatasetError, MissingKeyError, UnsupportedFormatVersionError, EnvMismatchError,
-        SchemaError: see :mod:`data_tools.errors`.
+        EnvMismatchError: the file's env id is not ``env_id``, is not registered, or its
+            agent count, observation, action or state size is not the env's.
+        CorruptDatasetError, MissingKeyError, UnsupportedFormatVersionError, SchemaError: see
+            :mod:`data_tools.errors`.
     """
     file = open_for_reading(path)
     try:
         with reading_errors_as_corrupt(path):
             structure = read_structure(file, path)
             _check_env_id(structure.metadata.env_id, env_id, path)
+            _check_fits_its_env(structure.metadata, structure.layout, path)
             arrays = _read_checked_arrays(file, structure.layout, path) if in_memory else None
     except BaseException:
         file.close()
@@ -389,6 +393,19 @@ def _check_env_id(found: str, expected: str | None, path: str | os.PathLike) -> 
             f"holds data of {found!r}, not {expected!r}. Use a dataset recorded in {expected!r}, "
             f"or expect {found!r}.",
         )
+
+
+def _check_fits_its_env(metadata: DatasetMetadata, layout: Layout, path: str | os.PathLike) -> None:
+    check_fits_env(
+        path,
+        metadata.env_id,
+        metadata.env_kwargs,
+        num_agents=layout.num_agents,
+        obs_dim=layout.obs_dim,
+        act_dim=layout.act_dim,
+        state_dim=layout.state_dim,
+        fix=REGENERATE_HINT,
+    )
 
 
 def _read_checked_arrays(

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 import mcgd_envs
+from data_tools.env_fit import check_fits_env
 from data_tools.errors import CorruptDatasetError, MissingKeyError, SchemaError
 from data_tools.writer import DatasetWriter
 
@@ -64,6 +65,10 @@ def import_omar(
 
     Raises:
         FileNotFoundError: ``directory`` is not a folder.
+        UnknownEnvironmentError: ``env_id`` is not registered.
+        EnvMismatchError: the data's agent count, observation or action size is not
+            ``env_id``'s (checked before anything is written).
+        TargetExistsError: ``output`` exists and ``overwrite`` is false.
         MissingKeyError: a file of the layout is missing.
         SchemaError: shapes disagree, ``T`` is not a multiple of ``episode_length``, or the data
             contradicts the inferred episode boundaries.
@@ -75,6 +80,16 @@ def import_omar(
     arrays = _load_folder(folder)
     num_agents = len(arrays["obs"])
     num_transitions, obs_dim = arrays["obs"][0].shape
+    check_fits_env(
+        folder,
+        env_id,
+        {},
+        num_agents=num_agents,
+        obs_dim=obs_dim,
+        act_dim=arrays["acs"][0].shape[1],
+        state_dim=num_agents * obs_dim,
+        fix="Pass the environment the data was recorded in as --env ('mcgd envs' lists them).",
+    )
     if int(episode_length) < 1 or num_transitions % int(episode_length):
         raise SchemaError(
             folder,

@@ -2,8 +2,10 @@
 
 :func:`validate` runs every check of the format: format name and version, attributes, array
 names, shapes and dtypes, ``T`` and ``E`` consistency, contiguous episodes covering ``T``, done
-flags exactly at episode ends, returns equal to the sums of rewards, and finite values in every
-array. It reads every chunk, so a damaged chunk is found too.
+flags exactly at episode ends, returns equal to the sums of rewards, finite values in every
+array, and the fit to the environment the file names (a registered id; its agent count and its
+observation, action and state sizes: :mod:`data_tools.env_fit`). It reads every chunk, so a
+damaged chunk is found too.
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """Synthetic episodes and small dataset files for the data_tools tests (no environment needed).
 
-Sizes: 3 agents, observations of 5, actions of 2, states of 7 values.
+Sizes: those of mcgd/Spread-v0, the env the files name: 3 agents, observations of 18, actions
+of 2, states of 54 values.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import pytest
 from data_tools import DatasetWriter, write_dataset
 
 AGENTS = ("agent_0", "agent_1", "agent_2")
-SIZES = {"obs_dim": 5, "act_dim": 2, "state_dim": 7}
+SIZES = {"obs_dim": 18, "act_dim": 2, "state_dim": 54}
 F32 = np.finfo(np.float32)
 EDGE_VALUES = np.array(
     [0.0, -0.0, 1.0, -1.0, F32.max, F32.min, F32.tiny, F32.smallest_subnormal, 1e-30, -3.4e38],

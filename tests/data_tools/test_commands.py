@@ -45,10 +45,10 @@ def test_import_omar_writes_a_valid_file(capsys, tmp_path):
     folder = tmp_path / "omar"
     folder.mkdir()
     rng = np.random.default_rng(1)
-    steps = rng.normal(size=(4, 26, 2, 3))  # 4 episodes of 25 steps, 2 agents
-    for i in range(2):
-        np.save(folder / f"obs_{i}.npy", steps[:, :-1, i].reshape(100, 3))
-        np.save(folder / f"next_obs_{i}.npy", steps[:, 1:, i].reshape(100, 3))
+    steps = rng.normal(size=(4, 26, 3, 16))  # 4 episodes of 25 steps, Tag's 3 agents
+    for i in range(3):
+        np.save(folder / f"obs_{i}.npy", steps[:, :-1, i].reshape(100, 16))
+        np.save(folder / f"next_obs_{i}.npy", steps[:, 1:, i].reshape(100, 16))
         np.save(folder / f"acs_{i}.npy", rng.uniform(-1, 1, size=(100, 2)))
         np.save(folder / f"rews_{i}.npy", rng.normal(size=100))
         np.save(folder / f"dones_{i}.npy", np.zeros(100))
@@ -64,7 +64,7 @@ def test_import_omar_writes_a_valid_file(capsys, tmp_path):
         "--quality",
         "random",
         "--agents",
-        "a,b",
+        "a,b,c",
         "--ref-random",
         "-4.1",
         "--ref-expert",
@@ -73,7 +73,7 @@ def test_import_omar_writes_a_valid_file(capsys, tmp_path):
     assert code == 0, err
     assert out.startswith(f"OK {output}: mcgd/Tag-v0, random: 100 transitions in 4 episodes")
     dataset = load(output)
-    assert dataset.agents == ("a", "b")
+    assert dataset.agents == ("a", "b", "c")
     assert (dataset.ref_random_return, dataset.ref_expert_return) == (-4.1, 207.9)
 
 

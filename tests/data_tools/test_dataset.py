@@ -36,12 +36,12 @@ def test_next_states_derive_like_next_observations(dataset_path, episodes):
 def test_sample_has_every_key_with_leading_batch_dim(dataset_path):
     batch = load(dataset_path).sample(64, np.random.default_rng(0))
     assert tuple(batch) == BATCH_KEYS
-    assert batch["observations"].shape == (64, 3, 5)
-    assert batch["next_observations"].shape == (64, 3, 5)
+    assert batch["observations"].shape == (64, 3, 18)
+    assert batch["next_observations"].shape == (64, 3, 18)
     assert batch["actions"].shape == (64, 3, 2)
     assert batch["rewards"].shape == (64, 3)
     assert batch["team_rewards"].shape == batch["terminations"].shape == (64,)
-    assert batch["states"].shape == batch["next_states"].shape == (64, 7)
+    assert batch["states"].shape == batch["next_states"].shape == (64, 54)
     assert batch["attributes"]["speed"].shape == (64, 3)
     assert batch["attributes"]["friction"].shape == (64,)
 
@@ -143,7 +143,8 @@ def test_episode_returns_are_team_return_sums(dataset_path):
 
 def test_metadata_properties(dataset_path):
     dataset = load(dataset_path)
-    assert (dataset.num_agents, dataset.obs_dim, dataset.act_dim, dataset.state_dim) == (3, 5, 2, 7)
+    sizes = (dataset.num_agents, dataset.obs_dim, dataset.act_dim, dataset.state_dim)
+    assert sizes == (3, 18, 2, 54)
     assert dataset.attribute_names == ("friction", "speed")
     assert dataset.format_version == 1
     assert len(dataset) == 20

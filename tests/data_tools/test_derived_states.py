@@ -10,7 +10,7 @@ from data_tools import SchemaError, load, validate, write_dataset
 
 
 def with_observation_states(batch: dict) -> dict:
-    """``batch`` with states set to its observations laid end to end (state_dim 15)."""
+    """``batch`` with states set to its observations laid end to end (state_dim 54)."""
     rows, count = len(batch["observations"]), len(batch["lengths"])
     return {
         **batch,
@@ -30,7 +30,7 @@ def test_observation_states_are_read_back_without_being_stored(tmp_path, mpe_lik
         assert "states" not in file and "final_states" not in file["episodes"]
         assert file.attrs["states_are_observations"] == 1
     dataset = load(path)
-    assert dataset.state_dim == 15
+    assert dataset.state_dim == 54
     assert np.array_equal(dataset.states, mpe_like["states"])
     assert np.array_equal(dataset.next_states[4], mpe_like["final_states"][0])
     assert np.array_equal(dataset.next_states[:4], mpe_like["states"][1:5])
@@ -53,9 +53,9 @@ def test_skipping_states_makes_the_file_smaller(tmp_path, make_episodes, writer_
 def test_a_later_batch_with_other_states_stores_every_state(tmp_path, make_episodes, open_writer):
     first = with_observation_states(make_episodes([5, 4], seed=1))
     second = make_episodes([3, 6], seed=2)
-    second["states"] = np.zeros((9, 15), np.float32)
-    second["final_states"] = np.ones((2, 15), np.float32)
-    with open_writer(tmp_path / "mixed.h5", state_dim=15) as writer:
+    second["states"] = np.zeros((9, 54), np.float32)
+    second["final_states"] = np.ones((2, 54), np.float32)
+    with open_writer(tmp_path / "mixed.h5") as writer:
         writer.append_episodes(**first)
         writer.append_episodes(**second)
     dataset = load(tmp_path / "mixed.h5")

@@ -14,7 +14,7 @@ from data_tools import (
     validate,
 )
 
-EPISODES, LENGTH, AGENTS, OBS_DIM, ACT_DIM = 6, 25, 3, 4, 2
+EPISODES, LENGTH, AGENTS, OBS_DIM, ACT_DIM = 6, 25, 3, 18, 2  # the sizes of mcgd/Spread-v0
 
 
 @pytest.fixture

@@ -26,7 +26,7 @@ def test_stride_spaces_window_starts(dataset_path):
 def test_window_rows_are_consecutive_transitions(dataset_path):
     dataset = load(dataset_path)
     batch = dataset.sequences(4)[[6]]  # transitions 11..14
-    assert batch["observations"].shape == (1, 4, 3, 5)
+    assert batch["observations"].shape == (1, 4, 3, 18)
     assert np.array_equal(batch["observations"][0], dataset.observations[11:15])
     assert np.array_equal(batch["next_observations"][0], dataset.next_observations[11:15])
     assert batch["mask"].tolist() == [[True] * 4]
@@ -48,7 +48,7 @@ def test_window_sampling_is_seeded(dataset_path):
     windows = load(dataset_path).sequences(5)
     first = windows.sample(8, np.random.default_rng(4))
     again = windows.sample(8, np.random.default_rng(4))
-    assert first["observations"].shape == (8, 5, 3, 5)
+    assert first["observations"].shape == (8, 5, 3, 18)
     assert np.array_equal(first["start"], again["start"])
     assert np.array_equal(first["actions"], again["actions"])
 

@@ -12,7 +12,7 @@ def test_dataloader_batches_cover_each_transition_once_per_pass(dataset_path):
     loader = load(dataset_path).dataloader(batch_size=8, shuffle=True, seed=0)
     batches = list(loader)
     assert [len(batch["actions"]) for batch in batches] == [8, 8, 4]
-    assert batches[0]["observations"].shape == (8, 3, 5)
+    assert batches[0]["observations"].shape == (8, 3, 18)
     assert batches[0]["attributes"]["speed"].shape == (8, 3)
     assert batches[0]["terminations"].dtype == torch.bool
     rewards = torch.cat([batch["team_rewards"] for batch in batches])
@@ -41,7 +41,7 @@ def test_torch_dataset_items_are_single_transitions(dataset_path):
     items = dataset.torch_dataset()
     assert len(items) == 20
     item = items[5]  # last step of episode 0
-    assert item["observations"].shape == (3, 5)
+    assert item["observations"].shape == (3, 18)
     assert torch.equal(item["next_observations"], torch.as_tensor(dataset.next_observations[5]))
     default_loader = torch.utils.data.DataLoader(items, batch_size=4)
     assert next(iter(default_loader))["actions"].shape == (4, 3, 2)

@@ -141,7 +141,7 @@ def test_wrong_dtype_is_a_schema_error(damaged, episodes):
 
 def test_wrong_length_is_a_schema_error(damaged, episodes):
     path = damaged(lambda f: replace_array(f, "states", episodes["states"][:19]))
-    with pytest.raises(SchemaError, match=r"states of shape \(19, 7\), expected \(20, 7\)"):
+    with pytest.raises(SchemaError, match=r"states of shape \(19, 54\), expected \(20, 54\)"):
         load(path)
 
 

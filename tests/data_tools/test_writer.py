@@ -124,7 +124,7 @@ def test_appending_in_batches_equals_one_batch(
 
 def test_chunks_are_clipped_to_a_small_file(dataset_path):
     with h5py.File(dataset_path, "r") as file:
-        assert file["observations"].chunks == (20, 3, 5)
+        assert file["observations"].chunks == (20, 3, 18)
         assert file["episodes/start"].chunks == (4,)
         assert file["observations"].compression == "gzip"
 
@@ -188,7 +188,7 @@ def test_missing_folder_is_reported(tmp_path, open_writer):
             r"NaN or inf in rewards \(first at row 0",
         ),
         (
-            {"states": np.full((20, 7), 1e300)},
+            {"states": np.full((20, 54), 1e300)},
             r"NaN or inf in states .* beyond the range of float32",
         ),
         ({"lengths": [6, 3, 0, 11]}, r"episode 2 of length 0"),
@@ -196,7 +196,7 @@ def test_missing_folder_is_reported(tmp_path, open_writer):
             {"lengths": [6, 3, 1, 9]},
             r"rewards of shape \(20, 3\), expected \(19, 3\) \(transitions, agents\)",
         ),
-        ({"final_states": np.zeros((3, 7))}, r"episodes/final_states of shape"),
+        ({"final_states": np.zeros((3, 54))}, r"episodes/final_states of shape"),
         ({"truncations": np.zeros(20, bool)}, r"episode 0 ending at transition 5 with neither"),
         ({"seeds": [1, 2, 3]}, r"episodes/seed of shape \(3,\)"),
     ],
@@ -258,7 +258,7 @@ def test_unknown_references_are_stored_as_nan(tmp_path, episodes, writer_options
 def test_many_chunks_written_from_uneven_batches_round_trip(
     tmp_path, make_episodes, open_writer, monkeypatch
 ):
-    monkeypatch.setattr(schema, "CHUNK_BYTES", 4096)  # 64 rows of observations per chunk
+    monkeypatch.setattr(schema, "CHUNK_BYTES", 16384)  # 64 rows of observations per chunk
     lengths = [25] * 13 + [7] * 5 + [40] * 3
     whole = make_episodes(lengths, seed=4)
     bounds = [0, 5, 6, 14, 21]  # batches of 5, 1, 8 and 7 episodes
