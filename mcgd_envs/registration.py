@@ -47,7 +47,7 @@ BASE_TASKS: tuple[EnvSpec, ...] = (
 
 SHIFTS = (
     ("AttributeShift", "attribute", "agent attributes redrawn from Table 5's ranges"),
-    ("Dropout", "dropout", "one random agent drops out"),
+    ("Dropout", "dropout", "one random agent (MPE) or joint (MuJoCo) drops out"),
 )
 
 

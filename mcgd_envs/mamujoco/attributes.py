@@ -1,9 +1,11 @@
-"""Physical attributes of a batch of worlds: power, density and friction multipliers.
+"""Physical attributes of a batch of worlds: power, joint power, density and friction multipliers.
 
-All three are multipliers of the model's own values, 1.0 being the standard model:
+All four are multipliers of the model's own values, 1.0 being the standard model:
 
-* ``power`` ``(B, N)``: each actuator ``a`` of agent ``i`` gets
-  ``actuator_gear[a, 0] = base_gear[a] * power[i]`` (joint torque scales exactly with it);
+* ``power`` ``(B, N)`` and ``joint_power`` ``(B, N, act_dim)``: the actuator ``a`` of agent
+  ``i``'s action entry ``j`` gets ``actuator_gear[a, 0] = base_gear[a] * power[i] *
+  joint_power[i, j]`` (joint torque scales exactly with it; a joint power of 0 is a joint that
+  stopped acting, the MuJoCo unit of the dropout shift);
 * ``density`` ``(B,)``: every body gets ``body_mass = base_mass * density`` and
   ``body_inertia = base_inertia * density``, then ``mujoco.mj_setConst`` refreshes the derived
   constants;
@@ -22,7 +24,15 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-ATTRIBUTE_NAMES = ("power", "density", "friction")
+ATTRIBUTE_NAMES = ("power", "joint_power", "density", "friction")
+
+
+_PER = {
+    "power": "(worlds, agents)",
+    "joint_power": "(worlds, agents, action entries)",
+    "density": "(worlds,)",
+    "friction": "(worlds,)",
+}
 
 
 class PhysicalAttributes:
@@ -44,14 +54,16 @@ class PhysicalAttributes:
         self._base_friction = reference.geom_friction[:, 0].copy()
         num_worlds, num_agents = len(models), len(actuators)
         self.power = np.ones((num_worlds, num_agents))
+        self.joint_power = np.ones((num_worlds, *actuators.shape))
         self.density = np.ones(num_worlds)
         self.friction = np.ones(num_worlds)
         self.snapshot = self._snapshot()
-        """The attributes as last set, read-only: ``power (B, N)``, ``density (B,)``,
-        ``friction (B,)``; a new dict after every :meth:`set`."""
+        """The attributes as last set, read-only: ``power (B, N)``, ``joint_power (B, N,
+        act_dim)``, ``density (B,)``, ``friction (B,)``; a new dict after every :meth:`set`."""
 
     def set(self, worlds: np.ndarray, **values: np.ndarray) -> None:
-        """Sets any of ``power (W, N)``, ``density (W,)``, ``friction (W,)`` for ``worlds (W,)``.
+        """Sets any of ``power (W, N)``, ``joint_power (W, N, act_dim)``, ``density (W,)``,
+        ``friction (W,)`` for ``worlds (W,)``.
 
         Raises:
             ValueError: for an unknown name, a wrong shape, a non-finite value, a negative power
@@ -85,9 +97,9 @@ class PhysicalAttributes:
 
     def _apply(self, world: int, changed: dict[str, np.ndarray]) -> None:
         model = self._models[world]
-        if "power" in changed:
+        if "power" in changed or "joint_power" in changed:
             multiplier = np.empty_like(self._base_gear)
-            multiplier[self._actuators] = self.power[world][:, None]
+            multiplier[self._actuators] = self.power[world][:, None] * self.joint_power[world]
             model.actuator_gear[:, 0] = self._base_gear * multiplier
         if "density" in changed:
             model.body_mass[:] = self._base_mass * self.density[world]
@@ -115,10 +127,10 @@ class PhysicalAttributes:
         return worlds
 
     def _checked(self, name: str, value: np.ndarray, num_worlds: int) -> np.ndarray:
-        shape = (num_worlds, self.power.shape[1]) if name == "power" else (num_worlds,)
+        shape = (num_worlds, *getattr(self, name).shape[1:])
         array = np.asarray(value, dtype=np.float64)
         if array.shape != shape:
-            per = "(worlds, agents)" if name == "power" else "(worlds,)"
+            per = _PER[name]
             raise ValueError(f"{name} must have shape {shape} {per}, got {array.shape}.")
         if not np.isfinite(array).all():
             raise ValueError(f"{name} must be finite, got {array.tolist()}.")

@@ -151,14 +151,21 @@ class MaMuJoCoParallelEnv(SeededGenerator, ParallelEnv):
 
     @property
     def attributes(self) -> dict[str, np.ndarray]:
-        """The multipliers in force: ``power float64 (N,)``, ``density float64 ()``,
-        ``friction float64 ()`` (1.0 is the standard model)."""
+        """The multipliers in force: ``power float64 (N,)``, ``joint_power float64 (N,
+        act_dim)``, ``density float64 ()``, ``friction float64 ()`` (1.0 is the standard
+        model)."""
         return {name: value.copy() for name, value in self._info["attributes"].items()}
+
+    @property
+    def agent_joints(self) -> dict[str, tuple[str, ...]]:
+        """Per agent, the MuJoCo names of its joints, in the order of its action entries."""
+        return dict(zip(self.possible_agents, self._worlds.agent_joint_names))
 
     def set_attributes(
         self,
         *,
         power: np.ndarray | None = None,
+        joint_power: np.ndarray | None = None,
         density: float | None = None,
         friction: float | None = None,
     ) -> None:
@@ -166,21 +173,27 @@ class MaMuJoCoParallelEnv(SeededGenerator, ParallelEnv):
 
         Args:
             power: ``(N,)``, per agent, scales that agent's actuator gears; ``>= 0``.
+            joint_power: ``(N, act_dim)``, per joint, scales its actuator's gear on top of
+                its agent's power; ``>= 0`` (0: the joint stopped acting).
             density: scales every body's mass and inertia; ``> 0``.
             friction: scales the sliding friction of every geom, the floor included; ``>= 0``.
         """
-        shapes = {"power": (len(self.possible_agents),), "density": (), "friction": ()}
+        agents = len(self.possible_agents)
+        given = dict(power=power, joint_power=joint_power, density=density, friction=friction)
+        shapes = {
+            "power": ((agents,), "one multiplier per agent"),
+            "joint_power": ((agents, self._act_dim), "one multiplier per joint of every agent"),
+            "density": ((), "a scalar"),
+            "friction": ((), "a scalar"),
+        }
         values = {}
-        for name, value in (("power", power), ("density", density), ("friction", friction)):
+        for name, value in given.items():
             if value is None:
                 continue
             array = np.asarray(value, dtype=np.float64)
-            if array.shape != shapes[name]:
-                raise ValueError(
-                    f"{name} must have shape {shapes[name]} "
-                    f"({'one multiplier per agent' if name == 'power' else 'a scalar'}), "
-                    f"got {array.shape}."
-                )
+            shape, meaning = shapes[name]
+            if array.shape != shape:
+                raise ValueError(f"{name} must have shape {shape} ({meaning}), got {array.shape}.")
             values[name] = array[None]
         self._worlds.set_attributes(_WORLD, **values)
         self._refresh_info()
@@ -213,6 +226,7 @@ class MaMuJoCoParallelEnv(SeededGenerator, ParallelEnv):
         snapshot = self._worlds.attributes.snapshot
         attributes = {
             "power": snapshot["power"][0],
+            "joint_power": snapshot["joint_power"][0],
             "density": snapshot["density"][0:1].reshape(()),
             "friction": snapshot["friction"][0:1].reshape(()),
         }

@@ -82,11 +82,18 @@ class MaMuJoCoVectorEnv(WritableWhenUnpickled):
 
     @property
     def attributes(self) -> dict[str, np.ndarray]:
-        """``power float64 (B, N)``, ``density float64 (B,)``, ``friction float64 (B,)``."""
+        """``power float64 (B, N)``, ``joint_power float64 (B, N, act_dim)``, ``density
+        float64 (B,)``, ``friction float64 (B,)``."""
         return {name: value.copy() for name, value in self._worlds.attributes.snapshot.items()}
 
+    @property
+    def agent_joints(self) -> dict[str, tuple[str, ...]]:
+        """Per agent, the MuJoCo names of its joints, in the order of its action entries."""
+        return dict(zip(self.possible_agents, self._worlds.agent_joint_names))
+
     def set_attributes(self, worlds: np.ndarray, **values: np.ndarray) -> None:
-        """Sets ``power (W, N)``, ``density (W,)`` and/or ``friction (W,)`` of ``worlds (W,)``."""
+        """Sets ``power (W, N)``, ``joint_power (W, N, act_dim)``, ``density (W,)`` and/or
+        ``friction (W,)`` of ``worlds (W,)``."""
         self._worlds.set_attributes(worlds, **values)
 
     def reset(self, seed: int | None = None) -> tuple[np.ndarray, dict[str, Any]]:

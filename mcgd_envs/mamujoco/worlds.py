@@ -52,6 +52,8 @@ class MujocoWorlds:
         first_ctrl: world 0's ``data.ctrl``, where :meth:`step_one` finds its actions.
         attributes: the physical attributes of every world (change them with
             :meth:`set_attributes`).
+        agent_joint_names: per agent, the MuJoCo names of the joints its actuators drive, in
+            the order of its action entries.
         dt: seconds per step (``timestep * frame_skip``).
     """
 
@@ -67,6 +69,10 @@ class MujocoWorlds:
         self.layout = PhysicsLayout(model.nq, model.nv, model.nbody, robot.contact_forces)
         self.maps = build_index_maps(task, self.layout, model.nu)
         self.attributes = PhysicalAttributes(self.models, self.maps.actuators)
+        self.agent_joint_names = tuple(
+            tuple(_actuated_joint_name(model, actuator) for actuator in actuators)
+            for actuators in self.maps.actuators
+        )
         self.dt = model.opt.timestep * robot.frame_skip
         self.physics = np.zeros((num_worlds, self.layout.size))
         self.forward_positions = np.zeros(num_worlds)
@@ -298,6 +304,13 @@ class MujocoWorlds:
             low, high = CONTACT_FORCE_RANGE  # np.minimum/np.maximum: np.clip, but faster
             np.maximum(np.minimum(data_contact, high, out=contact), low, out=contact)
         self.forward_positions[world] = forward[0]
+
+
+def _actuated_joint_name(model: mujoco.MjModel, actuator: int) -> str:
+    """The MuJoCo name of the joint ``actuator`` drives."""
+    return mujoco.mj_id2name(
+        model, mujoco.mjtObj.mjOBJ_JOINT, int(model.actuator_trnid[actuator, 0])
+    )
 
 
 def _as_slice(indices: np.ndarray) -> slice | np.ndarray:

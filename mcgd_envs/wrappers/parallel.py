@@ -26,6 +26,7 @@ class ShiftWrapper(BaseParallelWrapper):
 
     def __init__(self, env, rule: ShiftRule):
         super().__init__(env)
+        rule.check(list(env.unwrapped.attributes))
         self.rule = rule
         self._plan: ShiftPlan | None = None
         self._report: dict = {}
@@ -34,7 +35,12 @@ class ShiftWrapper(BaseParallelWrapper):
     def reset(self, seed: int | None = None, options: dict | None = None):
         observations, infos = self.env.reset(seed=seed, options=options)
         world = self.env.unwrapped
-        self._plan = self.rule.plan(world.np_random, world.attributes, world.possible_agents)
+        self._plan = self.rule.plan(
+            world.np_random,
+            world.attributes,
+            world.possible_agents,
+            getattr(world, "agent_joints", None),
+        )
         self._report = shift_report(self.rule, self._plan)
         self._step = 0
         self._apply_if_due()
@@ -79,8 +85,16 @@ class AttributeShift(ShiftWrapper):
 
 
 class AgentDropout(ShiftWrapper):
-    """One agent (random, or ``agent``) stops acting on the world from ``dropout_step``
-    (``0``: from the start; ``(low, high)``: a step drawn from that range)."""
+    """One agent, or in MuJoCo one joint (``unit``, see
+    :class:`~mcgd_envs.wrappers.rules.DropoutRule`), random or of ``agent``, stops acting on
+    the world from ``dropout_step`` (``0``: from the start; ``(low, high)``: a step drawn from
+    that range)."""
 
-    def __init__(self, env, agent: str | None = None, dropout_step: int | tuple[int, int] = 0):
-        super().__init__(env, DropoutRule(agent, dropout_step))
+    def __init__(
+        self,
+        env,
+        agent: str | None = None,
+        dropout_step: int | tuple[int, int] = 0,
+        unit: str | None = None,
+    ):
+        super().__init__(env, DropoutRule(agent, dropout_step, unit))

@@ -5,8 +5,9 @@ A rule looks at the attributes the environment drew for a new episode and return
 The PettingZoo wrappers (:mod:`mcgd_envs.wrappers.parallel`) and the batched wrapper
 (:mod:`mcgd_envs.wrappers.vector`) both carry out plans, so a shift means the same in both.
 
-Attribute names: MPE worlds have ``speed (N,)``; MuJoCo worlds ``power (N,)``, ``density ()``
-and ``friction ()``. All are multipliers of the standard value (see the family docs).
+Attribute names: MPE worlds have ``speed (N,)``; MuJoCo worlds ``power (N,)``, ``joint_power
+(N, act_dim)``, ``density ()`` and ``friction ()``. All are multipliers of the standard value
+(see the family docs).
 """
 
 from __future__ import annotations
@@ -36,6 +37,8 @@ speed (paper §5.2); MuJoCo redraws every agent's power."""
 
 DROPOUT_ATTRIBUTES = ("speed", "power")
 """The attribute that zeroes a dropped agent, whichever of these the world has."""
+JOINT_DROPOUT_ATTRIBUTE = "joint_power"
+"""The attribute that zeroes a dropped joint (MuJoCo worlds)."""
 
 
 @dataclass(frozen=True)
@@ -54,12 +57,23 @@ class ShiftPlan:
 
 
 class ShiftRule(Protocol):
-    """Draws the plan of an episode from the world's own generator."""
+    """Draws the plan of an episode from the world's own generator.
+
+    ``check`` is called once, when a wrapper takes the rule, with the names of the world's
+    attributes; ``plan`` at every reset, with ``joints`` (per agent, its joint names in action
+    order) in MuJoCo worlds.
+    """
 
     name: str
 
+    def check(self, attribute_names: Sequence[str]) -> None: ...
+
     def plan(
-        self, rng: np.random.Generator, attributes: Attributes, agents: Sequence[str]
+        self,
+        rng: np.random.Generator,
+        attributes: Attributes,
+        agents: Sequence[str],
+        joints: Mapping[str, Sequence[str]] | None = None,
     ) -> ShiftPlan: ...
 
 
@@ -76,7 +90,7 @@ class AttributeShiftRule:
 
     Args:
         ranges: attribute name -> ``(low, high)`` multiplier range; ``None`` shifts every
-            attribute the world has with :data:`TABLE5_RANGES`.
+            attribute of :data:`TABLE5_RANGES` the world has, with those ranges.
         agents: for per-agent attributes: ``"one"`` (one random agent, the others keep their
             standard draw), ``"all"``, or a list of agent names; ``None`` uses
             :data:`DEFAULT_SHIFTED_AGENTS`.
@@ -102,17 +116,28 @@ class AttributeShiftRule:
         self.resample = resample
         self._kept: ShiftPlan | None = None
 
+    def check(self, attribute_names: Sequence[str]) -> None:
+        """Raises ValueError for a range of an attribute the world does not have."""
+        unknown = set(self.ranges or {}) - set(attribute_names)
+        if unknown:
+            raise ValueError(
+                f"this world has no attribute(s) {sorted(unknown)}; it has "
+                f"{sorted(attribute_names)}."
+            )
+
     def plan(
-        self, rng: np.random.Generator, attributes: Attributes, agents: Sequence[str]
+        self,
+        rng: np.random.Generator,
+        attributes: Attributes,
+        agents: Sequence[str],
+        joints: Mapping[str, Sequence[str]] | None = None,
     ) -> ShiftPlan:
         if self._kept is not None and not self.resample:
             return self._kept
-        ranges = self.ranges or {name: TABLE5_RANGES[name] for name in attributes}
-        unknown = set(ranges) - set(attributes)
-        if unknown:
-            raise ValueError(
-                f"this world has no attribute(s) {sorted(unknown)}; it has {sorted(attributes)}."
-            )
+        self.check(list(attributes))
+        ranges = self.ranges or {
+            name: TABLE5_RANGES[name] for name in attributes if name in TABLE5_RANGES
+        }
         values, info = {}, {}
         for name, (low, high) in ranges.items():
             current = np.array(attributes[name], dtype=np.float64)
@@ -120,7 +145,7 @@ class AttributeShiftRule:
                 current = np.asarray(rng.uniform(low, high))
             else:
                 shifted = self._shifted_agents(name, agents, rng)
-                current[shifted] = rng.uniform(low, high, size=len(shifted))
+                current[shifted] = rng.uniform(low, high, size=current[shifted].shape)
                 info[f"{name}_agents"] = [agents[i] for i in shifted]
             values[name] = current
         plan = ShiftPlan(0, values, info)
@@ -141,45 +166,97 @@ class AttributeShiftRule:
         return [_agent_index(name, agents, rng) for name in choice]
 
 
+DROPOUT_UNITS = ("agent", "joint")
+
+
 class DropoutRule:
-    """One agent's speed (MPE) or power (MuJoCo) becomes 0: it still observes and may act, but
-    its actions move nothing.
+    """One agent, or one joint, stops acting on the world (paper §5.2: "we randomly select a
+    particle or joint to fix its speed or power attribute as zero"). A dropped agent or joint
+    still observes and may act; its actions move nothing.
 
     Args:
-        agent: the agent to drop; ``None`` draws one uniformly every episode.
-        dropout_step: ``0`` drops it from the first step; ``(low, high)`` drops it at a step
-            drawn uniformly from ``low..high`` inclusive ("sudden disconnection").
+        agent: the agent that drops (``unit="agent"``), or whose joint drops (``"joint"``);
+            ``None`` draws uniformly every episode: an agent, or a joint among all joints.
+        dropout_step: ``0`` drops from the first step; ``(low, high)`` drops at a step drawn
+            uniformly from ``low..high`` inclusive ("sudden disconnection").
+        unit: ``"agent"``: the agent's speed (MPE) or power (MuJoCo) becomes 0; ``"joint"``
+            (MuJoCo only): one actuated joint's power becomes 0, the agent's other joints act
+            as usual; ``None``: ``"joint"`` in MuJoCo worlds, ``"agent"`` in MPE worlds.
     """
 
     name = "dropout"
 
-    def __init__(self, agent: str | None = None, dropout_step: int | tuple[int, int] = 0):
+    def __init__(
+        self,
+        agent: str | None = None,
+        dropout_step: int | tuple[int, int] = 0,
+        unit: str | None = None,
+    ):
         low, high = (dropout_step, dropout_step) if np.isscalar(dropout_step) else dropout_step
         if not 0 <= int(low) <= int(high):
             raise ValueError(
                 f"dropout_step must be a step >= 0 or a range (low, high) with "
                 f"0 <= low <= high, got {dropout_step!r}."
             )
+        if unit not in (None, *DROPOUT_UNITS):
+            raise ValueError(f"unit must be one of {DROPOUT_UNITS} (or None), got {unit!r}.")
         self.agent = agent
         self.step_range = (int(low), int(high))
+        self.unit = unit
+
+    def check(self, attribute_names: Sequence[str]) -> None:
+        """Raises ValueError where a world with ``attribute_names`` cannot carry the rule."""
+        self._attribute(attribute_names)
 
     def plan(
-        self, rng: np.random.Generator, attributes: Attributes, agents: Sequence[str]
+        self,
+        rng: np.random.Generator,
+        attributes: Attributes,
+        agents: Sequence[str],
+        joints: Mapping[str, Sequence[str]] | None = None,
     ) -> ShiftPlan:
-        name = next((a for a in DROPOUT_ATTRIBUTES if a in attributes), None)
+        name = self._attribute(list(attributes))
+        values = np.array(attributes[name], dtype=np.float64)
+        if name == JOINT_DROPOUT_ATTRIBUTE:
+            index, joint = self._joint(rng, agents, values.shape[1])
+            values[index, joint] = 0.0
+            info = {"dropout_joint": joints[agents[index]][joint] if joints else joint}
+        else:
+            index = _agent_index(self.agent, agents, rng)
+            values[index] = 0.0
+            info = {}
+        low, high = self.step_range
+        step = low if low == high else int(rng.integers(low, high + 1))
+        info = {"dropout_agent": agents[index], **info, "dropout_step": step}
+        return ShiftPlan(step, {name: values}, info)
+
+    def _attribute(self, attribute_names: Sequence[str]) -> str:
+        """The attribute this rule zeroes in a world that has ``attribute_names``."""
+        unit = self.unit
+        if unit is None:
+            unit = "joint" if JOINT_DROPOUT_ATTRIBUTE in attribute_names else "agent"
+        if unit == "joint":
+            if JOINT_DROPOUT_ATTRIBUTE not in attribute_names:
+                raise ValueError(
+                    "unit='joint' drops one MuJoCo joint; this world has no joints to drop "
+                    f"(its attributes are {sorted(attribute_names)}): use unit='agent'."
+                )
+            return JOINT_DROPOUT_ATTRIBUTE
+        name = next((a for a in DROPOUT_ATTRIBUTES if a in attribute_names), None)
         if name is None:
             raise ValueError(
                 f"dropout needs one of the attributes {DROPOUT_ATTRIBUTES}; "
-                f"this world has {sorted(attributes)}."
+                f"this world has {sorted(attribute_names)}."
             )
-        index = _agent_index(self.agent, agents, rng)
-        low, high = self.step_range
-        step = low if low == high else int(rng.integers(low, high + 1))
-        values = np.array(attributes[name], dtype=np.float64)
-        values[index] = 0.0
-        return ShiftPlan(
-            step, {name: values}, {"dropout_agent": agents[index], "dropout_step": step}
-        )
+        return name
+
+    def _joint(
+        self, rng: np.random.Generator, agents: Sequence[str], joints_per_agent: int
+    ) -> tuple[int, int]:
+        """(agent index, joint index): uniform over every joint, or over ``agent``'s."""
+        if self.agent is None:
+            return divmod(int(rng.integers(len(agents) * joints_per_agent)), joints_per_agent)
+        return _agent_index(self.agent, agents, rng), int(rng.integers(joints_per_agent))
 
 
 RULES: dict[str, type] = {"attribute": AttributeShiftRule, "dropout": DropoutRule}

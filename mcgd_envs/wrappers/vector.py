@@ -28,6 +28,7 @@ class ShiftedVectorEnv(WritableWhenUnpickled):
     """``env`` with ``rule`` planned for every episode of every world."""
 
     def __init__(self, env: VectorEnv, rule: ShiftRule):
+        rule.check(list(env.attributes))
         self.env = env
         self.rule = rule
         self._plans: list[ShiftPlan | None] = [None] * env.num_envs
@@ -72,9 +73,12 @@ class ShiftedVectorEnv(WritableWhenUnpickled):
 
     def _begin_episodes(self, worlds: np.ndarray) -> None:
         attributes = self.env.attributes
+        joints = getattr(self.env, "agent_joints", None)
         for b in worlds:
             world_attributes = {name: values[b] for name, values in attributes.items()}
-            plan = self.rule.plan(self.env.np_random[b], world_attributes, self.env.possible_agents)
+            plan = self.rule.plan(
+                self.env.np_random[b], world_attributes, self.env.possible_agents, joints
+            )
             self._plans[b] = plan
             self._reports[b] = shift_report(self.rule, plan)
             self._plan_steps[b] = plan.step

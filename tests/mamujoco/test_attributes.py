@@ -19,8 +19,9 @@ def base_model(env):
 def test_standard_attributes_are_all_one():
     env = mcgd_envs.make_parallel("mcgd/Ant-4x2-v0")
     attributes = env.attributes
-    assert set(attributes) == {"power", "density", "friction"}
+    assert set(attributes) == {"power", "joint_power", "density", "friction"}
     np.testing.assert_array_equal(attributes["power"], np.ones(4))
+    np.testing.assert_array_equal(attributes["joint_power"], np.ones((4, 2)))
     assert attributes["density"].shape == attributes["friction"].shape == ()
     assert attributes["density"] == attributes["friction"] == 1.0
     assert all(value.dtype == np.float64 for value in attributes.values())

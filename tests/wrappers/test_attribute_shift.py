@@ -59,10 +59,9 @@ def test_slower_agent_travels_less_under_the_same_actions():
     assert distance((0.3, 0.3)) < 0.5 * distance((1.0, 1.0))
 
 
-def test_unknown_attribute_is_a_clear_error():
-    env = AttributeShift(mcgd_envs.make_parallel("mcgd/Spread-v0"), ranges={"power": (0.8, 1.2)})
-    with pytest.raises(ValueError, match="no attribute"):
-        env.reset(seed=0)
+def test_unknown_attribute_is_a_clear_error_when_the_wrapper_is_made():
+    with pytest.raises(ValueError, match=r"no attribute\(s\) \['power'\]; it has \['speed'\]"):
+        AttributeShift(mcgd_envs.make_parallel("mcgd/Spread-v0"), ranges={"power": (0.8, 1.2)})
 
 
 def test_table5_ranges_are_the_papers_as_multipliers():

@@ -1,5 +1,6 @@
-"""Shifts in multi-agent MuJoCo: a dropped agent's joints get no actuator force, and shifted
-attributes lie in their ranges and change how far the robot runs."""
+"""Shifts in multi-agent MuJoCo: a dropped agent's joints (``unit="agent"``) or a dropped joint
+(``unit="joint"``, the default) get no actuator force, and shifted attributes lie in their
+ranges and change how far the robot runs."""
 
 import numpy as np
 import pytest
@@ -24,7 +25,7 @@ def random_actions(env, rng):
 
 @pytest.mark.parametrize("env_id", list(FIRST_AGENT_ACTUATORS))
 def test_dropped_agent_joints_receive_zero_actuator_force(env_id):
-    env = AgentDropout(mcgd_envs.make_parallel(env_id), agent="agent_0")
+    env = AgentDropout(mcgd_envs.make_parallel(env_id), agent="agent_0", unit="agent")
     env.reset(seed=0)
     world = env.unwrapped
     dropped, others = dofs_of(world.model, FIRST_AGENT_ACTUATORS[env_id]), []
@@ -40,7 +41,7 @@ def test_dropped_agent_joints_receive_zero_actuator_force(env_id):
 def test_dropped_agent_actions_do_not_change_the_trajectory():
     def trajectory(agent_0_actions):
         env = mcgd_envs.make_parallel(
-            "mcgd/HalfCheetah-2x3-Dropout-v0", shift_options={"agent": "agent_0"}
+            "mcgd/HalfCheetah-2x3-Dropout-v0", shift_options={"agent": "agent_0", "unit": "agent"}
         )
         env.reset(seed=5)
         rng = np.random.default_rng(1)
@@ -121,18 +122,22 @@ def test_shifts_do_not_accumulate_across_episodes(make):
         infos = env.reset(seed=seed)[1]
         report, attributes = infos["agent_0"]["shift"], infos["agent_0"]["attributes"]
         if report["name"] == "dropout":
-            assert (attributes["power"] == 0).sum() == 1
+            assert (attributes["joint_power"] == 0).sum() == 1
+            np.testing.assert_array_equal(attributes["power"], np.ones(4))
         else:
             (low, high) = TABLE5_RANGES["power"]
             assert ((low <= attributes["power"]) & (attributes["power"] <= high)).all()
 
 
-def test_vector_dropout_keeps_one_dropped_agent_per_world_across_episodes():
-    env = mcgd_envs.vector_env("mcgd/HalfCheetah-2x3-Dropout-v0", 2, seed=0)
+@pytest.mark.parametrize(("unit", "attribute"), [("agent", "power"), ("joint", "joint_power")])
+def test_vector_dropout_keeps_one_dropped_unit_per_world_across_episodes(unit, attribute):
+    env = mcgd_envs.vector_env(
+        "mcgd/HalfCheetah-2x3-Dropout-v0", 2, seed=0, shift_options={"unit": unit}
+    )
     env.reset(seed=0)
     episodes_ended = 0
     for _ in range(3 * 1000):  # three 1000-step episodes per world
         _, _, terminated, truncated, _ = env.step(np.zeros((2, 2, 3)))
         episodes_ended += int((terminated | truncated).sum())
-        assert ((env.attributes["power"] == 0).sum(axis=1) == 1).all()
+        assert ((env.attributes[attribute] == 0).reshape(2, -1).sum(axis=1) == 1).all()
     assert episodes_ended == 6
