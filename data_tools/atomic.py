@@ -26,7 +26,7 @@ from typing import Any
 
 NO_SPACE_ERRNOS: frozenset[int] = frozenset({errno.ENOSPC, errno.EDQUOT})
 """``errno`` values meaning the disk or the user's quota is full."""
-_NO_HARD_LINKS_ERRNOS = frozenset({errno.EPERM, errno.EOPNOTSUPP, errno.ENOTSUP, errno.EXDEV})
+_NO_HARD_LINKS_ERRNOS = frozenset({errno.EPERM, errno.EOPNOTSUPP, errno.ENOTSUP})
 """``os.link`` failures of file systems without hard links (FAT, some network mounts)."""
 _TEMPORARY_COUNTER = itertools.count()
 
@@ -173,7 +173,8 @@ def torch_save_to(obj: Any) -> Callable[[Path], None]:
 
 def _link_exclusively(temporary: Path, path: Path) -> None:
     """Gives ``temporary`` the second name ``path`` unless ``path`` exists, atomically; where
-    the file system has no hard links, claims ``path`` with an exclusive create first."""
+    the file system has no hard links, claims ``path`` with an exclusive create first (an empty
+    file is visible at ``path`` until the rename then)."""
     try:
         os.link(temporary, path)
         return
@@ -186,7 +187,11 @@ def _link_exclusively(temporary: Path, path: Path) -> None:
         os.close(os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
     except FileExistsError:
         raise TargetExistsError(path) from None
-    os.replace(temporary, path)
+    try:
+        os.replace(temporary, path)
+    except BaseException:
+        path.unlink(missing_ok=True)  # the empty file claiming the name is ours
+        raise
 
 
 def _fsync(path: Path) -> None:
