@@ -8,11 +8,12 @@ import shutil
 import pytest
 
 from data_tools.behavior import levels
-from data_tools.behavior.config import MATD3Config
 from data_tools.behavior.levels import POLICY_ROOT, export_levels
 from data_tools.behavior.trainer import BehaviorTrainer
 from data_tools.digests import DigestMismatchError, digest_path
 from data_tools.generate import load_level
+
+from .test_behavior_training import SHORT
 
 SHIPPED_FOLDERS = sorted(path.parent for path in POLICY_ROOT.glob("*/levels.json"))
 
@@ -60,18 +61,6 @@ def test_a_shipped_policy_with_one_flipped_byte_is_refused_naming_the_file(
         f"'{spread_copy / 'levels.json'}'"
     )
     assert "\n" not in str(raised.value)
-
-
-SHORT = MATD3Config(
-    env_id="mcgd/Spread-v0",
-    total_steps=400,
-    learning_starts=200,
-    eval_every=200,
-    checkpoint_every=200,
-    num_envs=8,
-    eval_episodes=2,
-    buffer_size=1000,
-)
 
 
 @pytest.fixture(scope="module")
