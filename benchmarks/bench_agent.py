@@ -24,7 +24,7 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-from benchmarks.timing import median_rate, print_table
+from benchmarks.timing import SMOKE_HELP, median_rate, print_table
 from mcgd_agent.config import MCGDConfig
 from mcgd_agent.mcgd import MCGDLearner
 from mcgd_agent.task import TaskSpec
@@ -95,7 +95,10 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     parser.add_argument("--agents", type=int, nargs="+", default=[3, 8, 16, 32, 64])
     parser.add_argument("--train-steps", type=int, default=10, help="updates per timed run")
+    parser.add_argument("--smoke", action="store_true", help=SMOKE_HELP)
     args = parser.parse_args()
+    if args.smoke:
+        args.repeats, args.agents, args.train_steps = 1, [3], 2
     torch.set_num_threads(args.threads)
 
     rate = training_rate(256, args.train_steps, args.repeats)

@@ -25,7 +25,7 @@ import h5py
 import numpy as np
 import torch
 
-from benchmarks.timing import median_rate, print_table
+from benchmarks.timing import SMOKE_HELP, SMOKE_SCALE, median_rate, print_table
 from data_tools import DatasetWriter, load
 from data_tools.behavior.levels import levels_of, shipped_levels
 from data_tools.dataset import OfflineDataset
@@ -163,20 +163,28 @@ def dataloader_run(dataset: OfflineDataset, batches: int) -> Callable[[], int]:
     return run
 
 
-def sampling_rows(path: Path) -> list[tuple]:
-    """``(method, transitions/s, ratio to naive h5py)`` for batches of ``BATCH_SIZE``."""
+def sampling_rows(path: Path, repeats: int = 3, scale: float = 1.0) -> list[tuple]:
+    """``(method, transitions/s, ratio to naive h5py)`` for batches of ``BATCH_SIZE``;
+    ``scale`` shortens the in-memory runs."""
     memory = load(path)
-    naive = median_rate(naive_h5py_run(path, DISK_BATCHES, seed=0))
+    memory_batches = max(int(SAMPLE_BATCHES * scale), 10)
+    naive = median_rate(naive_h5py_run(path, DISK_BATCHES, seed=0), repeats)
     rows = [("naive h5py fancy indexing (stored arrays only)", naive, 1.0)]
     with load(path, in_memory=False) as disk:
         measured = [
-            ("sample, in memory", median_rate(sample_run(memory, SAMPLE_BATCHES, seed=0))),
+            (
+                "sample, in memory",
+                median_rate(sample_run(memory, memory_batches, seed=0), repeats),
+            ),
             (
                 "sample, on disk (in_memory=False)",
-                median_rate(sample_run(disk, DISK_BATCHES, seed=0)),
+                median_rate(sample_run(disk, DISK_BATCHES, seed=0), repeats),
             ),
-            ("iter_chunks(65536), on disk", median_rate(chunks_run(disk))),
-            ("dataloader (torch), in memory", median_rate(dataloader_run(memory, 500))),
+            ("iter_chunks(65536), on disk", median_rate(chunks_run(disk), repeats)),
+            (
+                "dataloader (torch), in memory",
+                median_rate(dataloader_run(memory, max(int(500 * scale), 10)), repeats),
+            ),
         ]
     rows.extend((name, rate, rate / naive) for name, rate in measured)
     return rows
@@ -186,9 +194,11 @@ GENERATION_WORLDS = {"mpe": 1024, "mamujoco": 16}
 """Worlds per wave when timing generation: one wave of 25 (MPE) or 1000 (MuJoCo) steps."""
 
 
-def generation_rows(repeats: int = 3) -> list[tuple]:
+def generation_rows(repeats: int = 3, scale: float = 1.0) -> list[tuple]:
     """Transitions/s of rolling out each task's top shipped level (the rollout that
-    ``mcgd data generate`` runs, file writing excluded), and of the whole command on Spread."""
+    ``mcgd data generate`` runs, file writing excluded), and of the whole command on Spread;
+    ``scale`` shrinks the waves and the command's episodes."""
+    command_episodes = max(int(4000 * scale), 64)
     torch.set_num_threads(1)  # as generate() does
     rows = []
     for env_id in registered_ids():
@@ -198,7 +208,7 @@ def generation_rows(repeats: int = 3) -> list[tuple]:
         level = load_level(env_id, levels_of(env_id)[0]) if _shipped(env_id) else None
         if level is None:
             continue
-        worlds = GENERATION_WORLDS[family]
+        worlds = max(int(GENERATION_WORLDS[family] * scale), 2)
         env = vector_env(env_id, worlds)
         act = level.action_sources(env.act_dim)[0]
         rng = np.random.default_rng(0)
@@ -213,14 +223,14 @@ def generation_rows(repeats: int = 3) -> list[tuple]:
             generate(
                 ENV_ID,
                 "expert",
-                4000,
+                command_episodes,
                 0,
                 Path(folder) / "g.h5",
-                num_envs=1024,
+                num_envs=min(1024, command_episodes),
                 progress=False,
                 overwrite=True,
             )
-            return 4000 * 25
+            return command_episodes * 25
 
         rows.append(
             (
@@ -246,12 +256,16 @@ def main() -> None:
         "--file", type=Path, default=Path(tempfile.gettempdir()) / "bench-spread.h5"
     )
     parser.add_argument("--generation-only", action="store_true", help="only time generation")
+    parser.add_argument("--repeats", type=int, default=3, help="timed runs per number")
+    parser.add_argument("--smoke", action="store_true", help=SMOKE_HELP)
     args = parser.parse_args()
-    print_table(("generation", "transitions/s"), generation_rows())
+    repeats, scale = (1, SMOKE_SCALE) if args.smoke else (args.repeats, 1.0)
+    episodes = max(int(args.episodes * scale), 100)
+    print_table(("generation", "transitions/s"), generation_rows(repeats, scale))
     if args.generation_only:
         return
     print()
-    source = realistic_file(args.file, args.episodes)
+    source = realistic_file(args.file, episodes)
     dataset = load(source)
     print(f"{dataset.num_transitions:,} transitions, {dataset.num_episodes:,} episodes of {ENV_ID}")
     with tempfile.TemporaryDirectory(dir=args.file.parent) as folder:
@@ -260,7 +274,10 @@ def main() -> None:
             compression_rows(dataset, Path(folder)),
         )
     print()
-    print_table(("batch 256", "transitions/s", "ratio to naive h5py"), sampling_rows(source))
+    print_table(
+        ("batch 256", "transitions/s", "ratio to naive h5py"),
+        sampling_rows(source, repeats, scale),
+    )
 
 
 if __name__ == "__main__":

@@ -113,15 +113,17 @@ def _physics_run(
     return run
 
 
-def rows(repeats: int = 3) -> list[tuple]:
-    """``(name, our steps/s, peer name, peer steps/s, ratio)`` for the three tasks."""
+def rows(repeats: int = 3, scale: float = 1.0) -> list[tuple]:
+    """``(name, our steps/s, peer name, peer steps/s, ratio)`` for the three tasks; ``scale``
+    shortens every timed run (the smoke test of the script runs 0.02)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # gymnasium_robotics warns about Adroit versions
         from gymnasium_robotics import mamujoco_v1
 
     rng = np.random.default_rng(0)
     table = []
-    for label, module, reference_config, steps in TASKS:
+    for label, module, reference_config, full_steps in TASKS:
+        steps = max(int(full_steps * scale), 10)
         env = module.parallel_env()
         num_agents, act_dim = len(env.possible_agents), env.action_space("agent_0").shape[0]
         obs_dim = env.observation_space("agent_0").shape[0]

@@ -6,6 +6,10 @@ import statistics
 import time
 from collections.abc import Callable, Hashable, Mapping, Sequence
 
+SMOKE_SCALE = 0.02
+"""How much of every timed run a ``--smoke`` run of a benchmark script does (once each)."""
+SMOKE_HELP = "one short run of every number: checks that the script works, times nothing"
+
 
 def median_rate(run: Callable[[], int], repeats: int = 3) -> float:
     """Median over ``repeats`` calls of ``run`` of (items it reports) / (seconds it took).
