@@ -4,8 +4,9 @@ Every number is the median of ``repeats`` timed runs of random actions (drawn be
 the timing covers the environments only). Single envs step through PettingZoo's parallel API;
 ``vector_env`` rows count env-steps (worlds x steps) per second. The peer is mpe2's newest
 ``simple_spread`` / ``simple_tag`` (``_v3`` in mpe2 1.1, ``_v4`` in 1.2) parallel env with
-``continuous_actions=True`` (its Tag steps the prey as a fourth agent; ours runs the scripted evader, ``prey_policy="evader"``,
-inside the step, so that both prey move and are computed every step).
+``continuous_actions=True`` (its Tag steps the prey as a fourth agent; ours runs the scripted
+evader, ``prey_policy="evader"``, inside the step, so that both prey move and are computed
+every step).
 
 Run from the repository root: ``python -m benchmarks.envs_mpe``
 """
