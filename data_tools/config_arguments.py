@@ -1,5 +1,6 @@
 """Command-line options generated from a config dataclass, one option per field, its help the
-field's docstring (as CleanRL does), so that configs and CLIs never drift apart."""
+field's docstring (as CleanRL does), so that configs and CLIs never drift apart; and the check
+that a config file's values have the fields' types."""
 
 from __future__ import annotations
 
@@ -14,6 +15,15 @@ from typing import Any, TypeVar
 Config = TypeVar("Config")
 
 _PARSERS = {"int": int, "float": float, "str": str}
+
+_JSON_TYPES: dict[str, tuple[type, ...]] = {
+    "int": (int,),
+    "float": (int, float),
+    "str": (str,),
+    "bool": (bool,),
+}
+"""The values a JSON file may give a field of each type (``bool`` is no ``int`` here)."""
+_ARTICLES = {"int": "an", "float": "a", "str": "a", "bool": "a"}
 
 
 def field_docs(config_class: type) -> dict[str, str]:
@@ -86,3 +96,27 @@ def config_from_arguments(base: Config, args: argparse.Namespace, **fixed: Any) 
         if getattr(args, field.name, None) is not None
     }
     return dataclasses.replace(base, **{**given, **fixed})
+
+
+def check_field_types(values: Mapping[str, Any], source: str, *config_classes: type) -> None:
+    """Raises ``ValueError`` naming every value of ``values`` (read from ``source``, e.g. a
+    JSON file) whose type is not that of its field in ``config_classes``.
+
+    For ``{"steps": "ten"}`` and ``source="config file 'run.json'"`` the message is ``config file
+    'run.json': steps must be an int, got 'ten' (str); fix the file.``
+    """
+    types = {
+        field.name: field.type for config in config_classes for field in dataclasses.fields(config)
+    }
+    wrong = [
+        f"{name} must be {_ARTICLES[types[name]]} {types[name]}, got {value!r} "
+        f"({type(value).__name__})"
+        for name, value in values.items()
+        if name in types
+        and not (
+            isinstance(value, _JSON_TYPES[types[name]])
+            and (types[name] == "bool" or not isinstance(value, bool))
+        )
+    ]
+    if wrong:
+        raise ValueError(f"{source}: {'; '.join(wrong)}; fix the file.")

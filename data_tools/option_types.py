@@ -1,0 +1,115 @@
+"""Option types that check a value as ``argparse`` parses it, so that a missing input, an
+output that cannot be written or a count below its minimum is one error line before any work
+starts.
+
+Each is an option's ``type``: it returns the value (a path unchanged), or raises
+``argparse.ArgumentTypeError`` saying what is wrong and what to do. The messages say
+``{option}`` where the option's name goes; the ``mcgd`` command fills it in and prints one line,
+e.g. ``mcgd eval: error: --episodes must be at least 1, got 0.``
+
+- :func:`positive_int`, :func:`non_negative_int`: counts and seeds;
+
+- :func:`input_file`: an existing, readable file (not a folder);
+- :func:`input_dir`: an existing folder;
+- :func:`output_file`: not a folder, in an existing folder that can be written;
+- :func:`output_dir`: not a file; created with its parents, so the nearest existing folder
+  above it can be written.
+
+>>> parser = argparse.ArgumentParser()
+>>> _ = parser.add_argument("--json", type=output_file)
+>>> parser.parse_args(["--json", "scores.json"]).json
+'scores.json'
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+from pathlib import Path
+
+
+def positive_int(text: str) -> int:
+    """``text`` as an int of at least 1 (episodes, worlds, steps)."""
+    return _int_at_least(text, 1)
+
+
+def non_negative_int(text: str) -> int:
+    """``text`` as an int of at least 0 (seeds, optional counts)."""
+    return _int_at_least(text, 0)
+
+
+def _int_at_least(text: str, minimum: int) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{{option}} {text!r} is not an integer.") from None
+    if value < minimum:
+        raise argparse.ArgumentTypeError(f"{{option}} must be at least {minimum}, got {value}.")
+    return value
+
+
+def input_file(text: str) -> str:
+    """``text`` if it names an existing, readable file."""
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{{option}} '{text}' is a folder; pass a file.")
+    if not path.exists():
+        raise argparse.ArgumentTypeError(f"{{option}} '{text}' does not exist; check the path.")
+    if not os.access(path, os.R_OK):
+        raise argparse.ArgumentTypeError(
+            f"{{option}} '{text}' cannot be read; check its permissions."
+        )
+    return text
+
+
+def input_dir(text: str) -> str:
+    """``text`` if it names an existing folder."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{{option}} '{text}' is a file; pass a folder.")
+    if not path.is_dir():
+        raise argparse.ArgumentTypeError(
+            f"{{option}} '{text}' does not exist; pass an existing folder."
+        )
+    return text
+
+
+def output_file(text: str) -> str:
+    """``text`` if it is not a folder and its folder exists and can be written."""
+    path = Path(text)
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{{option}} '{text}' is a folder; name a file to write.")
+    folder = path.parent
+    if not folder.is_dir():
+        raise argparse.ArgumentTypeError(
+            f"the folder of {{option}} '{text}' does not exist; create '{folder}' or write "
+            "elsewhere."
+        )
+    _require_writable(folder, text)
+    return text
+
+
+def output_dir(text: str) -> str:
+    """``text`` if it is a folder, or can be created as one, that can be written."""
+    path = Path(text).absolute()
+    existing = next(folder for folder in (path, *path.parents) if folder.exists())
+    if not existing.is_dir():
+        raise argparse.ArgumentTypeError(
+            f"{{option}} '{text}' cannot be made: '{existing}' is a file; write elsewhere."
+        )
+    _require_writable(existing, text)
+    return text
+
+
+def _require_writable(folder: Path, text: str) -> None:
+    """Creates and removes a temporary file in ``folder`` (permission bits do not tell for
+    root, or on read-only file systems)."""
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as error:
+        raise argparse.ArgumentTypeError(
+            f"{{option}} '{text}' cannot be written: '{folder}' is not writable "
+            f"({error.strerror}); write elsewhere."
+        ) from None
