@@ -24,9 +24,17 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from mcgd_envs.package_version import PACKAGE, package_version
-from mcgd_envs.policies import BatchedPolicy, EnvInfo, Policy, batched_act
+from mcgd_envs.policies import (
+    BatchedPolicy,
+    EnvInfo,
+    Policy,
+    batched_act,
+    call_policy,
+    check_policy,
+)
 from mcgd_envs.registry import registered_ids, spec, vector_env
 from mcgd_envs.rollout import run_episodes
 
@@ -34,6 +42,10 @@ SHIFTS = ("none", "attribute", "dropout")
 
 MAX_WORLDS = 256
 """Most worlds stepped at once; more episodes per seed run in several batches."""
+
+MAX_EPISODES = 1_000_000
+"""Most episodes one evaluation plays, shifts x seeds x episodes (a million Spread episodes take
+about an hour on two cores): more cannot be meant."""
 
 METADATA = "metadata"
 """The key of the results' metadata, beside one key per shift."""
@@ -48,6 +60,7 @@ def evaluate_under_shifts(
     reference_returns: tuple[float, float] | None = None,
     policy_name: str | None = None,
     env_kwargs: Mapping[str, Any] | None = None,
+    progress: bool = False,
 ) -> dict[str, dict[str, Any]]:
     """Scores ``policy`` in ``env_id`` under each shift.
 
@@ -61,6 +74,7 @@ def evaluate_under_shifts(
         reference_returns: ``(random, expert)`` team returns for normalised scores, or ``None``.
         policy_name: how the metadata names the policy (default: its class name).
         env_kwargs: keyword arguments of every ``vector_env`` (besides ``shift``).
+        progress: a progress bar of the episodes on stderr (where stderr is a terminal).
 
     Returns:
         ``{shift: {"mean", "std", "per_seed": [one per seed]}}`` (plus ``"normalized"`` with
@@ -69,22 +83,34 @@ def evaluate_under_shifts(
         version and UTC date. Plain floats, ints and strings (ready for ``json.dumps``).
 
     Raises:
-        ValueError: an unknown shift, no seeds, a negative seed, fewer than one episode, equal
-            reference returns, or actions of the wrong shape or with NaN.
+        ValueError: an unknown shift, no seeds, a negative seed, fewer than one episode, more
+            than :data:`MAX_EPISODES` in all, equal reference returns, something that is no
+            policy (:func:`~mcgd_envs.policies.check_policy`), or actions of the wrong type or
+            shape or with NaN.
+        PolicyCodeError: the policy's ``reset`` or ``act`` raised an exception.
     """
+    name = policy_name or "policy"
     _check_arguments(env_id, shifts, episodes, seeds, reference_returns)
+    check_policy(policy, name)
     env_kwargs = dict(env_kwargs or {})
-    act = batched_act(policy, EnvInfo.of(env_id, **env_kwargs), policy_name or "policy")
+    act = batched_act(policy, EnvInfo.of(env_id, **env_kwargs), name)
     results: dict[str, dict[str, Any]] = {}
-    for shift in shifts:
-        per_seed = []
-        for seed in seeds:
-            policy.reset(seed=int(seed))
-            returns = _episode_returns(env_id, act, shift, int(seed), episodes, env_kwargs)
-            per_seed.append(float(returns.mean()))
-        results[shift] = summarize(per_seed)
-        if reference_returns is not None:
-            results[shift]["normalized"] = summarize(normalized_scores(per_seed, reference_returns))
+    with tqdm(
+        total=len(shifts) * len(seeds) * int(episodes),
+        desc=f"eval {env_id}",
+        unit="episode",
+        disable=None if progress else True,
+    ) as bar:
+        for shift in shifts:
+            per_seed = []
+            for seed in seeds:
+                call_policy(name, "reset", policy.reset, seed=int(seed))
+                returns = _episode_returns(env_id, act, shift, int(seed), episodes, env_kwargs, bar)
+                per_seed.append(float(returns.mean()))
+            results[shift] = summarize(per_seed)
+            if reference_returns is not None:
+                normalized = normalized_scores(per_seed, reference_returns)
+                results[shift]["normalized"] = summarize(normalized)
     results[METADATA] = {
         "env_id": env_id,
         "env_kwargs": env_kwargs,
@@ -168,9 +194,16 @@ def _table_row(name: str, entries: Sequence[Mapping[str, Any]]) -> str:
 
 
 def _episode_returns(
-    env_id: str, act: Any, shift: str, seed: int, episodes: int, env_kwargs: dict[str, Any]
+    env_id: str,
+    act: Any,
+    shift: str,
+    seed: int,
+    episodes: int,
+    env_kwargs: dict[str, Any],
+    bar: tqdm,
 ) -> np.ndarray:
-    """Team returns ``(episodes,)`` of seed ``seed``, in batches of at most MAX_WORLDS."""
+    """Team returns ``(episodes,)`` of seed ``seed``, in batches of at most MAX_WORLDS, each
+    counted on ``bar``."""
     returns = []
     for first in range(0, episodes, MAX_WORLDS):
         worlds = min(MAX_WORLDS, episodes - first)
@@ -180,6 +213,7 @@ def _episode_returns(
             returns.append(run_episodes(env, act, seed=start).returns)
         finally:
             env.close()
+        bar.update(worlds)
     return np.concatenate(returns)
 
 
@@ -210,6 +244,13 @@ def _check_arguments(
         raise ValueError(f"episodes must be at least 1, got {episodes}.")
     if not seeds or min(seeds) < 0:
         raise ValueError(f"give one or more non-negative seeds, got {list(seeds)}.")
+    total = len(shifts) * len(seeds) * int(episodes)
+    if total > MAX_EPISODES:
+        raise ValueError(
+            f"{len(shifts)} shift(s) x {len(seeds)} seed(s) x {episodes} episodes is {total} "
+            f"episodes, more than the {MAX_EPISODES} one evaluation plays; lower the episodes "
+            "(--episodes) or give fewer seeds (--seeds) or shifts (--shift)."
+        )
     if reference_returns is not None and reference_returns[0] == reference_returns[1]:
         raise ValueError(
             f"the reference returns are equal ({reference_returns[0]}); normalised scores need "

@@ -11,6 +11,12 @@ A policy has ``reset(seed)`` and at least one of the two ways to act:
 The harness uses ``act_batch`` when there is one and otherwise calls ``act`` once per world.
 Actions lie in ``[-1, 1]`` (larger values are clipped by the environment).
 
+Errors split in two kinds. What a policy *is* or *returns* (a factory that gives no policy, a
+``reset`` without ``seed``, actions of the wrong type or shape) is a ``ValueError`` of one line
+that names the policy and what it must be. An exception raised *inside* the policy's code (its
+module, factory, ``reset`` or ``act``) is a :class:`PolicyCodeError` that keeps the traceback of
+that code, from the policy's own frame down.
+
 >>> env = EnvInfo.of("mcgd/Spread-v0")
 >>> policy = resolve_policy("random", env)
 >>> policy.reset(seed=0)
@@ -21,7 +27,10 @@ Actions lie in ``[-1, 1]`` (larger values are clipped by the environment).
 from __future__ import annotations
 
 import importlib
-from collections.abc import Mapping
+import inspect
+import os
+import traceback
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
@@ -33,6 +42,42 @@ from mcgd_envs.rollout import ActFunction
 
 RANDOM_POLICY = "random"
 """The spec of :class:`RandomPolicy`."""
+
+_IMPORT_MACHINERY = (os.path.dirname(importlib.__file__), "<frozen importlib")
+"""Where the frames of ``importlib`` come from, left out of a policy module's traceback."""
+
+
+class PolicyCodeError(Exception):
+    """The code of policy ``name`` raised ``error`` during ``call`` (e.g. ``"act_batch"``).
+
+    Attributes:
+        error: the exception the policy raised (also the ``__cause__``).
+        user_traceback: its traceback as text, from the policy's frame down (the harness's and
+            the import machinery's frames left out).
+    """
+
+    def __init__(self, name: str, call: str, error: Exception) -> None:
+        super().__init__(
+            f"policy {name!r} raised {type(error).__name__} in {call} (its traceback is above); "
+            "fix the policy's code."
+        )
+        self.error = error
+        frames = traceback.extract_tb(error.__traceback__.tb_next)
+        own = [frame for frame in frames if not frame.filename.startswith(_IMPORT_MACHINERY)]
+        self.user_traceback = "".join(
+            ["Traceback (most recent call last):\n"]
+            + traceback.format_list(own)
+            + traceback.format_exception_only(type(error), error)
+        )
+
+
+def call_policy(name: str, call: str, function: Callable[..., Any], *args: Any, **kwargs: Any):
+    """``function(*args, **kwargs)``, a piece of policy ``name``'s code; what it raises comes
+    out as :class:`PolicyCodeError` (``KeyboardInterrupt`` passes unchanged)."""
+    try:
+        return function(*args, **kwargs)
+    except Exception as error:
+        raise PolicyCodeError(name, call, error) from error
 
 
 @runtime_checkable
@@ -144,9 +189,10 @@ def resolve_policy(spec: str, env: EnvInfo) -> Policy | BatchedPolicy:
         env: the environment the policy will act in, passed to the factory.
 
     Raises:
-        ValueError: ``spec`` has neither form, the module cannot be imported, it has no such
-            factory, or the factory returns something without ``reset`` and ``act`` /
-            ``act_batch``.
+        ValueError: ``spec`` has neither form, the module cannot be imported or has a syntax
+            error, it has no such factory, or the factory returns no policy (see
+            :func:`check_policy`).
+        PolicyCodeError: the module or the factory raised an exception.
     """
     if spec == RANDOM_POLICY:
         return RandomPolicy(env)
@@ -157,8 +203,16 @@ def resolve_policy(spec: str, env: EnvInfo) -> Policy | BatchedPolicy:
             "(e.g. 'my_policy:make_policy', where my_policy.py is importable)."
         )
     try:
-        module = importlib.import_module(module_name)
-    except ImportError as error:
+        module = call_policy(spec, "its module", importlib.import_module, module_name)
+    except PolicyCodeError as wrapped:
+        error = wrapped.error
+        if isinstance(error, SyntaxError):
+            raise ValueError(
+                f"policy {spec!r}: {error.filename} line {error.lineno}: {error.msg}; fix the "
+                "module's syntax."
+            ) from None
+        if not isinstance(error, ImportError):
+            raise
         raise ValueError(
             f"policy {spec!r}: cannot import module {module_name!r} ({error}); run from the "
             "folder that holds it, add that folder to PYTHONPATH, or check the spelling."
@@ -170,22 +224,46 @@ def resolve_policy(spec: str, env: EnvInfo) -> Policy | BatchedPolicy:
             f"policy {spec!r}: {module_name}.{factory_name} {found}; name a function or class "
             f"of {module_name!r} that takes the environment's EnvInfo and returns a policy."
         )
-    policy = factory(env)
+    policy = call_policy(spec, f"{module_name}.{factory_name}(env)", factory, env)
     check_policy(policy, spec)
     return policy
 
 
+_CALLS = {
+    "reset": ((), {"seed": 0}, "reset(self, seed=None)"),
+    "act": ((None,), {}, "act(self, observations)"),
+    "act_batch": ((None, None), {}, "act_batch(self, observations, states=None)"),
+}
+"""How the harness calls each method: positional and keyword arguments, and the signature
+that accepts them."""
+
+
 def check_policy(policy: Any, name: str) -> None:
     """Raises ``ValueError`` naming what ``policy`` lacks to be a :class:`Policy` or a
-    :class:`BatchedPolicy`."""
-    if isinstance(policy, (Policy, BatchedPolicy)):
-        return
-    missing = [method for method in ("reset", "act") if not callable(getattr(policy, method, None))]
-    raise ValueError(
-        f"policy {name!r} is not a policy: its {type(policy).__name__} object lacks "
-        f"{' and '.join(missing)}; a policy needs reset(seed=None) and act(observations) or "
-        "act_batch(observations, states) (see docs/evaluate-your-policy.md)."
-    )
+    :class:`BatchedPolicy`: a method, or a signature that takes the harness's arguments."""
+    if not isinstance(policy, (Policy, BatchedPolicy)):
+        missing = [
+            method for method in ("reset", "act") if not callable(getattr(policy, method, None))
+        ]
+        raise ValueError(
+            f"policy {name!r} is not a policy: its {type(policy).__name__} object lacks "
+            f"{' and '.join(missing)}; a policy needs reset(seed=None) and act(observations) or "
+            "act_batch(observations, states) (see docs/evaluate-your-policy.md)."
+        )
+    acting = "act_batch" if isinstance(policy, BatchedPolicy) else "act"
+    for method in ("reset", acting):
+        args, kwargs, wanted = _CALLS[method]
+        try:
+            signature = inspect.signature(getattr(policy, method))
+        except (TypeError, ValueError):  # no signature to read (e.g. some built-ins)
+            continue
+        try:
+            signature.bind(*args, **kwargs)
+        except TypeError:
+            raise ValueError(
+                f"policy {name!r}: its {method}{signature} cannot be called as the harness "
+                f"calls it; define {wanted} (see docs/evaluate-your-policy.md)."
+            ) from None
 
 
 def batched_act(policy: Policy | BatchedPolicy, env: EnvInfo, name: str) -> ActFunction:
@@ -196,12 +274,14 @@ def batched_act(policy: Policy | BatchedPolicy, env: EnvInfo, name: str) -> ActF
     batched = isinstance(policy, BatchedPolicy)
 
     def act(observations: np.ndarray, states: np.ndarray) -> np.ndarray:
+        shape = (len(observations), len(env.agents), env.act_dim)
         if batched:
-            actions = policy.act_batch(observations, states)
+            returned = call_policy(name, "act_batch", policy.act_batch, observations, states)
+            actions = _float_array(returned, name, "act_batch", shape)
         else:
             actions = [_act_in_one_world(policy, env, name, row) for row in observations]
         try:
-            return check_batch_actions(actions, (len(observations), len(env.agents), env.act_dim))
+            return check_batch_actions(actions, shape)
         except ValueError as error:
             raise ValueError(f"policy {name!r} returned bad actions: {error}") from None
 
@@ -210,14 +290,36 @@ def batched_act(policy: Policy | BatchedPolicy, env: EnvInfo, name: str) -> ActF
 
 def _act_in_one_world(
     policy: Policy, env: EnvInfo, name: str, observations: np.ndarray
-) -> list[np.ndarray]:
-    """``policy.act`` on one world's ``(N, obs_dim)`` observations, as ``N`` actions in agent
-    order."""
-    actions = policy.act(dict(zip(env.agents, observations)))
+) -> np.ndarray:
+    """``policy.act`` on one world's ``(N, obs_dim)`` observations, as ``(N, act_dim)`` actions
+    in agent order."""
+    actions = call_policy(name, "act", policy.act, dict(zip(env.agents, observations)))
     if not isinstance(actions, Mapping) or set(actions) != set(env.agents):
         found = sorted(actions) if isinstance(actions, Mapping) else type(actions).__name__
         raise ValueError(
             f"policy {name!r}: act must return a dict with exactly the agents "
             f"{list(env.agents)}, got {found}."
         )
-    return [actions[agent] for agent in env.agents]
+    rows = [
+        _float_array(actions[agent], name, f"act for {agent!r}", (env.act_dim,))
+        for agent in env.agents
+    ]
+    wrong = [agent for agent, row in zip(env.agents, rows) if row.shape != (env.act_dim,)]
+    if wrong:
+        raise ValueError(
+            f"policy {name!r} returned bad actions: act gave {wrong[0]!r} an action of shape "
+            f"{rows[env.agents.index(wrong[0])].shape}, expected ({env.act_dim},)."
+        )
+    return np.stack(rows)
+
+
+def _float_array(value: Any, name: str, call: str, shape: tuple[int, ...]) -> np.ndarray:
+    """``value`` as a float64 array; a ``ValueError`` naming the policy and the ``shape`` it
+    must have if it is no array of numbers (e.g. a dict). The shape is checked by the caller."""
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"policy {name!r}: {call} returned a {type(value).__name__}, not an array of floats "
+            f"of shape {shape}; return a numpy array of that shape."
+        ) from None
