@@ -1,7 +1,8 @@
 """``mcgd data``: inspecting, validating and importing dataset files.
 
-Bad input raises a :class:`~data_tools.errors.DatasetError` (a ``ValueError``), which the
-``mcgd`` entry point prints as one line with a non-zero exit code.
+Paths and counts are checked as the options are parsed (:mod:`data_tools.option_types`); bad
+data raises a :class:`~data_tools.errors.DatasetError` (a ``ValueError``). The ``mcgd`` entry
+point prints either as one line with exit code 2.
 """
 
 from __future__ import annotations
@@ -14,6 +15,13 @@ from data_tools.behavior import commands as behavior_commands
 from data_tools.card import dataset_card
 from data_tools.dataset import load
 from data_tools.omar import import_omar
+from data_tools.option_types import (
+    input_dir,
+    input_file,
+    non_negative_int,
+    output_file,
+    positive_int,
+)
 from data_tools.schema import QUALITIES
 from data_tools.validation import validate
 
@@ -94,22 +102,26 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     commands = data.add_subparsers(dest="data_command", required=True)
 
     info = commands.add_parser("info", help="print a dataset card")
-    info.add_argument("file", help="dataset file (.h5)")
+    info.add_argument("file", type=input_file, help="dataset file (.h5)")
     info.add_argument("--env", help="fail unless the file holds this environment id")
     info.set_defaults(handler=_info)
 
     check = commands.add_parser("validate", help="check every part of a dataset file")
-    check.add_argument("file", help="dataset file (.h5)")
+    check.add_argument("file", type=input_file, help="dataset file (.h5)")
     check.add_argument("--env", help="fail unless the file holds this environment id")
     check.set_defaults(handler=_validate)
 
     omar = commands.add_parser("import-omar", help="convert an OMAR dataset folder")
-    omar.add_argument("directory", help="folder with obs_i/acs_i/rews_i/next_obs_i/dones_i.npy")
-    omar.add_argument("-o", "--output", required=True, help="dataset file to write (.h5)")
+    omar.add_argument(
+        "directory", type=input_dir, help="folder with obs_i/acs_i/rews_i/next_obs_i/dones_i.npy"
+    )
+    omar.add_argument(
+        "-o", "--output", required=True, type=output_file, help="dataset file to write (.h5)"
+    )
     omar.add_argument("--env", required=True, help="environment id, e.g. mcgd/Spread-v0")
     omar.add_argument("--quality", required=True, choices=QUALITIES, help="data quality")
     omar.add_argument(
-        "--episode-length", type=int, default=25, help="steps per episode (default 25)"
+        "--episode-length", type=positive_int, default=25, help="steps per episode (default 25)"
     )
     omar.add_argument("--agents", help="comma-separated agent names (default agent_0,...)")
     omar.add_argument(
@@ -124,11 +136,17 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     generate = commands.add_parser("generate", help="roll out a behaviour level into a file")
     generate.add_argument("env_id", help="base environment id, e.g. mcgd/Spread-v0")
     generate.add_argument("--quality", required=True, help="level; 'mcgd data list' shows them")
-    generate.add_argument("--episodes", type=int, required=True, help="episodes to record")
-    generate.add_argument("--seed", type=int, default=0, help="episode e is reset with seed + e")
-    generate.add_argument("-o", "--output", required=True, help="dataset file to write (.h5)")
+    generate.add_argument("--episodes", type=positive_int, required=True, help="episodes to record")
+    generate.add_argument(
+        "--seed", type=non_negative_int, default=0, help="episode e is reset with seed + e"
+    )
+    generate.add_argument(
+        "-o", "--output", required=True, type=output_file, help="dataset file to write (.h5)"
+    )
     generate.add_argument("--shift", choices=["attribute", "dropout"], help="record shifted data")
-    generate.add_argument("--num-envs", type=int, default=256, help="worlds stepped together")
+    generate.add_argument(
+        "--num-envs", type=positive_int, default=256, help="worlds stepped together"
+    )
     generate.add_argument("--overwrite", action="store_true", help="replace an existing output")
     generate.add_argument("--quiet", action="store_true", help="no progress bar")
     generate.set_defaults(handler=_generate)

@@ -1,38 +1,108 @@
-"""The ``mcgd`` command. Each package owns its subcommands; this module only mounts them."""
+"""The ``mcgd`` command. Each package owns its subcommands; this module only mounts them and
+turns what goes wrong into what the user reads (docs/errors.md):
+
+- a user error (a bad option, a missing or unwritable file, a full disk): one line
+  ``mcgd <command>: error: <what is wrong and what to do>``, exit code 2;
+- Ctrl-C, also during imports and start-up: one line, exit code 130;
+- an exception raised by the user's own policy code: the traceback of that code, then one line,
+  exit code 1;
+- anything else is a bug of the suite and keeps its whole traceback.
+"""
 
 from __future__ import annotations
 
 import argparse
+import errno
+import re
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
-from data_tools import commands as data_commands
-from mcgd_agent import commands as agent_commands
-from mcgd_agent import demo, plot_commands, reproduce
-from mcgd_envs import commands as env_commands
+from mcgd_agent.exit_codes import (
+    INTERRUPTED_EXIT_CODE,
+    POLICY_CODE_EXIT_CODE,
+    USER_ERROR_EXIT_CODE,
+)
+
+USER_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EACCES, errno.EROFS, errno.EEXIST})
+"""``OSError`` numbers that are the user's to fix (full disk or quota, permissions, a read-only
+file system, an output that exists), printed as one line."""
+
+
+class OptionError(ValueError):
+    """A bad command line, as ``argparse`` found it.
+
+    Attributes:
+        command: ``"mcgd <command>"``, the command whose options are wrong.
+    """
+
+    def __init__(self, command: str, message: str) -> None:
+        super().__init__(message)
+        self.command = command
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose errors are :class:`OptionError`, printed as one line like
+    every other user error (no usage block). A message of an option type
+    (:mod:`data_tools.option_types`) names its option where it says ``{option}``."""
+
+    def error(self, message: str) -> NoReturn:
+        match = re.fullmatch(r"argument (\S+): (.*)", message, re.DOTALL)
+        if match and "{option}" in match[2]:
+            option = max(match[1].split("/"), key=len)  # '-o/--out' -> '--out'
+            message = match[2].replace("{option}", option)
+        raise OptionError(" ".join(self.prog.split()[:2]), message)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    """The ``mcgd`` parser with every package's subcommands."""
+    from data_tools import commands as data_commands
+    from mcgd_agent import commands as agent_commands
+    from mcgd_agent import demo, plot_commands, reproduce
+    from mcgd_envs import commands as env_commands
+
+    parser = OneLineParser(
         prog="mcgd", description="Robust offline multi-agent RL: environments, data, agents."
     )
     subparsers = parser.add_subparsers(dest="command", required=True)
-    env_commands.add_commands(subparsers)
-    data_commands.add_commands(subparsers)
-    agent_commands.add_commands(subparsers)
-    demo.add_commands(subparsers)
-    reproduce.add_commands(subparsers)
-    plot_commands.add_commands(subparsers)
+    for package in (env_commands, data_commands, agent_commands, demo, reproduce, plot_commands):
+        package.add_commands(subparsers)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    """Runs ``mcgd`` with ``argv`` (default: the command line); returns the exit code."""
+    command = "mcgd"
     try:
+        args = build_parser().parse_args(argv)
+        command = f"mcgd {args.command}"
         return args.handler(args)
-    except (ValueError, FileNotFoundError) as error:
-        print(f"mcgd {args.command}: error: {error}", file=sys.stderr)
-        return 2
+    except OptionError as error:
+        return _report(error.command, error)
+    except KeyboardInterrupt:
+        print(f"{command}: interrupted; finished files are kept.", file=sys.stderr)
+        return INTERRUPTED_EXIT_CODE
+    except Exception as error:
+        return _report(command, error)
+
+
+def _report(command: str, error: Exception) -> int:
+    """Prints a user's error as one line, or a policy's as its traceback and one line, and
+    returns the exit code; re-raises anything else (a bug keeps its traceback)."""
+    from mcgd_envs.policies import PolicyCodeError
+
+    if isinstance(error, PolicyCodeError):
+        print(f"{error.user_traceback}{command}: error: {error}", file=sys.stderr)
+        return POLICY_CODE_EXIT_CODE
+    if isinstance(error, OSError) and not isinstance(error, FileNotFoundError):
+        if error.errno not in USER_ERRNOS:
+            raise error
+        if str(error).startswith("[Errno"):  # the OS's own wording: say which file
+            error = f"'{error.filename}': {error.strerror}; check the path and its permissions."
+    elif not isinstance(error, (ValueError, FileNotFoundError)):
+        raise error
+    print(f"{command}: error: {error}", file=sys.stderr)
+    return USER_ERROR_EXIT_CODE
 
 
 if __name__ == "__main__":

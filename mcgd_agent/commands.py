@@ -3,7 +3,8 @@
 Config precedence for ``mcgd train``: the defaults, then ``--config FILE`` (a flat JSON object
 of config fields, e.g. a run's ``config.json``), then the options given on the command line.
 ``--resume`` continues the run in ``--out`` with its stored config; options may only raise
-``--steps`` (anything else that differs is an error).
+``--steps`` (anything else that differs is an error). An option that the chosen ``--algo`` does
+not read is an error, as is a config-file value of the wrong type.
 """
 
 from __future__ import annotations
@@ -16,12 +17,16 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from data_tools.config_arguments import add_config_arguments, config_from_arguments
+from data_tools.config_arguments import (
+    add_config_arguments,
+    check_field_types,
+    config_from_arguments,
+)
+from data_tools.option_types import input_file, output_dir, output_file, positive_int
 from mcgd_agent.algorithms import ALGORITHMS, algorithm
 from mcgd_agent.config import TrainConfig, read_config_file, split_config
-from mcgd_envs.evaluation import SHIFTS
-
-INTERRUPTED_EXIT_CODE = 130
+from mcgd_agent.exit_codes import INTERRUPTED_EXIT_CODE
+from mcgd_envs.evaluation import MAX_EPISODES, SHIFTS
 
 
 def add_commands(subparsers: argparse._SubParsersAction) -> None:
@@ -29,10 +34,16 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     train = subparsers.add_parser(
         "train", help="train an agent on an offline dataset (checkpoints, evaluation, resume)"
     )
-    train.add_argument("--dataset", required=True, help="the .h5 dataset to learn from")
+    train.add_argument(
+        "--dataset", required=True, type=input_file, help="the .h5 dataset to learn from"
+    )
     train.add_argument("--algo", default="mcgd", choices=sorted(ALGORITHMS), help="algorithm")
-    train.add_argument("--out", required=True, help="run directory (config, checkpoint, logs)")
-    train.add_argument("--config", help="JSON file of config fields, e.g. a run's config.json")
+    train.add_argument(
+        "--out", required=True, type=output_dir, help="run directory (config, checkpoint, logs)"
+    )
+    train.add_argument(
+        "--config", type=input_file, help="JSON file of config fields, e.g. a run's config.json"
+    )
     train.add_argument("--resume", action="store_true", help="continue the run in --out")
     train.add_argument("--no-progress", action="store_true", help="no progress bar")
     added = {field.name for field in dataclasses.fields(TrainConfig)}
@@ -58,16 +69,23 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     evaluate.add_argument(
         "--shift", default=",".join(SHIFTS), help=f"comma list (default {','.join(SHIFTS)})"
     )
-    evaluate.add_argument("--episodes", type=int, default=100, help="episodes per seed and shift")
+    evaluate.add_argument(
+        "--episodes", type=positive_int, default=100, help="episodes per seed and shift"
+    )
     evaluate.add_argument(
         "--seeds", default="0-4", help="ranges and lists, e.g. '0-4' or '0,2,5' (default 0-4)"
     )
-    evaluate.add_argument("--json", help="write the results to this JSON file")
-    evaluate.add_argument("--markdown", help="write a Markdown report to this file")
-    evaluate.add_argument("--plot", help="write a bar chart to this image file (e.g. scores.png)")
+    evaluate.add_argument("--json", type=output_file, help="write the results to this JSON file")
     evaluate.add_argument(
-        "--torch-threads", type=int, default=1, help="CPU threads of torch (default 1)"
+        "--markdown", type=output_file, help="write a Markdown report to this file"
     )
+    evaluate.add_argument(
+        "--plot", type=output_file, help="write a bar chart to this image file (e.g. scores.png)"
+    )
+    evaluate.add_argument(
+        "--torch-threads", type=positive_int, default=1, help="CPU threads of torch (default 1)"
+    )
+    evaluate.add_argument("--no-progress", action="store_true", help="no progress bar")
     evaluate.set_defaults(handler=_evaluate)
 
 
@@ -95,14 +113,18 @@ def _train(args: argparse.Namespace) -> int:
     from mcgd_agent.trainer import Trainer
 
     entry = algorithm(args.algo)
+    _check_algorithm_options(args)
     if args.resume:
         checkpoint = load_checkpoint(args.out)
+        if checkpoint["algo"] != args.algo:
+            raise ValueError(
+                f"'{args.out}' holds a {checkpoint['algo']!r} run; resume it with "
+                f"--algo {checkpoint['algo']}, or train --algo {args.algo} into a new --out."
+            )
         stored_train = TrainConfig(**checkpoint["train_config"])
         stored_algo = entry.config_class(**checkpoint["algo_config"])
         train_config, algo_config = _requested_configs(args, entry, stored_train, stored_algo)
-        _check_resume_matches(
-            (stored_train, stored_algo), (train_config, algo_config), checkpoint["algo"], args
-        )
+        _check_resume_matches((stored_train, stored_algo), (train_config, algo_config), args)
         trainer = Trainer.resume(args.dataset, args.out, steps=train_config.steps)
     else:
         if (Path(args.out) / CHECKPOINT_NAME).exists():
@@ -144,18 +166,36 @@ def _requested_configs(
             f"pass --algo {file_algo} or another file."
         )
     train_values, algo_values = split_config(file_values, TrainConfig, entry.config_class)
+    check_field_types(file_values, f"config file '{args.config}'", TrainConfig, entry.config_class)
     train_config = config_from_arguments(dataclasses.replace(base_train, **train_values), args)
     algo_config = config_from_arguments(dataclasses.replace(base_algo, **algo_values), args)
     return train_config, algo_config
 
 
-def _check_resume_matches(
-    stored: tuple[Any, Any], requested: tuple[Any, Any], stored_algo: str, args: Any
-) -> None:
-    if stored_algo != args.algo:
-        raise ValueError(
-            f"'{args.out}' holds a {stored_algo!r} run; resume it with --algo {stored_algo}."
+def _check_algorithm_options(args: argparse.Namespace) -> None:
+    """Raises ``ValueError`` naming every algorithm option on the command line that
+    ``--algo`` does not read, and the algorithms that read it."""
+    own = {field.name for field in dataclasses.fields(TrainConfig)}
+    own |= {field.name for field in dataclasses.fields(algorithm(args.algo).config_class)}
+    readers: dict[str, list[str]] = {}
+    for name, entry in ALGORITHMS.items():
+        for field in dataclasses.fields(entry.config_class):
+            if field.name not in own and getattr(args, field.name, None) is not None:
+                readers.setdefault(field.name, []).append(name)
+    if readers:
+        unread = "; ".join(
+            f"--{option.replace('_', '-')} (read by {', '.join(algos)})"
+            for option, algos in readers.items()
         )
+        raise ValueError(
+            f"--algo {args.algo} does not read {unread}; drop the option or choose an "
+            "algorithm that reads it."
+        )
+
+
+def _check_resume_matches(
+    stored: tuple[Any, Any], requested: tuple[Any, Any], args: argparse.Namespace
+) -> None:
     differing = [
         f"{field.name} ({getattr(old, field.name)!r} -> {getattr(new, field.name)!r})"
         for old, new in zip(stored, requested)
@@ -171,19 +211,20 @@ def _check_resume_matches(
 
 
 def _evaluate(args: argparse.Namespace) -> int:
+    seeds = parse_seeds(args.seeds, limit=MAX_EPISODES // args.episodes)
+    shifts = [shift.strip() for shift in args.shift.split(",") if shift.strip()]
+
     import torch
 
     from mcgd_agent.evaluation import evaluate_policy, write_reports
     from mcgd_envs.evaluation import describe_scores, format_table
 
-    if args.torch_threads < 1:
-        raise ValueError(f"--torch-threads must be at least 1, got {args.torch_threads}.")
     torch.set_num_threads(args.torch_threads)
-    seeds = parse_seeds(args.seeds)
-    shifts = [shift.strip() for shift in args.shift.split(",") if shift.strip()]
     if os.getcwd() not in sys.path:  # 'module:factory' finds modules of the working directory
         sys.path.insert(0, os.getcwd())
-    results = evaluate_policy(args.policy, args.env, shifts, args.episodes, seeds)
+    results = evaluate_policy(
+        args.policy, args.env, shifts, args.episodes, seeds, progress=not args.no_progress
+    )
     metadata = results["metadata"]
     table = format_table(metadata["env_id"], {metadata["policy"]: results})
     print(f"{table}\n\n{describe_scores(metadata)}")
@@ -191,15 +232,16 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
-def parse_seeds(text: str) -> list[int]:
+def parse_seeds(text: str, limit: int = MAX_EPISODES) -> list[int]:
     """``"0-4"`` -> ``[0, 1, 2, 3, 4]``, ``"0,2"`` -> ``[0, 2]``; ranges and lists mix
-    (``"0-2,7"``).
+    (``"0-2,7"``). The seeds are counted before they are listed, so ``"0-100000000"`` is
+    refused at once.
 
     Raises:
         ValueError: a token that is neither a non-negative int nor a range ``LOW-HIGH`` with
-            ``LOW <= HIGH``, or a seed named twice.
+            ``LOW <= HIGH``, more than ``limit`` seeds, or a seed named twice.
     """
-    seeds: list[int] = []
+    ranges = []
     for token in text.split(","):
         match = re.fullmatch(r"(\d+)(?:-(\d+))?", token.strip())
         low, high = (int(match[1]), int(match[2] or match[1])) if match else (0, -1)
@@ -208,7 +250,14 @@ def parse_seeds(text: str) -> list[int]:
                 f"--seeds {text!r}: {token.strip()!r} is not a seed or a range; give "
                 "non-negative integers and ranges LOW-HIGH, e.g. '--seeds 0-4' or '--seeds 0,2,5'."
             )
-        seeds += range(low, high + 1)
+        ranges.append((low, high))
+    count = sum(high - low + 1 for low, high in ranges)
+    if count > limit:
+        raise ValueError(
+            f"--seeds {text!r} names {count} seeds; an evaluation plays at most {MAX_EPISODES} "
+            f"episodes, so with these --episodes give at most {limit} seeds."
+        )
+    seeds = [seed for low, high in ranges for seed in range(low, high + 1)]
     if len(set(seeds)) != len(seeds):
         raise ValueError(f"--seeds {text!r} names a seed twice; give each seed once.")
     return seeds

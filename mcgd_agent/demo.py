@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from data_tools.option_types import non_negative_int, output_dir, positive_int
 from mcgd_agent.config import MCGDConfig, TrainConfig
 from mcgd_envs.evaluation import evaluate_under_shifts, format_table
 from mcgd_envs.policies import EnvInfo, RandomPolicy, SeededPolicy
@@ -97,9 +98,15 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     demo = subparsers.add_parser(
         "demo", help="dataset, MCGD and BC training, evaluation under shifts on Spread, in minutes"
     )
-    demo.add_argument("--out", default="mcgd-demo", help="folder for the dataset, run, picture")
-    demo.add_argument("--episodes", type=int, default=400, help="episodes in the dataset")
-    demo.add_argument("--steps", type=int, default=1000, help="training steps of MCGD and of BC")
-    demo.add_argument("--eval-episodes", type=int, default=20, help="episodes per seed and shift")
-    demo.add_argument("--seed", type=int, default=0, help="seed of every stage")
+    demo.add_argument(
+        "--out", default="mcgd-demo", type=output_dir, help="folder for the dataset, run, picture"
+    )
+    demo.add_argument("--episodes", type=positive_int, default=400, help="episodes in the dataset")
+    demo.add_argument(
+        "--steps", type=positive_int, default=1000, help="training steps of MCGD and of BC"
+    )
+    demo.add_argument(
+        "--eval-episodes", type=positive_int, default=20, help="episodes per seed and shift"
+    )
+    demo.add_argument("--seed", type=non_negative_int, default=0, help="seed of every stage")
     demo.set_defaults(handler=_demo)

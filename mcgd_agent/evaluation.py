@@ -27,13 +27,14 @@ def evaluate_policy(
     shifts: Sequence[str],
     episodes: int,
     seeds: Sequence[int],
+    progress: bool = False,
 ) -> dict[str, dict[str, Any]]:
     """The results of :func:`mcgd_envs.evaluation.evaluate_under_shifts` for ``spec``.
 
     Args:
         spec: a run directory, ``"random"`` or ``"module:factory"``.
         env_id: the environment; ``None`` only for a run directory (its training env).
-        shifts, episodes, seeds: as for ``evaluate_under_shifts``.
+        shifts, episodes, seeds, progress: as for ``evaluate_under_shifts``.
 
     Raises:
         FileNotFoundError, ValueError: see :func:`resolve_agent_policy`, and bad arguments.
@@ -48,6 +49,7 @@ def evaluate_policy(
         reference_returns=known_reference_returns(env.env_id),
         policy_name=spec,
         env_kwargs=env.env_kwargs,
+        progress=progress,
     )
 
 

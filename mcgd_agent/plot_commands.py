@@ -17,6 +17,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from data_tools.option_types import non_negative_int, output_file, positive_int
 from mcgd_envs.evaluation import SHIFTS
 
 TRAINED_LEVELS = ("expert", "medium", "good", "poor")
@@ -48,7 +49,10 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     graph.add_argument("--policy", required=True, help="a run directory of 'mcgd train' (MCGD)")
     graph.add_argument("--shift", default="none", choices=SHIFTS, help="the world (default none)")
     graph.add_argument(
-        "--panels", type=int, default=6, help="evenly spaced steps of the episode drawn (6)"
+        "--panels",
+        type=positive_int,
+        default=6,
+        help="evenly spaced steps of the episode drawn (6)",
     )
     graph.set_defaults(handler=_graph)
 
@@ -56,19 +60,22 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
         command.add_argument(
             "--env", help="environment id (default: a run directory's training env)"
         )
-        command.add_argument("--seed", type=int, default=0, help="episode and policy seed (0)")
+        command.add_argument(
+            "--seed", type=non_negative_int, default=0, help="episode and policy seed (0)"
+        )
         command.add_argument("--dropout-agent", help="the agent that drops out (default: drawn)")
         command.add_argument(
-            "--dropout-step", type=int, help="the step it drops out at (default: 0)"
+            "--dropout-step", type=non_negative_int, help="the step it drops out at (default: 0)"
         )
-        command.add_argument("-o", "--out", required=True, help="the picture to write (.png)")
+        command.add_argument(
+            "-o", "--out", required=True, type=output_file, help="the picture to write (.png)"
+        )
 
 
 def _trajectories(args: argparse.Namespace) -> int:
     from data_tools.atomic import write_atomically
     from mcgd_envs.trajectory_plot import plot_shift_trajectories
 
-    _check_out(args.out)
     act, env_id = _trajectory_policy(args.policy, args.env, args.seed)
     options = {"dropout": _dropout_options(args)}
     write_atomically(
@@ -86,9 +93,6 @@ def _graph(args: argparse.Namespace) -> int:
     from mcgd_agent.graph_plot import plot_graph_episode
     from mcgd_agent.graph_trace import record_graph_episode
 
-    _check_out(args.out)
-    if args.panels < 1:
-        raise ValueError(f"--panels must be at least 1, got {args.panels}.")
     options = _dropout_options(args)
     if options and args.shift != "dropout":
         raise ValueError("--dropout-agent and --dropout-step apply to --shift dropout; add it.")
@@ -175,11 +179,3 @@ def _dropout_options(args: argparse.Namespace) -> dict[str, Any]:
     if args.dropout_step is not None:
         options["dropout_step"] = args.dropout_step
     return options
-
-
-def _check_out(out: str) -> None:
-    folder = Path(out).resolve().parent
-    if not folder.is_dir():
-        raise FileNotFoundError(
-            f"the folder of --out '{out}' does not exist; create it or write elsewhere."
-        )

@@ -29,7 +29,8 @@ from typing import Any
 
 from tqdm import tqdm
 
-from mcgd_agent.commands import INTERRUPTED_EXIT_CODE
+from data_tools.option_types import output_dir, output_file
+from mcgd_agent.exit_codes import INTERRUPTED_EXIT_CODE
 from mcgd_envs.evaluation import SHIFTS, summarize
 from mcgd_envs.package_version import PACKAGE, package_version
 
@@ -341,7 +342,6 @@ def _reproduce(args: argparse.Namespace) -> int:
     json_text = json.dumps(results, indent=2) + "\n"
     write_atomically(out / "results.json", lambda temporary: Path(temporary).write_text(json_text))
     report_path = Path(args.report)
-    report_path.parent.mkdir(parents=True, exist_ok=True)
     write_atomically(report_path, lambda temporary: Path(temporary).write_text(report))
     print(report)
     print(f"mcgd reproduce: report in '{report_path}', raw results in '{out / 'results.json'}'.")
@@ -356,8 +356,13 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--suite", choices=sorted(SUITES), default="quick", help="what to run")
     parser.add_argument(
-        "--out", default="mcgd-reproduce", help="folder for datasets, runs and evaluations"
+        "--out",
+        default="mcgd-reproduce",
+        type=output_dir,
+        help="folder for datasets, runs and evaluations",
     )
-    parser.add_argument("--report", default="docs/results.md", help="the Markdown report")
+    parser.add_argument(
+        "--report", default="docs/results.md", type=output_file, help="the Markdown report"
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(handler=_reproduce)

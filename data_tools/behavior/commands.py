@@ -3,25 +3,67 @@
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 from data_tools.behavior.config import MATD3Config
-from data_tools.config_arguments import add_config_arguments, config_from_arguments
+from data_tools.config_arguments import (
+    add_config_arguments,
+    check_field_types,
+    config_from_arguments,
+)
+from data_tools.option_types import (
+    input_dir,
+    input_file,
+    non_negative_int,
+    output_dir,
+    positive_int,
+)
+from mcgd_envs import spec
 
 # The handlers import the trainer (and torch) only when they run, so `mcgd` starts fast.
+
+CHECKPOINT = "checkpoint.pt"
+"""The file of a train-behavior run directory that ``--resume`` continues from."""
 
 
 def _train(args: argparse.Namespace) -> int:
     from data_tools.behavior.trainer import BehaviorTrainer
 
-    base = MATD3Config.load(args.config) if args.config else MATD3Config()
+    base = _config_file(Path(args.config)) if args.config else MATD3Config()
     config = config_from_arguments(base, args, env_id=args.env_id)
+    spec(config.env_id)  # an unknown id is an error before the run directory is made
+    has_run = (Path(args.out) / CHECKPOINT).exists()
+    if args.resume and not has_run:
+        raise ValueError(
+            f"--resume: '{args.out}' holds no {CHECKPOINT}; drop --resume to start a run there."
+        )
+    if has_run and not args.resume:
+        raise ValueError(
+            f"'{args.out}' already holds a run; continue it with --resume or choose another --out."
+        )
     trainer = BehaviorTrainer(config, Path(args.out))
-    if args.resume and (Path(args.out) / "checkpoint.pt").exists():
+    if args.resume:
         trainer.resume()
     trainer.train(progress=not args.quiet)
     print(f"trained {config.env_id} for {trainer.step} steps into {args.out}")
     return 0
+
+
+def _config_file(path: Path) -> MATD3Config:
+    """The :class:`MATD3Config` in the JSON file ``path``, its values' types checked first.
+
+    Raises:
+        ValueError: the file is no JSON object, or a value has the wrong type.
+    """
+    try:
+        values = json.loads(path.read_text())
+    except json.JSONDecodeError as error:
+        raise ValueError(f"config file '{path}' is not valid JSON: {error}.") from None
+    if not isinstance(values, dict):
+        raise ValueError(f"config file '{path}' must hold a JSON object of MATD3Config fields.")
+    check_field_types(values, f"config file '{path}'", MATD3Config)
+    return MATD3Config.load(path)
 
 
 def _export(args: argparse.Namespace) -> int:
@@ -37,8 +79,8 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     """Adds the behaviour-policy subcommands to the ``mcgd data`` subparsers."""
     train = subparsers.add_parser("train-behavior", help="train MATD3 behaviour policies")
     train.add_argument("env_id", help="environment id, e.g. mcgd/Spread-v0")
-    train.add_argument("--out", required=True, help="run directory (created)")
-    train.add_argument("--config", help="JSON MATD3Config to start from")
+    train.add_argument("--out", required=True, type=output_dir, help="run directory (created)")
+    train.add_argument("--config", type=input_file, help="JSON MATD3Config to start from")
     train.add_argument("--resume", action="store_true", help="continue from --out's checkpoint")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     add_config_arguments(train, MATD3Config, skip=("env_id",))
@@ -47,11 +89,13 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     export = subparsers.add_parser(
         "export-behavior", help="choose quality levels from a run's snapshots and ship them"
     )
-    export.add_argument("run", help="run directory written by train-behavior")
-    export.add_argument("--to", help="destination folder (default: the package's policies)")
+    export.add_argument("run", type=input_dir, help="run directory written by train-behavior")
+    export.add_argument(
+        "--to", type=output_dir, help="destination folder (default: the package's policies)"
+    )
     export.add_argument(
         "--episodes",
-        type=int,
+        type=positive_int,
         default=50,
         help="episodes of random actions for the random reference return",
     )
@@ -62,7 +106,7 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     )
     export.add_argument(
         "--rescore",
-        type=int,
+        type=non_negative_int,
         default=0,
         metavar="EPISODES",
         help="score every snapshot afresh over EPISODES episodes with the levels' rollout noise "
