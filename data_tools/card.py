@@ -89,7 +89,7 @@ def _attributes(dataset: OfflineDataset) -> str:
             total[name] = total.get(name, 0.0) + float(values.sum(dtype=np.float64))
     parts = []
     for name, shape in dataset.layout.attribute_shapes.items():
-        kind = "per agent" if shape else "world"
+        kind = ("world", "per agent", "per joint")[len(shape)]
         mean = total[name] / (dataset.num_transitions * max(1, int(np.prod(shape))))
         parts.append(f"{name} ({kind}): mean {mean:.3g}, range [{low[name]:.3g}, {high[name]:.3g}]")
     return "; ".join(parts)

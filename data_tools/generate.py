@@ -83,6 +83,7 @@ def collect_wave(env, act: ActionSource, seed: int, rng: np.random.Generator) ->
     episodes' arrays, episode-major, ready for :meth:`DatasetWriter.append_episodes`."""
     observations, infos = env.reset(seed=seed)
     reports = infos.get("shift")
+    shift = None if reports is None else shift_arrays(reports, getattr(env, "agent_joints", None))
     steps = []
     lengths = np.zeros(env.num_envs, dtype=np.int64)
     running = np.ones(env.num_envs, dtype=bool)
@@ -112,10 +113,10 @@ def collect_wave(env, act: ActionSource, seed: int, rng: np.random.Generator) ->
         lengths += running
         running &= ~ended
         observations = next_obs
-    return _episode_major(steps, lengths, final_obs, final_states, reports)
+    return _episode_major(steps, lengths, final_obs, final_states, shift)
 
 
-def _episode_major(steps, lengths, final_obs, final_states, reports) -> dict:
+def _episode_major(steps, lengths, final_obs, final_states, shift) -> dict:
     """Reorders per-step batches ``(B, ...)`` into episodes laid end to end."""
     names = ("observations", "states", "actions", "rewards", "terminations", "truncations")
     stacked = {
@@ -129,17 +130,26 @@ def _episode_major(steps, lengths, final_obs, final_states, reports) -> dict:
     batch = {name: array[keep] for name, array in stacked.items()}
     batch["attributes"] = {name: array[keep] for name, array in stacked_attributes.items()}
     batch.update(lengths=lengths, final_observations=final_obs, final_states=final_states)
-    if reports is not None:
-        batch["shift"] = shift_arrays(reports)
+    if shift is not None:
+        batch["shift"] = shift
     return batch
 
 
-def shift_arrays(reports: list[dict]) -> dict[str, np.ndarray]:
-    """Per-episode shift metadata as arrays: the dropout step, and agent names as indices."""
+def shift_arrays(
+    reports: list[dict], agent_joints: dict[str, tuple[str, ...]] | None = None
+) -> dict[str, np.ndarray]:
+    """Per-episode shift metadata as arrays: the dropout step, agent names as indices, and a
+    dropped joint as its index among its agent's action entries (``agent_joints``: per agent,
+    its joint names in action order)."""
     arrays = {"from_step": np.array([r["from_step"] for r in reports], np.int64)}
     if "dropout_agent" in reports[0]:
         arrays["dropout_agent_index"] = np.array(
             [int(r["dropout_agent"].rsplit("_", 1)[1]) for r in reports], np.int64
+        )
+    if "dropout_joint" in reports[0]:
+        arrays["dropout_joint_index"] = np.array(
+            [agent_joints[r["dropout_agent"]].index(r["dropout_joint"]) for r in reports],
+            np.int64,
         )
     return arrays
 

@@ -15,8 +15,8 @@ from typing import Any, NamedTuple
 import numpy as np
 
 FORMAT_NAME = "mcgd-offline-marl"
-FORMAT_VERSION = 1
-SUPPORTED_FORMAT_VERSIONS: tuple[int, ...] = (1,)
+FORMAT_VERSION = 2
+SUPPORTED_FORMAT_VERSIONS: tuple[int, ...] = (1, 2)
 
 QUALITIES: tuple[str, ...] = ("random", "medium-replay", "medium", "expert", "poor", "good")
 
@@ -50,7 +50,8 @@ class Layout:
         obs_dim: per-agent observation size.
         act_dim: per-agent action size.
         state_dim: global state size.
-        attribute_shapes: attribute name -> per-step shape, ``(N,)`` for per-agent attributes
+        attribute_shapes: attribute name -> per-step shape, ``(N,)`` for per-agent attributes,
+            ``(N, act_dim)`` for per-joint ones (format version 2)
             (speed, power) or ``()`` for world ones (density, friction).
         states_are_observations: the state is the agents' observations laid end to end
             (``state_dim = N * obs_dim``, the MPE convention), so ``states`` and
@@ -68,10 +69,11 @@ class Layout:
 
     def __post_init__(self) -> None:
         for name, shape in self.attribute_shapes.items():
-            if tuple(shape) not in ((), (self.num_agents,)):
+            if tuple(shape) not in ((), (self.num_agents,), (self.num_agents, self.act_dim)):
                 raise ValueError(
                     f"attribute {name!r} has per-step shape {tuple(shape)}; use () for a world "
-                    f"attribute or ({self.num_agents},) for a per-agent one."
+                    f"attribute, ({self.num_agents},) for a per-agent one or "
+                    f"({self.num_agents}, {self.act_dim}) for a per-joint one."
                 )
         for name in ("num_agents", "obs_dim", "act_dim", "state_dim"):
             if int(getattr(self, name)) < 1:
@@ -103,7 +105,8 @@ class Layout:
         if self.states_are_observations:
             del fields["states"]
         for name, shape in self.attribute_shapes.items():
-            fields[f"{ATTRIBUTES_GROUP}/{name}"] = Field(shape, f32, ("agents",) if shape else ())
+            dims = ("agents", "act_dim")[: len(shape)]
+            fields[f"{ATTRIBUTES_GROUP}/{name}"] = Field(shape, f32, dims)
         return fields
 
     def episode_fields(self) -> dict[str, Field]:

@@ -53,6 +53,14 @@ DERIVABLE_STATES = {
 """State array -> the observation array it equals, laid end to end, in MPE files."""
 
 
+def command_line() -> str:
+    """This process's command line as the user typed it: the program by its name, without
+    the folder it was found in (``mcgd data generate ...``, not ``/usr/bin/mcgd ...``), so
+    files carry no paths of the machine that wrote them."""
+    program, *arguments = sys.argv or [""]
+    return shlex.join([os.path.basename(program), *arguments])
+
+
 class DatasetWriter:
     """Writes one dataset file from batches of complete episodes.
 
@@ -67,7 +75,8 @@ class DatasetWriter:
         env_kwargs: JSON-serialisable keyword arguments of the environment.
         attribute_shapes: attribute name -> per-step shape, ``(N,)`` or ``()``.
         ref_returns: ``(random, expert)`` reference team returns; NaN where unknown.
-        created_by: the command line to record; defaults to this process's ``sys.argv``.
+        created_by: the command line to record; defaults to this process's
+            (:func:`command_line`).
         compression: ``"gzip"`` (default, level 4 with byte shuffle), ``"lzf"`` or ``"none"``.
         overwrite: replace an existing file at ``path`` (on success only).
 
@@ -108,7 +117,7 @@ class DatasetWriter:
             env_kwargs=env_kwargs or {},
             ref_random_return=ref_returns[0],
             ref_expert_return=ref_returns[1],
-            created_by=shlex.join(sys.argv) if created_by is None else created_by,
+            created_by=command_line() if created_by is None else created_by,
             package_version=package_version(),
         )
         self.metadata.to_attrs()  # fails now, not at close, on values JSON cannot hold

@@ -146,7 +146,7 @@ def test_metadata_properties(dataset_path):
     sizes = (dataset.num_agents, dataset.obs_dim, dataset.act_dim, dataset.state_dim)
     assert sizes == (3, 18, 2, 54)
     assert dataset.attribute_names == ("friction", "speed")
-    assert dataset.format_version == 1
+    assert dataset.format_version == 2
     assert len(dataset) == 20
 
 

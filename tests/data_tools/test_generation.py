@@ -68,6 +68,29 @@ def test_mujoco_episodes_replay_exactly(tmp_path):
     assert max(replay_difference(dataset, 1).values()) == 0.0
 
 
+def test_joint_dropout_data_records_the_joint_and_replays(tmp_path):
+    path = generate(
+        "mcgd/HalfCheetah-2x3-v0",
+        "random",
+        3,
+        8,
+        tmp_path / "c.h5",
+        shift="dropout",
+        progress=False,
+    )
+    dataset = data_tools.load(path)
+    assert dataset.format_version == 2
+    joint_power = dataset.attributes["joint_power"]  # (T, N, act_dim)
+    assert joint_power.shape == (3000, 2, 3)
+    starts = dataset.episodes.start
+    dropped = np.argwhere(joint_power[starts] == 0.0)  # (episode, agent, joint) per episode
+    shift = dataset.episodes.shift
+    np.testing.assert_array_equal(dropped[:, 0], np.arange(3))
+    np.testing.assert_array_equal(dropped[:, 1], shift["dropout_agent_index"])
+    np.testing.assert_array_equal(dropped[:, 2], shift["dropout_joint_index"])
+    assert max(replay_difference(dataset, 1).values()) == 0.0
+
+
 def test_interrupted_generation_leaves_no_file(tmp_path, monkeypatch):
     waves = []
     original = generation.collect_wave

@@ -44,5 +44,13 @@ def test_layout_lists_every_array_with_its_row_shape():
 
 
 def test_layout_rejects_other_attribute_shapes():
-    with pytest.raises(ValueError, match=r"attribute 'speed' has per-step shape \(3, 2\)"):
-        Layout(3, 18, 2, 54, {"speed": (3, 2)})
+    with pytest.raises(ValueError, match=r"attribute 'speed' has per-step shape \(3, 3\)"):
+        Layout(3, 18, 2, 54, {"speed": (3, 3)})
+    with pytest.raises(ValueError, match=r"or \(3, 2\) for a per-joint one"):
+        Layout(3, 18, 2, 54, {"speed": (2,)})
+
+
+def test_layout_takes_per_joint_attributes():
+    layout = Layout(2, 12, 3, 17, {"joint_power": (2, 3), "density": ()})
+    field = layout.transition_fields()["attributes/joint_power"]
+    assert (field.row_shape, field.axes) == ((2, 3), ("agents", "act_dim"))

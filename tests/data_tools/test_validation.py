@@ -42,7 +42,7 @@ def replace_array(file: h5py.File, name: str, values: np.ndarray) -> None:
 def test_valid_file_passes_with_a_report(dataset_path):
     report = validate(dataset_path)
     assert (report.num_transitions, report.num_episodes) == (20, 4)
-    assert (report.env_id, report.quality, report.format_version) == ("mcgd/Spread-v0", "medium", 1)
+    assert (report.env_id, report.quality, report.format_version) == ("mcgd/Spread-v0", "medium", 2)
     assert report.file_bytes == dataset_path.stat().st_size
     assert "attributes/speed" in report.arrays and "observations" in report.arrays
     assert report.summary().startswith("mcgd/Spread-v0, medium: 20 transitions in 4 episodes")
@@ -101,9 +101,14 @@ def test_newer_format_version_is_unsupported(damaged):
     with pytest.raises(UnsupportedFormatVersionError) as caught:
         load(path, in_memory=False)
     assert str(caught.value) == (
-        f"'{path}' has format_version 3; this reader supports 1. Regenerate it with "
+        f"'{path}' has format_version 3; this reader supports 1, 2. Regenerate it with "
         "'mcgd data generate' or 'mcgd data import-omar'."
     )
+
+
+def test_version_1_files_still_load(damaged):
+    path = damaged(lambda file: file.attrs.__setitem__("format_version", 1))
+    assert load(path).format_version == 1
 
 
 def test_other_format_name_is_a_schema_error(damaged):

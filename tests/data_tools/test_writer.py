@@ -285,3 +285,11 @@ def test_caller_may_reuse_its_buffers_after_appending(tmp_path, make_episodes, o
     stored = load(tmp_path / "reuse.h5").observations
     assert np.array_equal(stored[:8], first["observations"])
     assert np.array_equal(stored[8:], second["observations"])
+
+
+def test_the_recorded_command_line_names_the_program_without_its_folder(monkeypatch):
+    from data_tools.writer import command_line
+
+    arguments = ["/opt/venv/bin/mcgd", "data", "generate", "mcgd/Spread-v0", "-o", "my file.h5"]
+    monkeypatch.setattr("sys.argv", arguments)
+    assert command_line() == "mcgd data generate mcgd/Spread-v0 -o 'my file.h5'"
