@@ -17,7 +17,6 @@ from data_tools.dataset import load
 from data_tools.omar import import_omar
 from data_tools.option_types import (
     input_dir,
-    input_file,
     non_negative_int,
     output_file,
     positive_int,
@@ -102,12 +101,12 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     commands = data.add_subparsers(dest="data_command", required=True)
 
     info = commands.add_parser("info", help="print a dataset card")
-    info.add_argument("file", type=input_file, help="dataset file (.h5)")
+    info.add_argument("file", help="dataset file (.h5)")  # load() names a missing file
     info.add_argument("--env", help="fail unless the file holds this environment id")
     info.set_defaults(handler=_info)
 
     check = commands.add_parser("validate", help="check every part of a dataset file")
-    check.add_argument("file", type=input_file, help="dataset file (.h5)")
+    check.add_argument("file", help="dataset file (.h5)")  # load() names a missing file
     check.add_argument("--env", help="fail unless the file holds this environment id")
     check.set_defaults(handler=_validate)
 

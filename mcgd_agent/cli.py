@@ -1,7 +1,8 @@
 """The ``mcgd`` command. Each package owns its subcommands; this module only mounts them and
 turns what goes wrong into what the user reads (docs/errors.md):
 
-- a user error (a bad option, a missing or unwritable file, a full disk): one line
+- a user error (a bad option, a missing or unwritable file, a full disk, sizes that do not fit
+  in memory): one line
   ``mcgd <command>: error: <what is wrong and what to do>``, exit code 2;
 - Ctrl-C, also during imports and start-up: one line, exit code 130;
 - an exception raised by the user's own policy code: the traceback of that code, then one line,
@@ -94,12 +95,14 @@ def _report(command: str, error: Exception) -> int:
     if isinstance(error, PolicyCodeError):
         print(f"{error.user_traceback}{command}: error: {error}", file=sys.stderr)
         return POLICY_CODE_EXIT_CODE
-    if isinstance(error, OSError) and not isinstance(error, FileNotFoundError):
-        if error.errno not in USER_ERRNOS:
+    if isinstance(error, MemoryError):
+        error = f"out of memory ({error}); lower the sizes asked for (e.g. --batch-size)."
+    elif isinstance(error, OSError):
+        if not isinstance(error, FileNotFoundError) and error.errno not in USER_ERRNOS:
             raise error
         if str(error).startswith("[Errno"):  # the OS's own wording: say which file
             error = f"'{error.filename}': {error.strerror}; check the path and its permissions."
-    elif not isinstance(error, (ValueError, FileNotFoundError)):
+    elif not isinstance(error, ValueError):
         raise error
     print(f"{command}: error: {error}", file=sys.stderr)
     return USER_ERROR_EXIT_CODE

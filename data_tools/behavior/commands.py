@@ -69,6 +69,11 @@ def _config_file(path: Path) -> MATD3Config:
 def _export(args: argparse.Namespace) -> int:
     from data_tools.behavior.levels import export_levels
 
+    if not (Path(args.run) / "config.json").is_file():
+        raise ValueError(
+            f"'{args.run}' is not a train-behavior run (it has no config.json); pass the --out "
+            "folder of 'mcgd data train-behavior'."
+        )
     destination = Path(args.to) if args.to else None
     folder = export_levels(Path(args.run), destination, args.episodes, args.env, args.rescore)
     print(f"exported behaviour levels to {folder}")
