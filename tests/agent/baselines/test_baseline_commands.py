@@ -1,22 +1,38 @@
 """Every baseline end to end: ``mcgd train --algo NAME`` into a run directory, then
 ``mcgd eval --policy DIR``."""
 
+import dataclasses
 import json
 import math
 
 import pytest
 
+from mcgd_agent.algorithms import algorithm
 from mcgd_agent.checkpoint import load_checkpoint
 from mcgd_agent.cli import main
+from mcgd_agent.config import TrainConfig
 
 from ..agent_testing import write_scripted_spread
 from .baseline_testing import BASELINES
 
-TINY_OPTIONS = [
-    "--batch-size", "16", "--eval-every", "0", "--log-every", "10", "--actor-hidden-dim", "16",
-    "--critic-hidden-dim", "16", "--denoiser-hidden-dim", "16", "--action-samples", "4",
-]  # fmt: skip
-"""Small networks for every baseline (each reads the options of its own config)."""
+TINY_VALUES = {
+    "batch_size": 16, "eval_every": 0, "log_every": 10, "actor_hidden_dim": 16,
+    "critic_hidden_dim": 16, "denoiser_hidden_dim": 16, "action_samples": 4,
+}  # fmt: skip
+"""Small networks for every baseline."""
+
+
+def tiny_options(algo: str) -> list[str]:
+    """The options of :data:`TINY_VALUES` that the training loop or ``algo`` reads (an option
+    the algorithm does not read is an error)."""
+    configs = (TrainConfig, algorithm(algo).config_class)
+    read = {field.name for config in configs for field in dataclasses.fields(config)}
+    return [
+        text
+        for name, value in TINY_VALUES.items()
+        if name in read
+        for text in (f"--{name.replace('_', '-')}", str(value))
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +44,7 @@ def dataset(tmp_path_factory):
 def test_train_then_eval_through_the_command(dataset, tmp_path, algo):
     run_dir = tmp_path / algo
     train = ["train", "--dataset", str(dataset), "--algo", algo, "--steps", "30", "--seed", "1"]
-    assert main([*train, "--out", str(run_dir), "--no-progress", *TINY_OPTIONS]) == 0
+    assert main([*train, "--out", str(run_dir), "--no-progress", *tiny_options(algo)]) == 0
     checkpoint = load_checkpoint(run_dir)
     assert (checkpoint["algo"], checkpoint["step"]) == (algo, 30)
     config = json.loads((run_dir / "config.json").read_text())
