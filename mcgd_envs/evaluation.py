@@ -9,8 +9,7 @@ episodes; a shift's result is the mean and the standard deviation of the seeds' 
 where reference returns are given, the same of the normalised scores
 ``100 * (score - random) / (expert - random)``.
 
->>> from mcgd_envs.package_version import PACKAGE, package_version
-from mcgd_envs.policies import EnvInfo, RandomPolicy
+>>> from mcgd_envs.policies import EnvInfo, RandomPolicy
 >>> policy = RandomPolicy(EnvInfo.of("mcgd/Spread-v0"))
 >>> results = evaluate_under_shifts("mcgd/Spread-v0", policy, episodes=2, seeds=[0, 1])
 >>> [len(results[shift]["per_seed"]) for shift in SHIFTS]

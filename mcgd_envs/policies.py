@@ -71,7 +71,9 @@ class PolicyCodeError(Exception):
         )
 
 
-def call_policy(name: str, call: str, function: Callable[..., Any], *args: Any, **kwargs: Any):
+def call_policy(
+    name: str, call: str, function: Callable[..., Any], *args: Any, **kwargs: Any
+) -> Any:
     """``function(*args, **kwargs)``, a piece of policy ``name``'s code; what it raises comes
     out as :class:`PolicyCodeError` (``KeyboardInterrupt`` passes unchanged)."""
     try:
