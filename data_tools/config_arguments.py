@@ -1,6 +1,6 @@
 """Command-line options generated from a config dataclass, one option per field, its help the
-field's docstring (as CleanRL does), so that configs and CLIs never drift apart; and the check
-that a config file's values have the fields' types."""
+field's docstring (as CleanRL does), so that configs and CLIs never drift apart; and config
+files: reading one, and checking that its values have the fields' types."""
 
 from __future__ import annotations
 
@@ -8,8 +8,10 @@ import argparse
 import ast
 import dataclasses
 import inspect
+import json
 import textwrap
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any, TypeVar
 
 Config = TypeVar("Config")
@@ -120,3 +122,23 @@ def check_field_types(values: Mapping[str, Any], source: str, *config_classes: t
     ]
     if wrong:
         raise ValueError(f"{source}: {'; '.join(wrong)}; fix the file.")
+
+
+def read_config_file(path: str | Path) -> dict[str, Any]:
+    """The JSON object of config fields in ``path``, e.g. a run's ``config.json`` (a flat
+    object; non-field keys such as ``algo`` are for callers to remove).
+
+    Raises:
+        FileNotFoundError: no file at ``path``.
+        ValueError: the file is not a JSON object.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"config file '{path}' does not exist.")
+    try:
+        values = json.loads(path.read_text())
+    except json.JSONDecodeError as error:
+        raise ValueError(f"config file '{path}' is not valid JSON: {error}.") from None
+    if not isinstance(values, dict):
+        raise ValueError(f"config file '{path}' must hold a JSON object of config fields.")
+    return values

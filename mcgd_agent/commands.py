@@ -21,10 +21,11 @@ from data_tools.config_arguments import (
     add_config_arguments,
     check_field_types,
     config_from_arguments,
+    read_config_file,
 )
 from data_tools.option_types import input_file, output_dir, output_file, positive_int
 from mcgd_agent.algorithms import ALGORITHMS, algorithm
-from mcgd_agent.config import TrainConfig, read_config_file, split_config
+from mcgd_agent.config import TrainConfig, split_config
 from mcgd_agent.exit_codes import INTERRUPTED_EXIT_CODE
 from mcgd_envs.evaluation import MAX_EPISODES, SHIFTS
 

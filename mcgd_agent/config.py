@@ -13,10 +13,8 @@ A run saves both as one flat JSON object (``config.json``, and inside every chec
 from __future__ import annotations
 
 import dataclasses
-import json
 from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 NODE_UPDATES = ("replace", "ddpm", "ddim")
@@ -183,25 +181,6 @@ def split_config(values: Mapping[str, Any], *config_classes: type) -> list[dict[
     if unknown:
         raise ValueError(f"unknown config field(s) {unknown}; the fields are {sorted(known)}.")
     return [{key: values[key] for key in names if key in values} for names in owned]
-
-
-def read_config_file(path: str | Path) -> dict[str, Any]:
-    """The flat JSON object in ``path`` (``algo`` and other non-field keys removed by callers).
-
-    Raises:
-        FileNotFoundError: no file at ``path``.
-        ValueError: the file is not a JSON object.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"config file '{path}' does not exist.")
-    try:
-        values = json.loads(path.read_text())
-    except json.JSONDecodeError as error:
-        raise ValueError(f"config file '{path}' is not valid JSON: {error}.") from None
-    if not isinstance(values, dict):
-        raise ValueError(f"config file '{path}' must hold a JSON object of config fields.")
-    return values
 
 
 def require(condition: bool, name: str, value: Any, wanted: str) -> None:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from data_tools.behavior.config import MATD3Config
@@ -11,6 +10,7 @@ from data_tools.config_arguments import (
     add_config_arguments,
     check_field_types,
     config_from_arguments,
+    read_config_file,
 )
 from data_tools.option_types import (
     input_dir,
@@ -56,13 +56,7 @@ def _config_file(path: Path) -> MATD3Config:
     Raises:
         ValueError: the file is no JSON object, or a value has the wrong type.
     """
-    try:
-        values = json.loads(path.read_text())
-    except json.JSONDecodeError as error:
-        raise ValueError(f"config file '{path}' is not valid JSON: {error}.") from None
-    if not isinstance(values, dict):
-        raise ValueError(f"config file '{path}' must hold a JSON object of MATD3Config fields.")
-    check_field_types(values, f"config file '{path}'", MATD3Config)
+    check_field_types(read_config_file(path), f"config file '{path}'", MATD3Config)
     return MATD3Config.load(path)
 
 
