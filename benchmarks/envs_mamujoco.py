@@ -113,6 +113,18 @@ def _physics_run(
     return run
 
 
+def peer_env(mamujoco_v1: Any, config: tuple[str, str]) -> Any:
+    """``mamujoco_v1.parallel_env(*config)``, with the warnings MuJoCo prints while
+    compiling it silenced: the peer compiles ``half_cheetah.xml`` with the deprecated
+    ``settotalmass``, and MuJoCo would print that and append it to ``./MUJOCO_LOG.TXT``."""
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(lambda text: None)
+    try:
+        return mamujoco_v1.parallel_env(*config)
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
 def rows(repeats: int = 3, scale: float = 1.0) -> list[tuple]:
     """``(name, our steps/s, peer name, peer steps/s, ratio)`` for the three tasks; ``scale``
     shortens every timed run (the smoke test of the script runs 0.02)."""
@@ -136,7 +148,7 @@ def rows(repeats: int = 3, scale: float = 1.0) -> list[tuple]:
             "raw": raw_physics_run(xml_file, ctrl, starts),
             "ours": parallel_run(env, actions),
             "floor": api_floor_run(xml_file, ctrl, starts, env.possible_agents, obs_dim),
-            "mamujoco_v1": parallel_run(mamujoco_v1.parallel_env(*reference_config), actions),
+            "mamujoco_v1": parallel_run(peer_env(mamujoco_v1, reference_config), actions),
         }
         batches = {size: module.vector_env(size, seed=0) for size in BATCH_SIZES}
         for size, batch in batches.items():
