@@ -61,8 +61,9 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     evaluate.add_argument(
         "--policy",
         required=True,
-        help="a run directory of 'mcgd train', 'random', or 'module:factory' "
-        "(see docs/evaluate-your-policy.md)",
+        help="a run directory of 'mcgd train', 'random', a shipped behaviour level of the task "
+        "('expert', 'medium'; MuJoCo 'good', 'medium', 'poor'; played without rollout noise), "
+        "or 'module:factory' (see docs/evaluate-your-policy.md)",
     )
     evaluate.add_argument(
         "--env", help="environment id (required unless --policy is a run directory)"

@@ -1,7 +1,9 @@
 """``mcgd eval``'s work: any policy spec scored under shifts, and the report files.
 
-A spec is a run directory of ``mcgd train`` (loaded here, whatever algorithm trained it), or
-``"random"`` / ``"module:factory"`` (resolved by :func:`mcgd_envs.policies.resolve_policy`). The
+A spec is a run directory of ``mcgd train`` (loaded here, whatever algorithm trained it), a
+shipped behaviour level of the task (``TRAINED_LEVELS``, played without its rollout noise), or
+``"random"`` / ``"module:factory"`` (resolved by :func:`mcgd_envs.policies.resolve_policy`). An
+existing directory always counts as a run directory, even when its name is a level's. The
 scores come from :func:`mcgd_envs.evaluation.evaluate_under_shifts`; the normalised scores use
 the reference returns that generated datasets record
 (:func:`data_tools.generate.reference_returns`).
@@ -20,6 +22,10 @@ from data_tools.atomic import write_atomically
 from mcgd_envs.evaluation import evaluate_under_shifts, format_markdown
 from mcgd_envs.policies import RANDOM_POLICY, BatchedPolicy, EnvInfo, Policy, resolve_policy
 
+TRAINED_LEVELS = ("expert", "medium", "good", "poor")
+"""Names of the shipped behaviour levels with a policy file (MPE: expert, medium; MuJoCo: good,
+medium, poor); ``random`` is the uniform random policy of every task."""
+
 
 def evaluate_policy(
     spec: str,
@@ -32,7 +38,7 @@ def evaluate_policy(
     """The results of :func:`mcgd_envs.evaluation.evaluate_under_shifts` for ``spec``.
 
     Args:
-        spec: a run directory, ``"random"`` or ``"module:factory"``.
+        spec: a run directory, a shipped level, ``"random"`` or ``"module:factory"``.
         env_id: the environment; ``None`` only for a run directory (its training env).
         shifts, episodes, seeds, progress: as for ``evaluate_under_shifts``.
 
@@ -65,19 +71,21 @@ def resolve_agent_policy(spec: str, env_id: str | None) -> tuple[Policy | Batche
         ValueError: no ``env_id`` for a spec that is not a run directory; an unknown env id; an
             env whose sizes differ from the run's; see also ``resolve_policy``.
     """
-    if not Path(spec).is_dir() and (spec == RANDOM_POLICY or ":" in spec):
+    if not Path(spec).is_dir() and (spec in (RANDOM_POLICY, *TRAINED_LEVELS) or ":" in spec):
         if env_id is None:
             raise ValueError(
                 f"policy {spec!r} needs --env (only a run directory knows its environment); "
                 "'mcgd envs' lists the ids."
             )
         env = EnvInfo.of(env_id)
+        if spec in TRAINED_LEVELS:
+            return shipped_behavior(env_id, spec), env
         return resolve_policy(spec, env), env
     if not Path(spec).exists():
         raise FileNotFoundError(
-            f"policy {spec!r} does not exist as a run directory and is neither 'random' nor "
-            "'module:factory'; pass the --out directory of 'mcgd train', 'random', or e.g. "
-            "'my_policy:make_policy'."
+            f"policy {spec!r} does not exist as a run directory and is neither 'random', a "
+            f"shipped level {TRAINED_LEVELS} nor 'module:factory'; pass the --out directory of "
+            "'mcgd train', 'random', a level, or e.g. 'my_policy:make_policy'."
         )
     from mcgd_agent.algorithms import load_policy
 
@@ -94,6 +102,25 @@ def resolve_agent_policy(spec: str, env_id: str | None) -> tuple[Policy | Batche
             f"{expected[1]} and {expected[2]}; evaluate it in a matching environment."
         )
     return policy, env
+
+
+def shipped_behavior(env_id: str, level: str) -> Any:
+    """The noiseless :class:`~data_tools.behavior.policy.BehaviorPolicy` of a shipped level.
+
+    Raises:
+        FileNotFoundError: no behaviour policies are shipped for ``env_id``.
+        ValueError: ``env_id``'s family has no such trained level.
+    """
+    from data_tools.behavior.levels import RANDOM_LEVEL, REPLAY_LEVEL, levels_of
+    from data_tools.behavior.policy import BehaviorPolicy
+
+    trained = [name for name in levels_of(env_id) if name not in (RANDOM_LEVEL, REPLAY_LEVEL)]
+    if level not in trained:
+        raise ValueError(
+            f"{env_id} has no behaviour level {level!r}; its shipped levels are {trained} "
+            "(or 'random')."
+        )
+    return BehaviorPolicy.shipped(env_id, level)
 
 
 def known_reference_returns(env_id: str) -> tuple[float, float] | None:

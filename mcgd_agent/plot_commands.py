@@ -14,15 +14,10 @@ and matplotlib are imported only when a command runs, so ``mcgd`` starts fast.
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import Any
 
 from data_tools.option_types import non_negative_int, output_file, positive_int
 from mcgd_envs.evaluation import SHIFTS
-
-TRAINED_LEVELS = ("expert", "medium", "good", "poor")
-"""Names of the shipped behaviour levels with a policy file (MPE: expert, medium; MuJoCo: good,
-medium, poor); ``random`` is the uniform random policy of every task."""
 
 MPE_TASKS = "mcgd/Spread-v0, mcgd/Tag-v0, mcgd/World-v0"
 
@@ -112,14 +107,6 @@ def _trajectory_policy(spec: str, env_id: str | None, seed: int) -> tuple[Any, s
     from mcgd_agent.evaluation import resolve_agent_policy
     from mcgd_envs.policies import batched_act
 
-    if spec in TRAINED_LEVELS and not Path(spec).exists():
-        if env_id is None:
-            raise ValueError(
-                f"policy {spec!r} (a shipped behaviour level) needs --env, e.g. "
-                "--env mcgd/Spread-v0; 'mcgd envs' lists the ids."
-            )
-        _require_mpe(env_id)
-        return _shipped_behavior(env_id, spec).act, env_id
     policy, env = resolve_agent_policy(spec, env_id)
     _require_mpe(env.env_id)
     policy.reset(seed=seed)
@@ -134,25 +121,6 @@ def _require_mpe(env_id: str) -> None:
             f"trajectory pictures are drawn for MPE tasks ({MPE_TASKS}); {env_id} is not one. "
             "For other tasks draw the coordination graph with 'mcgd plot graph'."
         )
-
-
-def _shipped_behavior(env_id: str, level: str) -> Any:
-    """The noiseless :class:`~data_tools.behavior.policy.BehaviorPolicy` of a shipped level.
-
-    Raises:
-        FileNotFoundError: no behaviour policies are shipped for ``env_id``.
-        ValueError: ``env_id``'s family has no such trained level.
-    """
-    from data_tools.behavior.levels import RANDOM_LEVEL, REPLAY_LEVEL, levels_of
-    from data_tools.behavior.policy import BehaviorPolicy
-
-    trained = [name for name in levels_of(env_id) if name not in (RANDOM_LEVEL, REPLAY_LEVEL)]
-    if level not in trained:
-        raise ValueError(
-            f"{env_id} has no behaviour level {level!r}; its shipped levels are {trained} "
-            "(or 'random')."
-        )
-    return BehaviorPolicy.shipped(env_id, level)
 
 
 def _mcgd_policy(directory: str, env_id: str | None) -> tuple[Any, str]:

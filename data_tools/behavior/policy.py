@@ -94,6 +94,15 @@ class BehaviorPolicy:
         from ``rng``."""
         return lambda observations, states: self.act(observations, states, rng)
 
+    def reset(self, seed: int | None = None) -> None:
+        """Nothing to reset (the evaluation harness's ``BatchedPolicy.reset``): a noiseless
+        policy is a function of its inputs, and a noisy one draws from the rng ``act`` is given."""
+
+    def act_batch(self, observations: np.ndarray, states: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`act` of a noiseless policy, as the evaluation harness calls it
+        (``mcgd_envs.policies.BatchedPolicy``)."""
+        return self.act(observations, states)
+
     @torch.no_grad()
     def act(
         self, observations: np.ndarray, states: np.ndarray, rng: np.random.Generator | None = None

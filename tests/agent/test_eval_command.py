@@ -92,6 +92,19 @@ def test_the_same_seeds_give_the_same_scores(tmp_path):
     assert other["none"]["per_seed"][1] == first["none"]["per_seed"][1]
 
 
+def test_a_shipped_level_is_scored_and_loses_under_dropout(tmp_path):
+    arguments = ["--episodes", "4", "--seeds", "3", "--shift", "none,dropout"]
+    expert = evaluate(tmp_path, "--policy", "expert", *SPREAD, *arguments)
+    assert expert["none"]["mean"] > 450  # the expert's return; random actions score ~160
+    assert expert["dropout"]["mean"] < expert["none"]["mean"]
+    assert expert["metadata"]["policy"] == "expert"
+
+
+def test_a_level_the_task_does_not_ship_is_one_error_line(capsys):
+    assert main(["eval", "--policy", "good", *SPREAD, "--episodes", "1", "--seeds", "0"]) == 2
+    assert "mcgd/Spread-v0 has no behaviour level 'good'" in capsys.readouterr().err
+
+
 def test_the_documented_example_policy_runs_and_beats_random(in_folder):
     example = re.findall(r"```python\n(.*?)```", DOCS.read_text(), re.S)[0]
     (in_folder / "my_policy.py").write_text(example)
