@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import os
 import re
 import sys
@@ -70,6 +71,13 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     )
     evaluate.add_argument(
         "--shift", default=",".join(SHIFTS), help=f"comma list (default {','.join(SHIFTS)})"
+    )
+    evaluate.add_argument(
+        "--shift-options",
+        type=shift_options_json,
+        default=None,
+        help='JSON object: per shift, its options, e.g. \'{"dropout": {"unit": "agent"}}\' '
+        "drops whole MuJoCo agents instead of one joint (docs/shifts.md)",
     )
     evaluate.add_argument(
         "--episodes", type=positive_int, default=100, help="episodes per seed and shift"
@@ -225,13 +233,33 @@ def _evaluate(args: argparse.Namespace) -> int:
     if os.getcwd() not in sys.path:  # 'module:factory' finds modules of the working directory
         sys.path.insert(0, os.getcwd())
     results = evaluate_policy(
-        args.policy, args.env, shifts, args.episodes, seeds, progress=not args.no_progress
+        args.policy,
+        args.env,
+        shifts,
+        args.episodes,
+        seeds,
+        progress=not args.no_progress,
+        shift_options=args.shift_options,
     )
     metadata = results["metadata"]
     table = format_table(metadata["env_id"], {metadata["policy"]: results})
     print(f"{table}\n\n{describe_scores(metadata)}")
     write_reports(results, args.json, args.markdown, args.plot)
     return 0
+
+
+def shift_options_json(text: str) -> dict[str, dict[str, Any]]:
+    """``--shift-options``: a JSON object of shift name -> object of that shift's options."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise argparse.ArgumentTypeError(f"--shift-options is not JSON ({error}).") from None
+    if not isinstance(value, dict) or not all(isinstance(v, dict) for v in value.values()):
+        raise argparse.ArgumentTypeError(
+            "--shift-options must be a JSON object of shift -> object of options, e.g. "
+            '\'{"dropout": {"unit": "agent"}}\'.'
+        )
+    return value
 
 
 def parse_seeds(text: str, limit: int = MAX_EPISODES) -> list[int]:

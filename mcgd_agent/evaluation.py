@@ -34,13 +34,14 @@ def evaluate_policy(
     episodes: int,
     seeds: Sequence[int],
     progress: bool = False,
+    shift_options: dict[str, dict[str, Any]] | None = None,
 ) -> dict[str, dict[str, Any]]:
     """The results of :func:`mcgd_envs.evaluation.evaluate_under_shifts` for ``spec``.
 
     Args:
         spec: a run directory, a shipped level, ``"random"`` or ``"module:factory"``.
         env_id: the environment; ``None`` only for a run directory (its training env).
-        shifts, episodes, seeds, progress: as for ``evaluate_under_shifts``.
+        shifts, episodes, seeds, progress, shift_options: as for ``evaluate_under_shifts``.
 
     Raises:
         FileNotFoundError, ValueError: see :func:`resolve_agent_policy`, and bad arguments.
@@ -56,6 +57,7 @@ def evaluate_policy(
         policy_name=spec,
         env_kwargs=env.env_kwargs,
         progress=progress,
+        shift_options=shift_options,
     )
 
 

@@ -60,6 +60,7 @@ def evaluate_under_shifts(
     policy_name: str | None = None,
     env_kwargs: Mapping[str, Any] | None = None,
     progress: bool = False,
+    shift_options: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Scores ``policy`` in ``env_id`` under each shift.
 
@@ -74,12 +75,15 @@ def evaluate_under_shifts(
         policy_name: how the metadata names the policy (default: its class name).
         env_kwargs: keyword arguments of every ``vector_env`` (besides ``shift``).
         progress: a progress bar of the episodes on stderr (where stderr is a terminal).
+        shift_options: per shift of ``shifts`` (not ``"none"``), the ``shift_options`` of its
+            envs, e.g. ``{"dropout": {"unit": "agent"}}`` to drop whole MuJoCo agents.
 
     Returns:
         ``{shift: {"mean", "std", "per_seed": [one per seed]}}`` (plus ``"normalized"`` with
         the same three keys when ``reference_returns`` is given) and ``"metadata"``: env id and
-        keyword arguments, policy name, shifts, episodes, seeds, reference returns, package
-        version and UTC date. Plain floats, ints and strings (ready for ``json.dumps``).
+        keyword arguments, policy name, shifts and their options, episodes, seeds, reference
+        returns, package version and UTC date. Plain floats, ints and strings (ready for
+        ``json.dumps``).
 
     Raises:
         ValueError: an unknown shift, no seeds, a negative seed, fewer than one episode, more
@@ -90,6 +94,7 @@ def evaluate_under_shifts(
     """
     name = policy_name or "policy"
     _check_arguments(env_id, shifts, episodes, seeds, reference_returns)
+    shift_options = _checked_shift_options(env_id, shifts, shift_options or {})
     check_policy(policy, name)
     env_kwargs = dict(env_kwargs or {})
     act = batched_act(policy, EnvInfo.of(env_id, **env_kwargs), name)
@@ -104,7 +109,10 @@ def evaluate_under_shifts(
             per_seed = []
             for seed in seeds:
                 call_policy(name, "reset", policy.reset, seed=int(seed))
-                returns = _episode_returns(env_id, act, shift, int(seed), episodes, env_kwargs, bar)
+                shift_kwargs = {**env_kwargs, **shift_options.get(shift, {})}
+                returns = _episode_returns(
+                    env_id, act, shift, int(seed), episodes, shift_kwargs, bar
+                )
                 per_seed.append(float(returns.mean()))
             results[shift] = summarize(per_seed)
             if reference_returns is not None:
@@ -115,6 +123,9 @@ def evaluate_under_shifts(
         "env_kwargs": env_kwargs,
         "policy": policy_name or type(policy).__name__,
         "shifts": list(shifts),
+        "shift_options": {
+            shift: kwargs["shift_options"] for shift, kwargs in shift_options.items()
+        },
         "episodes": int(episodes),
         "seeds": [int(seed) for seed in seeds],
         "reference_returns": _reference_record(reference_returns),
@@ -214,6 +225,23 @@ def _episode_returns(
             env.close()
         bar.update(worlds)
     return np.concatenate(returns)
+
+
+def _checked_shift_options(
+    env_id: str, shifts: Sequence[str], shift_options: Mapping[str, Mapping[str, Any]]
+) -> dict[str, dict[str, Any]]:
+    """``shift_options`` as ``{shift: {"shift_options": options}}`` keyword arguments, after
+    building one env of each shift with them (which names any bad option)."""
+    kwargs = {}
+    for shift, options in shift_options.items():
+        if shift not in shifts or shift == "none":
+            raise ValueError(
+                f"shift options are given for {shift!r}, which is not a shift evaluated here "
+                f"({[name for name in shifts if name != 'none']})."
+            )
+        vector_env(env_id, 1, shift=shift, shift_options=options).close()
+        kwargs[shift] = {"shift_options": dict(options)}
+    return kwargs
 
 
 def _check_arguments(

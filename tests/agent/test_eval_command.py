@@ -100,6 +100,16 @@ def test_a_shipped_level_is_scored_and_loses_under_dropout(tmp_path):
     assert expert["metadata"]["policy"] == "expert"
 
 
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [("{dropout", "is not JSON"), ('{"dropout": 3}', "must be a JSON object of shift")],
+)
+def test_shift_options_that_are_not_an_object_of_objects_are_one_error_line(capsys, text, message):
+    arguments = ["eval", "--policy", "random", *SPREAD, "--shift-options", text]
+    assert main(arguments) == 2
+    assert message in capsys.readouterr().err
+
+
 def test_a_level_the_task_does_not_ship_is_one_error_line(capsys):
     assert main(["eval", "--policy", "good", *SPREAD, "--episodes", "1", "--seeds", "0"]) == 2
     assert "mcgd/Spread-v0 has no behaviour level 'good'" in capsys.readouterr().err

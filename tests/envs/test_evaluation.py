@@ -143,6 +143,31 @@ def test_a_dropped_agent_costs_a_coordinated_policy_return():
     assert results["dropout"]["mean"] < results["none"]["mean"] - 20
 
 
+def test_shift_options_reach_their_shift_and_the_metadata():
+    late = {"dropout": {"dropout_step": 20}}
+    arguments = {"shifts": ["none", "dropout"], "episodes": 32, "seeds": [0]}
+    early = evaluate_under_shifts(SPREAD, LandmarkSeeker(), **arguments)
+    results = evaluate_under_shifts(SPREAD, LandmarkSeeker(), shift_options=late, **arguments)
+    assert results["none"] == early["none"]
+    assert early["dropout"]["mean"] < results["dropout"]["mean"] < results["none"]["mean"]
+    assert results["metadata"]["shift_options"] == late
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"attribute": {"ranges": {}}}, "not a shift evaluated here"),
+        ({"dropout": {"unit": "joint"}}, "this world has no joints to drop"),
+        ({"dropout": {"step": 3}}, r"no option\(s\) \['step'\]"),
+    ],
+)
+def test_bad_shift_options_are_clear_errors_before_any_episode(options, message):
+    with pytest.raises(ValueError, match=message):
+        evaluate_under_shifts(
+            SPREAD, LandmarkSeeker(), shifts=["none", "dropout"], shift_options=options
+        )
+
+
 @pytest.mark.parametrize(
     ("arguments", "message"),
     [
