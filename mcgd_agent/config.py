@@ -17,6 +17,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from data_tools.config_checks import check_ranges, require, require_choice
+
 NODE_UPDATES = ("replace", "ddpm", "ddim")
 NOISE_SCHEDULES = ("linear", "cosine")
 CHAIN_MODES = ("per_agent", "shared")
@@ -181,29 +183,3 @@ def split_config(values: Mapping[str, Any], *config_classes: type) -> list[dict[
     if unknown:
         raise ValueError(f"unknown config field(s) {unknown}; the fields are {sorted(known)}.")
     return [{key: values[key] for key in names if key in values} for names in owned]
-
-
-def require(condition: bool, name: str, value: Any, wanted: str) -> None:
-    """Raises ``ValueError("<name> must be <wanted>, got <value>.")`` unless ``condition``."""
-    if not condition:
-        raise ValueError(f"{name} must be {wanted}, got {value!r}.")
-
-
-def require_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
-    """:func:`require` that ``value`` is one of ``choices``."""
-    require(value in choices, name, value, f"one of {list(choices)}")
-
-
-def check_ranges(config: object, sizes: tuple[str, ...], rates: tuple[str, ...]) -> None:
-    """Sizes at least 1, learning rates positive, and ``gamma``, ``tau`` and ``grad_clip`` in
-    range where the config has them."""
-    for name in sizes:
-        require(getattr(config, name) >= 1, name, getattr(config, name), "at least 1")
-    for name in rates:
-        require(getattr(config, name) > 0, name, getattr(config, name), "positive")
-    if hasattr(config, "gamma"):
-        require(0 <= config.gamma <= 1, "gamma", config.gamma, "in [0, 1]")
-    if hasattr(config, "tau"):
-        require(0 < config.tau <= 1, "tau", config.tau, "in (0, 1]")
-    if hasattr(config, "grad_clip"):
-        require(config.grad_clip >= 0, "grad_clip", config.grad_clip, "0 or more")

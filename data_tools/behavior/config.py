@@ -7,6 +7,8 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+from data_tools.config_checks import check_ranges, require
+
 
 @dataclass
 class MATD3Config:
@@ -72,6 +74,15 @@ class MATD3Config:
     )
     """Fields a resumed run may change: how long it runs, how it explores and how it is scored.
     The others shape the networks, the buffer or the learning rule and must stay the same."""
+
+    def __post_init__(self) -> None:
+        sizes = ("total_steps", "num_envs", "hidden_dim", "torch_threads", "buffer_size")
+        sizes += ("batch_size", "policy_delay", "eval_episodes", "checkpoint_every")
+        check_ranges(self, sizes=sizes, rates=("actor_lr", "critic_lr", "updates_per_step"))
+        for name in ("seed", "learning_starts", "eval_every"):
+            require(getattr(self, name) >= 0, name, getattr(self, name), "0 or more")
+        for name in ("exploration_noise", "policy_noise", "noise_clip", "eval_noise"):
+            require(getattr(self, name) >= 0, name, getattr(self, name), "0 or more")
 
     def fixed_fields_differing(self, other: MATD3Config) -> list[str]:
         """Names of the fields outside :attr:`ADJUSTABLE_ON_RESUME` on which ``other`` differs."""

@@ -13,7 +13,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from mcgd_agent.config import NOISE_SCHEDULES, check_ranges, require, require_choice
+from data_tools.config_checks import check_ranges, require, require_choice
+from mcgd_agent.config import NOISE_SCHEDULES
 
 LINEAR_SCHEDULE_MIN_STEPS = 21
 """The linear schedule's last beta is ``20 / K``, which must stay below 1."""

@@ -115,3 +115,17 @@ def test_rescoring_measures_every_snapshot_with_the_rollout_noise(tmp_path):
     assert summary["rescored"] == {"episodes": 4, "noise_std": 0.1}
     best = max(rescored, key=lambda r: r.return_mean)
     assert summary["levels"]["expert"]["eval_return"] == pytest.approx(best.return_mean)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("total_steps", -1, "total_steps must be at least 1, got -1"),
+        ("actor_lr", 0.0, "actor_lr must be positive"),
+        ("gamma", 1.5, r"gamma must be in \[0, 1\]"),
+        ("exploration_noise", -0.1, "exploration_noise must be 0 or more"),
+    ],
+)
+def test_config_values_out_of_range_are_named(field, value, message):
+    with pytest.raises(ValueError, match=message):
+        MATD3Config(**{**vars(SHORT), field: value})
