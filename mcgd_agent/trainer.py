@@ -30,6 +30,7 @@ from tqdm import tqdm
 
 import data_tools
 import mcgd_envs
+from data_tools.atomic import no_space_as_error, write_atomically
 from mcgd_agent.algorithms import algorithm
 from mcgd_agent.checkpoint import file_fingerprint, load_checkpoint, save_checkpoint
 from mcgd_agent.config import TrainConfig, flat_config
@@ -158,7 +159,9 @@ class Trainer:
         config = self.train_config
         self.run_dir.mkdir(parents=True, exist_ok=True)
         config_text = json.dumps(flat_config(config, self.algo_config, algo=self.algo), indent=2)
-        (self.run_dir / CONFIG_NAME).write_text(config_text)
+        write_atomically(
+            self.run_dir / CONFIG_NAME, lambda temporary: temporary.write_text(config_text)
+        )
         if self.step == 0:
             (self.run_dir / PROGRESS_NAME).unlink(missing_ok=True)
         bar = tqdm(
@@ -235,7 +238,8 @@ class Trainer:
         return {key: torch.as_tensor(batch[key], dtype=torch.float32) for key in keys}
 
     def _log(self, record: Mapping[str, Any]) -> None:
-        with open(self.run_dir / PROGRESS_NAME, "a") as log:
+        path = self.run_dir / PROGRESS_NAME
+        with no_space_as_error(path), open(path, "a") as log:
             log.write(json.dumps({"step": self.step, **record}) + "\n")
 
     def _truncate_progress(self) -> None:
@@ -244,7 +248,8 @@ class Trainer:
         if path.is_file():
             lines = path.read_text().splitlines()
             kept = [line for line in lines if json.loads(line)["step"] <= self.step]
-            path.write_text("".join(line + "\n" for line in kept))
+            text = "".join(line + "\n" for line in kept)
+            write_atomically(path, lambda temporary: temporary.write_text(text))
 
 
 class _StopRequest:
