@@ -18,9 +18,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from data_tools.config_checks import check_ranges, require, require_choice
+from mcgd_agent.schedule import NOISE_SCHEDULES
 
 NODE_UPDATES = ("replace", "ddpm", "ddim")
-NOISE_SCHEDULES = ("linear", "cosine")
 CHAIN_MODES = ("per_agent", "shared")
 
 
@@ -53,6 +53,33 @@ class TrainConfig:
         require(self.checkpoint_every >= 1, "checkpoint_every", self.checkpoint_every, ">= 1")
         require(self.log_every >= 1, "log_every", self.log_every, "at least 1")
         require(self.torch_threads >= 1, "torch_threads", self.torch_threads, "at least 1")
+
+
+@dataclass(frozen=True)
+class SamplerSettings:
+    """How a reverse chain is run.
+
+    Attributes:
+        sampling_steps: ``m``, reverse steps, ``1 .. K`` (``m < K`` strides the chain).
+        node_update: ``"replace"`` (Algorithm 1), ``"ddpm"`` or ``"ddim"``.
+        num_candidates: ``N``, candidate actions per agent.
+        chains: ``"per_agent"`` (one chain per agent) or ``"shared"`` (one per environment).
+    """
+
+    sampling_steps: int
+    node_update: str = "replace"
+    num_candidates: int = 50
+    chains: str = "shared"
+
+    def __post_init__(self) -> None:
+        if self.node_update not in NODE_UPDATES:
+            raise ValueError(
+                f"node_update must be one of {NODE_UPDATES}, got {self.node_update!r}."
+            )
+        if self.chains not in CHAIN_MODES:
+            raise ValueError(f"chains must be one of {CHAIN_MODES}, got {self.chains!r}.")
+        if self.num_candidates < 1:
+            raise ValueError(f"num_candidates must be at least 1, got {self.num_candidates}.")
 
 
 @dataclass(frozen=True)
@@ -145,19 +172,15 @@ class MCGDConfig:
         require_choice("chains", self.chains, CHAIN_MODES)
         require_choice("noise_schedule", self.noise_schedule, NOISE_SCHEDULES)
 
-    def sampler_settings(self):
-        """The :class:`mcgd_agent.sampler.SamplerSettings` of acting."""
-        from mcgd_agent.sampler import SamplerSettings
-
+    def sampler_settings(self) -> SamplerSettings:
+        """The :class:`SamplerSettings` of acting."""
         return SamplerSettings(
             self.sampling_steps, self.node_update, self.num_candidates, self.chains
         )
 
-    def target_sampler_settings(self):
-        """The :class:`mcgd_agent.sampler.SamplerSettings` of the TD targets' next actions: a
-        short strided chain, one shared chain per transition."""
-        from mcgd_agent.sampler import SamplerSettings
-
+    def target_sampler_settings(self) -> SamplerSettings:
+        """The :class:`SamplerSettings` of the TD targets' next actions: a short strided
+        chain, one shared chain per transition."""
         return SamplerSettings(
             self.target_sampling_steps, self.node_update, self.target_num_candidates, "shared"
         )

@@ -15,7 +15,6 @@ from typing import Any
 import numpy as np
 import torch
 
-from mcgd_agent.algorithms import algorithm
 from mcgd_agent.checkpoint import load_checkpoint
 from mcgd_agent.task import TaskSpec
 
@@ -97,10 +96,10 @@ class JointPolicy(ABC):
 
 
 def load_run(
-    directory: str | os.PathLike, algos: tuple[str, ...]
+    directory: str | os.PathLike, configs: Mapping[str, type]
 ) -> tuple[Any, TaskSpec, Mapping[str, Any]]:
-    """The algorithm config, the task and the learner state of a run trained by one of
-    ``algos``.
+    """The algorithm config, the task and the learner state of a run trained by one of the
+    algorithms of ``configs`` (algorithm name -> its config class).
 
     Raises:
         FileNotFoundError: no run directory or checkpoint there.
@@ -108,10 +107,10 @@ def load_run(
     """
     checkpoint = load_checkpoint(directory)
     algo = checkpoint.get("algo")
-    if algo not in algos:
+    if algo not in configs:
         raise ValueError(
-            f"'{directory}' holds a {algo!r} run, not one of {list(algos)}; load any run with "
-            "mcgd_agent.algorithms.load_policy."
+            f"'{directory}' holds a {algo!r} run, not one of {list(configs)}; load any run with "
+            "mcgd_agent.training.algorithms.load_policy."
         )
-    config = algorithm(algo).config_class(**checkpoint["algo_config"])
+    config = configs[algo](**checkpoint["algo_config"])
     return config, TaskSpec.from_dict(checkpoint["task"]), checkpoint["learner"]

@@ -30,8 +30,7 @@ import torch
 import torch.nn.functional as F
 
 from mcgd_agent.config import MCGDConfig
-from mcgd_agent.critics import AgentCritics, td_target
-from mcgd_agent.denoiser import GraphDenoiser
+from mcgd_agent.critics import td_target
 from mcgd_agent.edge_diffusion import edge_cross_entropy
 from mcgd_agent.graph import CoordinationGraph
 from mcgd_agent.learning import (
@@ -43,38 +42,13 @@ from mcgd_agent.learning import (
     polyak_update,
 )
 from mcgd_agent.normalization import ObservationNormalizer
+from mcgd_agent.policy import MCGDPolicy, build_networks
 from mcgd_agent.processes import GraphDiffusion, slot_adjacency
 from mcgd_agent.sampler import sample_actions
 from mcgd_agent.task import TaskSpec
 
 BATCH_KEYS = ("observations", "actions", "rewards", "next_observations", "terminations")
 """The dataset keys an update reads."""
-
-
-def build_networks(
-    config: MCGDConfig, task: TaskSpec, normalizer: ObservationNormalizer
-) -> tuple[GraphDenoiser, AgentCritics]:
-    """The denoiser and the critics of ``config`` for ``task``, both reading ``normalizer``."""
-    denoiser = GraphDenoiser(
-        num_agents=task.num_agents,
-        obs_dim=task.obs_dim,
-        act_dim=task.act_dim,
-        hidden_dim=config.hidden_dim,
-        num_layers=config.num_layers,
-        num_heads=config.num_heads,
-        agent_ids=config.agent_ids,
-        bounded_actions=not config.discrete_actions,
-        normalizer=copy.deepcopy(normalizer),
-    )
-    critics = AgentCritics(
-        num_agents=task.num_agents,
-        obs_dim=task.obs_dim,
-        act_dim=task.act_dim,
-        hidden_dim=config.critic_hidden_dim,
-        own_observation=config.critic_own_observation,
-        normalizer=copy.deepcopy(normalizer),
-    )
-    return denoiser, critics
 
 
 class MCGDLearner:
@@ -221,8 +195,6 @@ class MCGDLearner:
 
     def make_policy(self, seed: int):
         """The acting policy (EMA denoiser, critics), sharing this learner's networks."""
-        from mcgd_agent.policy import MCGDPolicy
-
         return MCGDPolicy(self.config, self.task, self.ema_denoiser, self.critics, seed=seed)
 
     def state_dict(self) -> dict:

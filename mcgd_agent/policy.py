@@ -10,6 +10,7 @@ critics and the denoiser's attention all need the neighbours' observations (see 
 
 from __future__ import annotations
 
+import copy
 import os
 
 import torch
@@ -18,11 +19,36 @@ from mcgd_agent.config import MCGDConfig
 from mcgd_agent.critics import AgentCritics
 from mcgd_agent.denoiser import GraphDenoiser
 from mcgd_agent.joint_policy import JointPolicy, load_run
-from mcgd_agent.mcgd import build_networks
 from mcgd_agent.normalization import ObservationNormalizer
 from mcgd_agent.processes import GraphDiffusion
 from mcgd_agent.sampler import sample_actions
 from mcgd_agent.task import TaskSpec
+
+
+def build_networks(
+    config: MCGDConfig, task: TaskSpec, normalizer: ObservationNormalizer
+) -> tuple[GraphDenoiser, AgentCritics]:
+    """The denoiser and the critics of ``config`` for ``task``, both reading ``normalizer``."""
+    denoiser = GraphDenoiser(
+        num_agents=task.num_agents,
+        obs_dim=task.obs_dim,
+        act_dim=task.act_dim,
+        hidden_dim=config.hidden_dim,
+        num_layers=config.num_layers,
+        num_heads=config.num_heads,
+        agent_ids=config.agent_ids,
+        bounded_actions=not config.discrete_actions,
+        normalizer=copy.deepcopy(normalizer),
+    )
+    critics = AgentCritics(
+        num_agents=task.num_agents,
+        obs_dim=task.obs_dim,
+        act_dim=task.act_dim,
+        hidden_dim=config.critic_hidden_dim,
+        own_observation=config.critic_own_observation,
+        normalizer=copy.deepcopy(normalizer),
+    )
+    return denoiser, critics
 
 
 class MCGDPolicy(JointPolicy):
@@ -59,7 +85,7 @@ class MCGDPolicy(JointPolicy):
             FileNotFoundError: no run directory or checkpoint there.
             ValueError: the checkpoint is not an MCGD one.
         """
-        config, task, learner = load_run(directory, ("mcgd",))
+        config, task, learner = load_run(directory, {"mcgd": MCGDConfig})
         normalizer = ObservationNormalizer.identity(task.obs_dim)
         denoiser, critics = build_networks(config, task, normalizer)
         denoiser.load_state_dict(learner["ema_denoiser"])

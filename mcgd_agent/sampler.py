@@ -28,40 +28,13 @@ from dataclasses import dataclass
 
 import torch
 
-from mcgd_agent.config import CHAIN_MODES, NODE_UPDATES
+from mcgd_agent.config import SamplerSettings
 from mcgd_agent.critics import AgentCritics
 from mcgd_agent.denoiser import GraphDenoiser
 from mcgd_agent.edge_diffusion import posterior_weights, sample_categorical
 from mcgd_agent.graph import CoordinationGraph
 from mcgd_agent.node_diffusion import decode_one_hot, one_hot_actions
 from mcgd_agent.processes import GraphDiffusion, slot_adjacency
-
-
-@dataclass(frozen=True)
-class SamplerSettings:
-    """How a reverse chain is run.
-
-    Attributes:
-        sampling_steps: ``m``, reverse steps, ``1 .. K`` (``m < K`` strides the chain).
-        node_update: ``"replace"`` (Algorithm 1), ``"ddpm"`` or ``"ddim"``.
-        num_candidates: ``N``, candidate actions per agent.
-        chains: ``"per_agent"`` (one chain per agent) or ``"shared"`` (one per environment).
-    """
-
-    sampling_steps: int
-    node_update: str = "replace"
-    num_candidates: int = 50
-    chains: str = "shared"
-
-    def __post_init__(self) -> None:
-        if self.node_update not in NODE_UPDATES:
-            raise ValueError(
-                f"node_update must be one of {NODE_UPDATES}, got {self.node_update!r}."
-            )
-        if self.chains not in CHAIN_MODES:
-            raise ValueError(f"chains must be one of {CHAIN_MODES}, got {self.chains!r}.")
-        if self.num_candidates < 1:
-            raise ValueError(f"num_candidates must be at least 1, got {self.num_candidates}.")
 
 
 @dataclass

@@ -19,6 +19,10 @@ from dataclasses import dataclass
 
 import torch
 
+NOISE_SCHEDULES = ("linear", "cosine")
+"""The schedules a config may name: the constructors :meth:`NoiseSchedule.linear` and
+:meth:`NoiseSchedule.cosine`."""
+
 Steps = int | torch.Tensor
 """A diffusion step: one ``int`` for the whole batch, or a long tensor ``(B,)``, one per graph."""
 

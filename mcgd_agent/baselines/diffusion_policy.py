@@ -112,7 +112,7 @@ class DiffusionQLPolicy(JointPolicy):
             FileNotFoundError: no run directory or checkpoint there.
             ValueError: the run is not a Diffusion-QL one.
         """
-        config, task, state = load_run(directory, ("diffusion-ql",))
+        config, task, state = load_run(directory, {"diffusion-ql": DiffusionQLConfig})
         denoisers, critics = build_networks(
             config, task, ObservationNormalizer.identity(task.obs_dim)
         )
