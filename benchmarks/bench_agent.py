@@ -25,9 +25,9 @@ import numpy as np
 import torch
 
 from benchmarks.timing import SMOKE_HELP, median_rate, print_table
-from mcgd_agent.config import MCGDConfig
-from mcgd_agent.mcgd import MCGDLearner
-from mcgd_agent.task import TaskSpec
+from mcgd_agent.base.task import TaskSpec
+from mcgd_agent.mcgd.config import MCGDConfig
+from mcgd_agent.mcgd.learner import MCGDLearner
 
 OBS_DIM = 18
 ACT_DIM = 2

@@ -9,7 +9,7 @@
 def __getattr__(name: str):
     # The policy imports torch; `import mcgd_agent` (the `mcgd` command) does not need it.
     if name == "MCGDPolicy":
-        from mcgd_agent.policy import MCGDPolicy
+        from mcgd_agent.mcgd.policy import MCGDPolicy
 
         return MCGDPolicy
     raise AttributeError(f"module 'mcgd_agent' has no attribute {name!r}")

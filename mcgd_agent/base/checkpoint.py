@@ -2,7 +2,8 @@
 fingerprints.
 
 A run directory holds ``config.json`` (the flat config and the algorithm), ``checkpoint.pt``
-(everything to resume and to act: see :func:`checkpoint_payload` in :mod:`mcgd_agent.trainer`),
+(everything to resume and to act: see :func:`checkpoint_payload` in
+:mod:`mcgd_agent.training.trainer`),
 ``checkpoint.pt.sha256.json`` (the SHA-256 of ``checkpoint.pt``, see :mod:`data_tools.digests`)
 and ``progress.jsonl``. Every reader of a checkpoint (``mcgd eval``, ``mcgd train --resume``,
 the policies) goes through :func:`load_checkpoint`, which refuses a file that does not match its

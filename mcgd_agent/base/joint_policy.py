@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from mcgd_agent.checkpoint import load_checkpoint
-from mcgd_agent.task import TaskSpec
+from mcgd_agent.base.checkpoint import load_checkpoint
+from mcgd_agent.base.task import TaskSpec
 
 
 class JointPolicy(ABC):

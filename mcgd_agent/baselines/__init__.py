@@ -1,5 +1,6 @@
-"""The offline multi-agent baselines MCGD is compared against, each trained by ``mcgd train
---algo NAME`` and evaluated by ``mcgd eval`` like MCGD itself:
+"""The offline multi-agent baselines MCGD is compared against: MA-BC, MATD3+BC, OMAR, Diffusion-QL.
+
+Each is trained by ``mcgd train --algo NAME`` and evaluated by ``mcgd eval`` like MCGD itself:
 
 - ``bc`` (:mod:`~mcgd_agent.baselines.bc`): MA-BC, per-agent actors regressed on the data;
 - ``matd3bc`` (:mod:`~mcgd_agent.baselines.matd3bc`): per-agent TD3+BC;

@@ -13,10 +13,10 @@ import os
 
 import torch
 
+from mcgd_agent.base.joint_policy import JointPolicy, load_run
+from mcgd_agent.base.task import TaskSpec
 from mcgd_agent.baselines.config import BCConfig, MATD3BCConfig, OMARConfig
 from mcgd_agent.baselines.networks import AgentActors
-from mcgd_agent.joint_policy import JointPolicy, load_run
-from mcgd_agent.task import TaskSpec
 
 ACTOR_ALGORITHMS = {"bc": BCConfig, "matd3bc": MATD3BCConfig, "omar": OMARConfig}
 """The algorithms whose checkpoints hold ``actors`` and an ``actor_hidden_dim``, with their

@@ -11,11 +11,11 @@ from collections.abc import Mapping
 import torch
 import torch.nn.functional as F
 
+from mcgd_agent.base.learning import gradient_step
 from mcgd_agent.baselines.actor_policy import ActorPolicy
 from mcgd_agent.baselines.learner import BaselineLearner
 from mcgd_agent.baselines.networks import AgentActors
-from mcgd_agent.learning import gradient_step
-from mcgd_agent.normalization import ObservationNormalizer
+from mcgd_agent.networks.normalization import ObservationNormalizer
 
 
 class BCLearner(BaselineLearner):

@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from data_tools.config_checks import check_ranges, require, require_choice
-from mcgd_agent.schedule import NOISE_SCHEDULES
+from mcgd_agent.diffusion.schedule import NOISE_SCHEDULES
 
 LINEAR_SCHEDULE_MIN_STEPS = 21
 """The linear schedule's last beta is ``20 / K``, which must stay below 1."""

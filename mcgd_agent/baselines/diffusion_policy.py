@@ -2,8 +2,8 @@
 reverse chain, and a checkpoint as a policy.
 
 Agent ``i``'s action is a DDPM sample given its own observation ``o_i``: MCGD's node diffusion
-with ``Sigma_i = I`` (:class:`mcgd_agent.node_diffusion.NodeDiffusion`, ``isotropic=True``) on
-MCGD's noise schedule, no coordination graph. When acting, each agent draws
+with ``Sigma_i = I`` (:class:`mcgd_agent.diffusion.node_diffusion.NodeDiffusion`,
+``isotropic=True``) on MCGD's noise schedule, no coordination graph. When acting, each agent draws
 ``action_samples`` actions and executes one drawn with probability ``softmax(Q)`` of its target
 critics (Diffusion-QL's ``sample_action``).
 
@@ -17,13 +17,13 @@ import os
 
 import torch
 
+from mcgd_agent.base.joint_policy import JointPolicy, load_run
+from mcgd_agent.base.task import TaskSpec
 from mcgd_agent.baselines.config import DiffusionQLConfig
 from mcgd_agent.baselines.networks import AgentDenoisers, DecentralisedCritics
-from mcgd_agent.joint_policy import JointPolicy, load_run
-from mcgd_agent.node_diffusion import NodeDiffusion
-from mcgd_agent.normalization import ObservationNormalizer
-from mcgd_agent.schedule import NoiseSchedule
-from mcgd_agent.task import TaskSpec
+from mcgd_agent.diffusion.node_diffusion import NodeDiffusion
+from mcgd_agent.diffusion.schedule import NoiseSchedule
+from mcgd_agent.networks.normalization import ObservationNormalizer
 
 
 def build_networks(

@@ -25,6 +25,7 @@ from collections.abc import Mapping
 import torch
 import torch.nn.functional as F
 
+from mcgd_agent.base.learning import frozen, gradient_step, normalised_q_loss, polyak_update
 from mcgd_agent.baselines.config import DiffusionQLConfig
 from mcgd_agent.baselines.diffusion_policy import (
     DiffusionQLPolicy,
@@ -34,8 +35,7 @@ from mcgd_agent.baselines.diffusion_policy import (
     reverse_chain,
 )
 from mcgd_agent.baselines.learner import BaselineLearner, td_critic_loss
-from mcgd_agent.learning import frozen, gradient_step, normalised_q_loss, polyak_update
-from mcgd_agent.normalization import ObservationNormalizer
+from mcgd_agent.networks.normalization import ObservationNormalizer
 
 
 class DiffusionQLLearner(BaselineLearner):

@@ -1,4 +1,4 @@
-"""What the baseline learners share (the learner protocol of :mod:`mcgd_agent.algorithms`):
+"""What the baseline learners share (the learner protocol of :mod:`mcgd_agent.training.algorithms`):
 seeded construction, the update noise, the dataset check, the checkpointed state, the TD loss
 of decentralised critics, and the actor-critic networks of MATD3+BC and OMAR.
 
@@ -17,12 +17,12 @@ from typing import Any
 import numpy as np
 import torch
 
+from mcgd_agent.base.learning import learner_state, load_learner_state
+from mcgd_agent.base.task import TaskSpec
 from mcgd_agent.baselines.actor_policy import ActorPolicy
 from mcgd_agent.baselines.networks import AgentActors, DecentralisedCritics
-from mcgd_agent.critics import td_target
-from mcgd_agent.learning import learner_state, load_learner_state
-from mcgd_agent.normalization import ObservationNormalizer
-from mcgd_agent.task import TaskSpec
+from mcgd_agent.networks.critics import td_target
+from mcgd_agent.networks.normalization import ObservationNormalizer
 
 TRANSITION_KEYS = ("observations", "actions", "rewards", "next_observations", "terminations")
 """The dataset keys of a TD update."""

@@ -19,10 +19,10 @@ from collections.abc import Mapping
 import torch
 import torch.nn.functional as F
 
+from mcgd_agent.base.learning import frozen, gradient_step, normalised_q_loss, polyak_update
 from mcgd_agent.baselines.config import MATD3BCConfig
 from mcgd_agent.baselines.learner import ActorCriticLearner, td_critic_loss
-from mcgd_agent.learning import frozen, gradient_step, normalised_q_loss, polyak_update
-from mcgd_agent.normalization import ObservationNormalizer
+from mcgd_agent.networks.normalization import ObservationNormalizer
 
 
 def td3_bc_actor_loss(

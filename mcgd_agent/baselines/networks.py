@@ -20,9 +20,9 @@ import torch
 from torch import nn
 
 from data_tools.behavior.networks import EnsembleLinear, EnsembleMLP
-from mcgd_agent.critics import AgentCritics
-from mcgd_agent.denoiser import SinusoidalStepEmbedding
-from mcgd_agent.normalization import ObservationNormalizer
+from mcgd_agent.networks.critics import AgentCritics
+from mcgd_agent.networks.denoiser import SinusoidalStepEmbedding
+from mcgd_agent.networks.normalization import ObservationNormalizer
 
 STEP_EMBEDDING_DIM = 16
 """Width of the diffusion-step embedding of the denoisers (Diffusion-QL's ``t_dim``)."""
@@ -85,7 +85,7 @@ class DecentralisedCritics(AgentCritics):
     """Twin critics ``Q1_i, Q2_i(o_i, a_i)`` per agent, reading the agent's own observation only.
 
     They are :class:`AgentCritics` whose input is ``o_i`` instead of a neighbourhood mean, so
-    they share its batched evaluation, ``min_q`` and :func:`mcgd_agent.critics.td_target`
+    they share its batched evaluation, ``min_q`` and :func:`mcgd_agent.networks.critics.td_target`
     (arguments as :class:`AgentMLPs`, without ``extra_dim``).
     """
 

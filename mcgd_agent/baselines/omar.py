@@ -23,10 +23,10 @@ from collections.abc import Callable, Mapping
 import torch
 import torch.nn.functional as F
 
+from mcgd_agent.base.learning import frozen, gradient_step, polyak_update
 from mcgd_agent.baselines.config import OMARConfig
 from mcgd_agent.baselines.learner import ActorCriticLearner, td_critic_loss
 from mcgd_agent.baselines.networks import DecentralisedCritics
-from mcgd_agent.learning import frozen, gradient_step, polyak_update
 
 QFunction = Callable[[torch.Tensor], torch.Tensor]
 """Actions ``(S, B, n, d)`` -> values ``(S, B, n)`` at fixed observations."""

@@ -19,7 +19,7 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from mcgd_agent.exit_codes import (
+from mcgd_agent.experiments.exit_codes import (
     INTERRUPTED_EXIT_CODE,
     POLICY_CODE_EXIT_CODE,
     USER_ERROR_EXIT_CODE,
@@ -58,8 +58,9 @@ class OneLineParser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     """The ``mcgd`` parser with every package's subcommands."""
     from data_tools import commands as data_commands
-    from mcgd_agent import commands as agent_commands
-    from mcgd_agent import demo, plot_commands, reproduce
+    from mcgd_agent.commands import plot as plot_commands
+    from mcgd_agent.commands import train_eval as agent_commands
+    from mcgd_agent.experiments import demo, reproduce
     from mcgd_envs import commands as env_commands
 
     parser = OneLineParser(

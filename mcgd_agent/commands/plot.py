@@ -5,7 +5,7 @@
   a run directory of ``mcgd train``, ``random``, ``module:factory``, or a shipped behaviour level
   of the task (``expert``, ``medium``), played without rollout noise.
 - ``graph``: the coordination graph an MCGD run decided on at evenly spaced steps of one episode
-  (:mod:`mcgd_agent.graph_plot`).
+  (:mod:`mcgd_agent.pictures.graph_plot`).
 
 An existing directory always counts as a run directory, even when its name is a level's. Torch
 and matplotlib are imported only when a command runs, so ``mcgd`` starts fast.
@@ -85,8 +85,8 @@ def _trajectories(args: argparse.Namespace) -> int:
 
 def _graph(args: argparse.Namespace) -> int:
     from data_tools.atomic import write_atomically
-    from mcgd_agent.graph_plot import plot_graph_episode
-    from mcgd_agent.graph_trace import record_graph_episode
+    from mcgd_agent.pictures.graph_plot import plot_graph_episode
+    from mcgd_agent.pictures.graph_trace import record_graph_episode
 
     options = _dropout_options(args)
     if options and args.shift != "dropout":
@@ -104,7 +104,7 @@ def _graph(args: argparse.Namespace) -> int:
 def _trajectory_policy(spec: str, env_id: str | None, seed: int) -> tuple[Any, str]:
     """``act(observations (B, N, obs_dim), states (B, S))`` of the policy ``spec`` names (reset
     to ``seed``), and the env id it plays."""
-    from mcgd_agent.evaluation import resolve_agent_policy
+    from mcgd_agent.experiments.evaluation import resolve_agent_policy
     from mcgd_envs.policies import batched_act
 
     policy, env = resolve_agent_policy(spec, env_id)
@@ -125,8 +125,8 @@ def _require_mpe(env_id: str) -> None:
 
 def _mcgd_policy(directory: str, env_id: str | None) -> tuple[Any, str]:
     """The MCGD policy of a run directory and the env id it plays (default: its training env)."""
-    from mcgd_agent.checkpoint import load_checkpoint
-    from mcgd_agent.evaluation import resolve_agent_policy
+    from mcgd_agent.base.checkpoint import load_checkpoint
+    from mcgd_agent.experiments.evaluation import resolve_agent_policy
 
     algo = load_checkpoint(directory).get("algo")
     if algo != "mcgd":

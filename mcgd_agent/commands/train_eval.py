@@ -25,9 +25,9 @@ from data_tools.config_arguments import (
     read_config_file,
 )
 from data_tools.option_types import input_file, output_dir, output_file, positive_int
-from mcgd_agent.algorithms import ALGORITHMS, algorithm
-from mcgd_agent.config import TrainConfig, split_config
-from mcgd_agent.exit_codes import INTERRUPTED_EXIT_CODE
+from mcgd_agent.experiments.exit_codes import INTERRUPTED_EXIT_CODE
+from mcgd_agent.training.algorithms import ALGORITHMS, algorithm
+from mcgd_agent.training.config import TrainConfig, split_config
 from mcgd_envs.evaluation import MAX_EPISODES, SHIFTS
 
 
@@ -119,8 +119,8 @@ def _algorithm_default_notes() -> dict[str, str]:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from mcgd_agent.checkpoint import CHECKPOINT_NAME, load_checkpoint
-    from mcgd_agent.trainer import Trainer
+    from mcgd_agent.base.checkpoint import CHECKPOINT_NAME, load_checkpoint
+    from mcgd_agent.training.trainer import Trainer
 
     entry = algorithm(args.algo)
     _check_algorithm_options(args)
@@ -226,7 +226,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     import torch
 
-    from mcgd_agent.evaluation import evaluate_policy, write_reports
+    from mcgd_agent.experiments.evaluation import evaluate_policy, write_reports
     from mcgd_envs.evaluation import describe_scores, format_table
 
     torch.set_num_threads(args.torch_threads)

@@ -12,8 +12,8 @@ set tolerance for every graph, whatever its spectral gap. The reverse step for a
 which is Bayes' rule with ``x_0`` summed out under ``p_hat_i``; ``Qbar_s^{-1}`` is never needed.
 The reverse process starts from the stationary distribution, uniform over agents.
 
->>> from mcgd_agent.graph import build_coordination_graph
->>> from mcgd_agent.schedule import NoiseSchedule
+>>> from mcgd_agent.diffusion.graph import build_coordination_graph
+>>> from mcgd_agent.diffusion.schedule import NoiseSchedule
 >>> observations = torch.randn(2, 4, 6, generator=torch.Generator().manual_seed(0))
 >>> graph = build_coordination_graph(observations, k=2)
 >>> edges = EdgeDiffusion(NoiseSchedule.linear(50), graph.generator)
@@ -29,9 +29,9 @@ from typing import NamedTuple
 
 import torch
 
-from mcgd_agent.graph import select_agents
-from mcgd_agent.heat_kernel import HeatKernel
-from mcgd_agent.schedule import NoiseSchedule, Steps
+from mcgd_agent.diffusion.graph import select_agents
+from mcgd_agent.diffusion.heat_kernel import HeatKernel
+from mcgd_agent.diffusion.schedule import NoiseSchedule, Steps
 
 DEFAULT_UNIFORM_TOLERANCE = 1e-3
 """Largest ``|Qbar_K - 1 1^T / n|`` entry allowed at the last step."""

@@ -24,7 +24,7 @@ class HeatKernel:
 
     Args:
         generator: float ``(B, n, n)``, symmetric, off-diagonal entries ``>= 0``, rows summing
-            to 0 (see :func:`mcgd_agent.graph.generator_matrix`).
+            to 0 (see :func:`mcgd_agent.diffusion.graph.generator_matrix`).
     """
 
     def __init__(self, generator: torch.Tensor) -> None:
@@ -94,5 +94,6 @@ def _check_generator(generator: torch.Tensor) -> None:
     if bool((off_diagonal < 0).any()):
         raise ValueError(
             "the generator's off-diagonal entries must be >= 0 (similarities); "
-            f"got {off_diagonal.min().item():.4g}. Use mcgd_agent.graph.similarity_matrix."
+            f"got {off_diagonal.min().item():.4g}. "
+            "Use mcgd_agent.diffusion.graph.similarity_matrix."
         )

@@ -14,7 +14,7 @@ All covariances of the process are multiples of the same ``Sigma_i``, so the DDP
 the isotropic coefficients with ``Sigma_i``-shaped noise, and the deterministic DDIM step does not
 depend on ``Sigma_i`` at all.
 
->>> from mcgd_agent.schedule import NoiseSchedule
+>>> from mcgd_agent.diffusion.schedule import NoiseSchedule
 >>> nodes = NodeDiffusion(NoiseSchedule.linear(50))
 >>> actions = torch.tensor([[[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]]])
 >>> neighbours = torch.tensor([[[1, 2], [0, 2], [0, 1]]])
@@ -26,8 +26,8 @@ from __future__ import annotations
 
 import torch
 
-from mcgd_agent.graph import select_agents
-from mcgd_agent.schedule import NoiseSchedule, Steps
+from mcgd_agent.diffusion.graph import select_agents
+from mcgd_agent.diffusion.schedule import NoiseSchedule, Steps
 
 DEFAULT_SHRINKAGE = 0.5
 """``rho``: the share of the noise variance that stays isotropic."""
@@ -66,7 +66,7 @@ class NodeDiffusion:
         Args:
             actions: float ``(B, n, d)``, clean actions in training, current estimates in sampling.
             neighbours: long ``(B, n, k)``, the k-NN slots
-                (:attr:`mcgd_agent.graph.CoordinationGraph.neighbours`).
+                (:attr:`mcgd_agent.diffusion.graph.CoordinationGraph.neighbours`).
 
         Returns:
             float ``(B, n, d, d)``: symmetric, trace ``d``, eigenvalues ``>= rho``.

@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from data_tools.option_types import non_negative_int, output_dir, positive_int
-from mcgd_agent.config import MCGDConfig, TrainConfig
+from mcgd_agent.mcgd.config import MCGDConfig
+from mcgd_agent.training.config import TrainConfig
 from mcgd_envs.evaluation import evaluate_under_shifts, format_table
 from mcgd_envs.policies import EnvInfo, RandomPolicy, SeededPolicy
 from mcgd_envs.score_plot import plot_shift_scores
@@ -54,8 +55,8 @@ def run_demo(out: Path, episodes: int, steps: int, eval_episodes: int, seed: int
     from data_tools.behavior.levels import ROLLOUT_NOISE
     from data_tools.behavior.policy import BehaviorPolicy
     from data_tools.generate import generate
-    from mcgd_agent.algorithms import algorithm, load_policy
-    from mcgd_agent.trainer import Trainer
+    from mcgd_agent.training.algorithms import algorithm, load_policy
+    from mcgd_agent.training.trainer import Trainer
 
     out.mkdir(parents=True, exist_ok=True)
     dataset = generate(ENV_ID, "expert", episodes, seed, out / "spread-expert.h5", overwrite=True)

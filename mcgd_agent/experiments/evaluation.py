@@ -89,7 +89,7 @@ def resolve_agent_policy(spec: str, env_id: str | None) -> tuple[Policy | Batche
             f"shipped level {TRAINED_LEVELS} nor 'module:factory'; pass the --out directory of "
             "'mcgd train', 'random', a level, or e.g. 'my_policy:make_policy'."
         )
-    from mcgd_agent.algorithms import load_policy
+    from mcgd_agent.training.algorithms import load_policy
 
     policy = load_policy(spec)
     task = policy.task

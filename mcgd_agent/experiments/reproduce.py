@@ -30,7 +30,7 @@ from typing import Any
 from tqdm import tqdm
 
 from data_tools.option_types import output_dir, output_file
-from mcgd_agent.exit_codes import INTERRUPTED_EXIT_CODE
+from mcgd_agent.experiments.exit_codes import INTERRUPTED_EXIT_CODE
 from mcgd_envs.evaluation import SHIFTS, summarize
 from mcgd_envs.package_version import PACKAGE, package_version
 
@@ -68,7 +68,7 @@ class Suite:
     Attributes:
         name: ``"quick"`` or ``"full"``.
         tasks: the tasks, in report order.
-        methods: algorithm names of :data:`mcgd_agent.algorithms.ALGORITHMS`, MCGD first.
+        methods: algorithm names of :data:`mcgd_agent.training.algorithms.ALGORITHMS`, MCGD first.
         seeds: training (and evaluation) seeds.
     """
 
@@ -193,10 +193,10 @@ def _dataset(plan: TaskPlan, out: Path, progress: bool) -> Path:
 
 
 def _train(plan: TaskPlan, method: str, seed: int, dataset: Path, run_dir: Path) -> None:
-    from mcgd_agent.algorithms import algorithm
-    from mcgd_agent.checkpoint import CHECKPOINT_NAME
-    from mcgd_agent.config import TrainConfig
-    from mcgd_agent.trainer import Trainer
+    from mcgd_agent.base.checkpoint import CHECKPOINT_NAME
+    from mcgd_agent.training.algorithms import algorithm
+    from mcgd_agent.training.config import TrainConfig
+    from mcgd_agent.training.trainer import Trainer
 
     if (run_dir / CHECKPOINT_NAME).exists():
         trainer = Trainer.resume(dataset, run_dir)
@@ -212,8 +212,8 @@ def _train(plan: TaskPlan, method: str, seed: int, dataset: Path, run_dir: Path)
 
 def _evaluate(plan: TaskPlan, method: str, seed: int, run_dir: Path) -> dict[str, Any]:
     from data_tools.atomic import write_atomically
-    from mcgd_agent.algorithms import load_policy
-    from mcgd_agent.evaluation import known_reference_returns
+    from mcgd_agent.experiments.evaluation import known_reference_returns
+    from mcgd_agent.training.algorithms import load_policy
     from mcgd_envs.evaluation import evaluate_under_shifts
 
     path = run_dir / EVAL_NAME

@@ -5,7 +5,7 @@ One :meth:`MCGDLearner.update` on a batch of transitions:
 1. **Critics** (TD). Each agent's twin critics regress
    ``y_i = s r_i + gamma (1 - terminated) min(Q1'_i, Q2'_i)(o_bar'_i, a'_i)``, where the next
    joint action ``a'`` is sampled by the EMA denoiser at the next observations
-   (:func:`mcgd_agent.sampler.sample_actions`) with ``target_sampling_steps`` strided reverse
+   (:func:`mcgd_agent.mcgd.sampler.sample_actions`) with ``target_sampling_steps`` strided reverse
    steps, one shared chain per transition and ``target_num_candidates`` start candidates (a
    full chain with scored candidates would cost ~10x more; docs/agent.md measures the choice).
 2. **Denoiser**. The k-NN graph of the observations is noised at one random step
@@ -29,11 +29,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from mcgd_agent.config import MCGDConfig
-from mcgd_agent.critics import td_target
-from mcgd_agent.edge_diffusion import edge_cross_entropy
-from mcgd_agent.graph import CoordinationGraph
-from mcgd_agent.learning import (
+from mcgd_agent.base.learning import (
     frozen,
     gradient_step,
     learner_state,
@@ -41,11 +37,15 @@ from mcgd_agent.learning import (
     normalised_q_loss,
     polyak_update,
 )
-from mcgd_agent.normalization import ObservationNormalizer
-from mcgd_agent.policy import MCGDPolicy, build_networks
-from mcgd_agent.processes import GraphDiffusion, slot_adjacency
-from mcgd_agent.sampler import sample_actions
-from mcgd_agent.task import TaskSpec
+from mcgd_agent.base.task import TaskSpec
+from mcgd_agent.diffusion.edge_diffusion import edge_cross_entropy
+from mcgd_agent.diffusion.graph import CoordinationGraph
+from mcgd_agent.mcgd.config import MCGDConfig
+from mcgd_agent.mcgd.policy import MCGDPolicy, build_networks
+from mcgd_agent.mcgd.processes import GraphDiffusion, slot_adjacency
+from mcgd_agent.mcgd.sampler import sample_actions
+from mcgd_agent.networks.critics import td_target
+from mcgd_agent.networks.normalization import ObservationNormalizer
 
 BATCH_KEYS = ("observations", "actions", "rewards", "next_observations", "terminations")
 """The dataset keys an update reads."""

@@ -15,14 +15,14 @@ import os
 
 import torch
 
-from mcgd_agent.config import MCGDConfig
-from mcgd_agent.critics import AgentCritics
-from mcgd_agent.denoiser import GraphDenoiser
-from mcgd_agent.joint_policy import JointPolicy, load_run
-from mcgd_agent.normalization import ObservationNormalizer
-from mcgd_agent.processes import GraphDiffusion
-from mcgd_agent.sampler import sample_actions
-from mcgd_agent.task import TaskSpec
+from mcgd_agent.base.joint_policy import JointPolicy, load_run
+from mcgd_agent.base.task import TaskSpec
+from mcgd_agent.mcgd.config import MCGDConfig
+from mcgd_agent.mcgd.processes import GraphDiffusion
+from mcgd_agent.mcgd.sampler import sample_actions
+from mcgd_agent.networks.critics import AgentCritics
+from mcgd_agent.networks.denoiser import GraphDenoiser
+from mcgd_agent.networks.normalization import ObservationNormalizer
 
 
 def build_networks(

@@ -1,8 +1,8 @@
 """The noise processes of one MCGD agent, bundled: schedule, k-NN graph, edge and node diffusion.
 
-Training (:mod:`mcgd_agent.mcgd`) and sampling (:mod:`mcgd_agent.sampler`) both read the graph of
-the observations and the noise processes through :class:`GraphDiffusion`, so the two agree on
-``K``, ``k`` and the ablations.
+Training (:mod:`mcgd_agent.mcgd.learner`) and sampling (:mod:`mcgd_agent.mcgd.sampler`) both
+read the graph of the observations and the noise processes through :class:`GraphDiffusion`, so
+the two agree on ``K``, ``k`` and the ablations.
 
 >>> import torch
 >>> processes = GraphDiffusion.from_config(MCGDConfig(diffusion_steps=60))
@@ -17,16 +17,16 @@ from dataclasses import dataclass
 
 import torch
 
-from mcgd_agent.config import MCGDConfig
-from mcgd_agent.edge_diffusion import EdgeDiffusion
-from mcgd_agent.graph import (
+from mcgd_agent.diffusion.edge_diffusion import EdgeDiffusion
+from mcgd_agent.diffusion.graph import (
     CoordinationGraph,
     build_coordination_graph,
     slots_to_adjacency,
     symmetrise,
 )
-from mcgd_agent.node_diffusion import NodeDiffusion
-from mcgd_agent.schedule import NoiseSchedule
+from mcgd_agent.diffusion.node_diffusion import NodeDiffusion
+from mcgd_agent.diffusion.schedule import NoiseSchedule
+from mcgd_agent.mcgd.config import MCGDConfig
 
 
 @dataclass(frozen=True, eq=False)

@@ -28,13 +28,13 @@ from dataclasses import dataclass
 
 import torch
 
-from mcgd_agent.config import SamplerSettings
-from mcgd_agent.critics import AgentCritics
-from mcgd_agent.denoiser import GraphDenoiser
-from mcgd_agent.edge_diffusion import posterior_weights, sample_categorical
-from mcgd_agent.graph import CoordinationGraph
-from mcgd_agent.node_diffusion import decode_one_hot, one_hot_actions
-from mcgd_agent.processes import GraphDiffusion, slot_adjacency
+from mcgd_agent.diffusion.edge_diffusion import posterior_weights, sample_categorical
+from mcgd_agent.diffusion.graph import CoordinationGraph
+from mcgd_agent.diffusion.node_diffusion import decode_one_hot, one_hot_actions
+from mcgd_agent.mcgd.config import SamplerSettings
+from mcgd_agent.mcgd.processes import GraphDiffusion, slot_adjacency
+from mcgd_agent.networks.critics import AgentCritics
+from mcgd_agent.networks.denoiser import GraphDenoiser
 
 
 @dataclass

@@ -18,8 +18,8 @@ import torch
 from torch import nn
 
 from data_tools.behavior.networks import EnsembleMLP
-from mcgd_agent.graph import select_agents
-from mcgd_agent.normalization import ObservationNormalizer
+from mcgd_agent.diffusion.graph import select_agents
+from mcgd_agent.networks.normalization import ObservationNormalizer
 
 
 def neighbourhood_mean(values: torch.Tensor, neighbours: torch.Tensor) -> torch.Tensor:

@@ -1,6 +1,6 @@
 """The graph denoiser ``f_theta``: a graph transformer from a noisy coordination graph to its
 clean edges and actions (paper section 4.2). It is only a network; the noise lives in
-:mod:`mcgd_agent.edge_diffusion` and :mod:`mcgd_agent.node_diffusion`.
+:mod:`mcgd_agent.diffusion.edge_diffusion` and :mod:`mcgd_agent.diffusion.node_diffusion`.
 
 Inputs of ``B`` graphs of ``n`` agents at diffusion step ``k``:
 
@@ -25,8 +25,8 @@ with one learned logit bias per head for "self" and for "neighbour". Outputs:
 - clean actions ``(B, n, d)``, ``tanh``-bounded for continuous actions.
 
 The modules hold the parameters (and name them in checkpoints); the computation runs through
-their maps (:meth:`GraphDenoiser.weights`, :mod:`mcgd_agent.layer_weights`), which a reverse
-chain takes once for all its steps, together with the observations' encoding.
+their maps (:meth:`GraphDenoiser.weights`, :mod:`mcgd_agent.networks.layer_weights`), which a
+reverse chain takes once for all its steps, together with the observations' encoding.
 
 >>> net = GraphDenoiser(num_agents=3, obs_dim=6, act_dim=2)
 >>> encoding, step = net.encode(torch.randn(4, 3, 6)), net.embed_steps(torch.tensor([7]))
@@ -44,8 +44,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from mcgd_agent.layer_weights import Affine, Norm
-from mcgd_agent.normalization import ObservationNormalizer
+from mcgd_agent.networks.layer_weights import Affine, Norm
+from mcgd_agent.networks.normalization import ObservationNormalizer
 
 
 class ObservationEncoding(NamedTuple):
@@ -112,7 +112,7 @@ class GraphAttentionLayer(nn.Module):
         self.ffn = nn.Sequential(nn.Linear(dim, 2 * dim), nn.SiLU(), nn.Linear(2 * dim, dim))
 
     def weights(self) -> LayerWeights:
-        """This layer's maps (see :mod:`mcgd_agent.layer_weights`)."""
+        """This layer's maps (see :mod:`mcgd_agent.networks.layer_weights`)."""
         first, _, second = self.ffn
         return LayerWeights(
             Norm.of(self.attention_norm),

@@ -1,5 +1,5 @@
 """Pictures of the coordination graph an MCGD policy decided on over one episode (the paper's
-Figure 5), from a :class:`~mcgd_agent.graph_trace.GraphEpisode`.
+Figure 5), from a :class:`~mcgd_agent.pictures.graph_trace.GraphEpisode`.
 
 Columns are evenly spaced steps of the episode. For MPE tasks every panel shows the entities at
 the step's decision; the top row draws the learned graph (black: the sampled edges; line width:
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mcgd_agent.graph_trace import GraphEpisode
+from mcgd_agent.pictures.graph_trace import GraphEpisode
 from mcgd_envs.trajectory_plot import TITLES, describe
 
 PANEL_INCHES = 2.4

@@ -1,8 +1,8 @@
 """The coordination graphs an MCGD policy decides on, step by step over one episode.
 
-At every step the policy runs its reverse chain (:func:`mcgd_agent.sampler.sample_actions`) with a
-:class:`~mcgd_agent.sampler.ChainTrace`, which keeps the graph of the denoiser call whose
-prediction is executed: the sampled edge slots' symmetric adjacency and the edge probabilities
+At every step the policy runs its reverse chain (:func:`mcgd_agent.mcgd.sampler.sample_actions`)
+with a :class:`~mcgd_agent.mcgd.sampler.ChainTrace`, which keeps the graph of the denoiser call
+whose prediction is executed: the sampled edge slots' symmetric adjacency and the edge probabilities
 ``p_hat``; beside them, the k-NN graph of the observations. The actions are exactly those of
 ``policy.act_batch`` from the same seed.
 
@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from mcgd_agent.policy import MCGDPolicy
-from mcgd_agent.sampler import ChainTrace, sample_actions
+from mcgd_agent.mcgd.policy import MCGDPolicy
+from mcgd_agent.mcgd.sampler import ChainTrace, sample_actions
 from mcgd_envs.registry import spec, vector_env
 from mcgd_envs.rollout import run_episodes
 from mcgd_envs.trajectory_plot import record_episode
@@ -61,7 +61,7 @@ def traced_actions(policy: MCGDPolicy, observations: np.ndarray, trace: ChainTra
     Args:
         policy: an MCGD policy; its random stream moves as ``act_batch`` moves it.
         observations: float ``(B, N, obs_dim)``.
-        trace: receives the graphs (see :class:`~mcgd_agent.sampler.ChainTrace`).
+        trace: receives the graphs (see :class:`~mcgd_agent.mcgd.sampler.ChainTrace`).
 
     Returns:
         float32 ``(B, N, act_dim)``, equal to what ``act_batch`` returns from the same state.

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from mcgd_agent.baselines.config import BCConfig, DiffusionQLConfig, MATD3BCConfig, OMARConfig
-from mcgd_agent.config import MCGDConfig
+from mcgd_agent.mcgd.config import MCGDConfig
 
 
 @dataclass(frozen=True)
@@ -54,7 +54,9 @@ _BASELINES = "mcgd_agent.baselines"
 _ACTOR_POLICY = f"{_BASELINES}.actor_policy:ActorPolicy"
 
 ALGORITHMS: dict[str, Algorithm] = {
-    "mcgd": Algorithm(MCGDConfig, "mcgd_agent.mcgd:MCGDLearner", "mcgd_agent.policy:MCGDPolicy"),
+    "mcgd": Algorithm(
+        MCGDConfig, "mcgd_agent.mcgd.learner:MCGDLearner", "mcgd_agent.mcgd.policy:MCGDPolicy"
+    ),
     "bc": Algorithm(BCConfig, f"{_BASELINES}.bc:BCLearner", _ACTOR_POLICY),
     "matd3bc": Algorithm(MATD3BCConfig, f"{_BASELINES}.matd3bc:MATD3BCLearner", _ACTOR_POLICY),
     "omar": Algorithm(OMARConfig, f"{_BASELINES}.omar:OMARLearner", _ACTOR_POLICY),
@@ -79,7 +81,7 @@ def algorithm(name: str) -> Algorithm:
 
 def load_policy(directory: str | os.PathLike, seed: int = 0) -> Any:
     """The policy of a run directory, whatever algorithm trained it."""
-    from mcgd_agent.checkpoint import load_checkpoint
+    from mcgd_agent.base.checkpoint import load_checkpoint
 
     return algorithm(load_checkpoint(directory)["algo"]).policy_class.load(directory, seed=seed)
 

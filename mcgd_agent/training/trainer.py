@@ -31,11 +31,11 @@ from tqdm import tqdm
 import data_tools
 import mcgd_envs
 from data_tools.atomic import no_space_as_error, write_atomically
-from mcgd_agent.algorithms import algorithm
-from mcgd_agent.checkpoint import file_fingerprint, load_checkpoint, save_checkpoint
-from mcgd_agent.config import TrainConfig, flat_config
-from mcgd_agent.normalization import observation_statistics
-from mcgd_agent.task import TaskSpec
+from mcgd_agent.base.checkpoint import file_fingerprint, load_checkpoint, save_checkpoint
+from mcgd_agent.base.task import TaskSpec
+from mcgd_agent.networks.normalization import observation_statistics
+from mcgd_agent.training.algorithms import algorithm
+from mcgd_agent.training.config import TrainConfig, flat_config
 from mcgd_envs.rollout import run_episodes
 
 EVAL_SEED_OFFSET = 1_000_000
@@ -75,7 +75,7 @@ class Trainer:
     Args:
         dataset_path: the ``.h5`` dataset.
         run_dir: where config, checkpoint and progress go (created if missing).
-        algo: a name of :data:`mcgd_agent.algorithms.ALGORITHMS`.
+        algo: a name of :data:`mcgd_agent.training.algorithms.ALGORITHMS`.
         train_config: the loop's settings.
         algo_config: the algorithm's config (an instance of its config class).
 

@@ -15,8 +15,9 @@ import torch
 
 import mcgd_envs
 from data_tools import write_dataset
-from mcgd_agent.config import MCGDConfig, TrainConfig
-from mcgd_agent.task import TaskSpec
+from mcgd_agent.base.task import TaskSpec
+from mcgd_agent.mcgd.config import MCGDConfig
+from mcgd_agent.training.config import TrainConfig
 
 torch.set_num_threads(1)  # tiny networks: one thread is fastest, and two stall on a busy machine
 

@@ -5,7 +5,7 @@ from collections.abc import Callable
 import pytest
 import torch
 
-from mcgd_agent.graph import generator_matrix, similarity_matrix
+from mcgd_agent.diffusion.graph import generator_matrix, similarity_matrix
 
 GeneratorFactory = Callable[..., torch.Tensor]
 

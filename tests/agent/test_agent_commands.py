@@ -2,8 +2,8 @@ import json
 
 import pytest
 
-from mcgd_agent.checkpoint import load_checkpoint
-from mcgd_agent.cli import main
+from mcgd_agent.base.checkpoint import load_checkpoint
+from mcgd_agent.commands.cli import main
 
 from .agent_testing import write_scripted_spread
 
@@ -75,7 +75,7 @@ def test_a_config_file_with_an_unknown_field_is_one_error_line(dataset, tmp_path
 
 
 def test_train_help_names_the_algorithms_of_each_option_and_their_defaults():
-    from mcgd_agent.commands import _algorithm_default_notes
+    from mcgd_agent.commands.train_eval import _algorithm_default_notes
 
     notes = _algorithm_default_notes()
     assert notes["diffusion_steps"] == "default: 50 (mcgd), 5 (diffusion-ql)"

@@ -2,7 +2,10 @@ import doctest
 
 import pytest
 
-from mcgd_agent import algorithms, config, critics, denoiser, normalization, processes, task
+from mcgd_agent.base import task
+from mcgd_agent.mcgd import config, processes
+from mcgd_agent.networks import critics, denoiser, normalization
+from mcgd_agent.training import algorithms
 
 
 @pytest.mark.parametrize(

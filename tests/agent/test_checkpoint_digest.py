@@ -7,8 +7,8 @@ import torch
 
 from data_tools.digests import DigestMismatchError, digest_path, file_sha256
 from mcgd_agent import MCGDPolicy
-from mcgd_agent.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
-from mcgd_agent.trainer import Trainer
+from mcgd_agent.base.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
+from mcgd_agent.training.trainer import Trainer
 
 from .agent_testing import TINY, TINY_TRAIN, write_scripted_spread
 

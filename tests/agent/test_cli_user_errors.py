@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 
 from data_tools.atomic import NoSpaceError
-from mcgd_agent import commands as agent_commands
-from mcgd_agent.cli import main
+from mcgd_agent.commands import train_eval as agent_commands
+from mcgd_agent.commands.cli import main
 
 from .agent_testing import write_scripted_spread
 
@@ -290,7 +290,7 @@ def interrupted(
     """Runs ``mcgd arguments`` in ``cwd``, sends SIGINT once ``after`` seconds have passed and
     ``until()`` holds, and returns the exit code and stderr."""
     process = subprocess.Popen(
-        [sys.executable, "-m", "mcgd_agent.cli", *arguments],
+        [sys.executable, "-m", "mcgd_agent.commands.cli", *arguments],
         cwd=cwd,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,

@@ -1,9 +1,9 @@
 import numpy as np
 import torch
 
-from mcgd_agent.critics import AgentCritics, neighbourhood_mean, td_target
-from mcgd_agent.graph import nearest_neighbours
-from mcgd_agent.normalization import ObservationNormalizer, observation_statistics
+from mcgd_agent.diffusion.graph import nearest_neighbours
+from mcgd_agent.networks.critics import AgentCritics, neighbourhood_mean, td_target
+from mcgd_agent.networks.normalization import ObservationNormalizer, observation_statistics
 
 
 def test_neighbourhood_mean_averages_each_agent_with_its_neighbours():

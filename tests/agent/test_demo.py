@@ -1,6 +1,6 @@
 """`mcgd demo`: dataset, training, evaluation under the three shifts, a table and a picture."""
 
-from mcgd_agent.demo import run_demo
+from mcgd_agent.experiments.demo import run_demo
 
 
 def test_demo_runs_end_to_end_and_reports_every_policy_under_every_shift(tmp_path):

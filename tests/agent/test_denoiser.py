@@ -1,8 +1,8 @@
 import pytest
 import torch
 
-from mcgd_agent.denoiser import GraphDenoiser
-from mcgd_agent.edge_diffusion import edge_cross_entropy
+from mcgd_agent.diffusion.edge_diffusion import edge_cross_entropy
+from mcgd_agent.networks.denoiser import GraphDenoiser
 
 
 def make_inputs(batch: int, agents: int, obs_dim: int = 6, act_dim: int = 3, seed: int = 0):
@@ -125,7 +125,8 @@ def test_edge_logits_favour_nearer_agents_through_the_distance_weight():
 
 def module_reference(net, actions, adjacency, observations, steps):
     """The denoiser computed through its modules as the module docs describe it (concatenated
-    input layer, module calls), independently of its maps in ``mcgd_agent.layer_weights``."""
+    input layer, module calls), independently of its maps in
+    ``mcgd_agent.networks.layer_weights``."""
     inputs = torch.cat([observations, torch.eye(net.num_agents).expand(len(actions), -1, -1)], -1)
     features = net.observation_encoder(inputs)
     degree = adjacency.sum(-1, keepdim=True).clamp_min(1.0)

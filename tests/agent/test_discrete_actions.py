@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import torch
 
-from mcgd_agent.mcgd import MCGDLearner
-from mcgd_agent.node_diffusion import one_hot_actions
+from mcgd_agent.diffusion.node_diffusion import one_hot_actions
+from mcgd_agent.mcgd.learner import MCGDLearner
 
 from .agent_testing import TINY, random_task
 

@@ -2,7 +2,7 @@ import doctest
 
 import pytest
 
-from mcgd_agent import edge_diffusion, graph, heat_kernel, node_diffusion, schedule
+from mcgd_agent.diffusion import edge_diffusion, graph, heat_kernel, node_diffusion, schedule
 
 
 @pytest.mark.parametrize("module", [schedule, graph, heat_kernel, edge_diffusion, node_diffusion])

@@ -4,9 +4,13 @@ import math
 import pytest
 import torch
 
-from mcgd_agent.edge_diffusion import EdgeDiffusion, edge_cross_entropy, sample_categorical
-from mcgd_agent.graph import build_coordination_graph, generator_matrix
-from mcgd_agent.schedule import NoiseSchedule
+from mcgd_agent.diffusion.edge_diffusion import (
+    EdgeDiffusion,
+    edge_cross_entropy,
+    sample_categorical,
+)
+from mcgd_agent.diffusion.graph import build_coordination_graph, generator_matrix
+from mcgd_agent.diffusion.schedule import NoiseSchedule
 
 SCHEDULES = {"linear": NoiseSchedule.linear(50), "cosine": NoiseSchedule.cosine(50)}
 

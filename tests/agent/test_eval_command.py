@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 import mcgd_envs
-from mcgd_agent.cli import main
-from mcgd_agent.commands import parse_seeds
-from mcgd_agent.trainer import Trainer
+from mcgd_agent.commands.cli import main
+from mcgd_agent.commands.train_eval import parse_seeds
+from mcgd_agent.training.trainer import Trainer
 from mcgd_envs.evaluation import SHIFTS
 from mcgd_envs.rollout import run_episodes
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from mcgd_agent.graph import (
+from mcgd_agent.diffusion.graph import (
     build_coordination_graph,
     degree_matrix,
     generator_matrix,

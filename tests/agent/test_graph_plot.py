@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 import torch
 
-from mcgd_agent import graph_plot
-from mcgd_agent.graph_plot import chosen_steps, plot_graph_episode
-from mcgd_agent.graph_trace import GraphEpisode, record_graph_episode, traced_actions
-from mcgd_agent.mcgd import MCGDLearner
-from mcgd_agent.sampler import ChainTrace, sample_actions
-from mcgd_agent.task import TaskSpec
+from mcgd_agent.base.task import TaskSpec
+from mcgd_agent.mcgd.learner import MCGDLearner
+from mcgd_agent.mcgd.sampler import ChainTrace, sample_actions
+from mcgd_agent.pictures import graph_plot
+from mcgd_agent.pictures.graph_plot import chosen_steps, plot_graph_episode
+from mcgd_agent.pictures.graph_trace import GraphEpisode, record_graph_episode, traced_actions
 
 from .agent_testing import TINY, record_adjacencies
 

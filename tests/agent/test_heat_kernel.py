@@ -4,7 +4,7 @@ import pytest
 import scipy.linalg
 import torch
 
-from mcgd_agent.heat_kernel import HeatKernel
+from mcgd_agent.diffusion.heat_kernel import HeatKernel
 
 SIZES = [2, 3, 5, 8]
 

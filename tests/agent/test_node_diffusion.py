@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 import torch
 
-from mcgd_agent.graph import nearest_neighbours
-from mcgd_agent.node_diffusion import NodeDiffusion, decode_one_hot, one_hot_actions
-from mcgd_agent.schedule import NoiseSchedule
+from mcgd_agent.diffusion.graph import nearest_neighbours
+from mcgd_agent.diffusion.node_diffusion import NodeDiffusion, decode_one_hot, one_hot_actions
+from mcgd_agent.diffusion.schedule import NoiseSchedule
 
 SCHEDULE = NoiseSchedule.linear(50)
 

@@ -8,9 +8,9 @@ import struct
 import pytest
 import torch
 
-from mcgd_agent.checkpoint import load_checkpoint, save_checkpoint
-from mcgd_agent.cli import main
-from mcgd_agent.trainer import Trainer
+from mcgd_agent.base.checkpoint import load_checkpoint, save_checkpoint
+from mcgd_agent.commands.cli import main
+from mcgd_agent.training.trainer import Trainer
 
 from .agent_testing import TINY, TINY_TRAIN, write_scripted_spread
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from mcgd_agent import MCGDPolicy
-from mcgd_agent.algorithms import load_policy
+from mcgd_agent.training.algorithms import load_policy
 
 RUN = Path(__file__).parent / "previous_layout" / "mcgd"
 

@@ -5,7 +5,13 @@ import json
 import numpy as np
 import pytest
 
-from mcgd_agent.reproduce import Suite, TaskPlan, comparison_lines, format_report, run_suite
+from mcgd_agent.experiments.reproduce import (
+    Suite,
+    TaskPlan,
+    comparison_lines,
+    format_report,
+    run_suite,
+)
 from mcgd_envs.evaluation import SHIFTS
 
 TINY = Suite(

@@ -3,9 +3,9 @@ import dataclasses
 import pytest
 import torch
 
-from mcgd_agent.config import SamplerSettings
-from mcgd_agent.mcgd import MCGDLearner
-from mcgd_agent.sampler import (
+from mcgd_agent.mcgd.config import SamplerSettings
+from mcgd_agent.mcgd.learner import MCGDLearner
+from mcgd_agent.mcgd.sampler import (
     best_candidates,
     candidate_actions,
     executed_actions,

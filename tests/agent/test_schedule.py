@@ -3,7 +3,7 @@ import math
 import pytest
 import torch
 
-from mcgd_agent.schedule import NoiseSchedule
+from mcgd_agent.diffusion.schedule import NoiseSchedule
 
 
 def test_cumulative_quantities_follow_the_betas():

@@ -8,8 +8,8 @@ import pytest
 import torch
 
 from mcgd_agent import MCGDPolicy
-from mcgd_agent.checkpoint import load_checkpoint
-from mcgd_agent.trainer import Trainer
+from mcgd_agent.base.checkpoint import load_checkpoint
+from mcgd_agent.training.trainer import Trainer
 
 from .agent_testing import TINY, TINY_TRAIN, write_scripted_spread
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import mcgd_envs
-from mcgd_agent.config import MCGDConfig
-from mcgd_agent.trainer import Trainer
+from mcgd_agent.mcgd.config import MCGDConfig
+from mcgd_agent.training.trainer import Trainer
 from mcgd_envs.rollout import run_episodes
 
 from .agent_testing import TINY, TINY_TRAIN, write_scripted_spread

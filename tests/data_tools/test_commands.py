@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from data_tools import load
-from mcgd_agent.cli import main
+from mcgd_agent.commands.cli import main
 
 
 def run(capsys, *argv) -> tuple[int, str, str]:
@@ -147,7 +147,7 @@ def test_installed_command_exits_nonzero_without_traceback(tmp_path):
     noise = tmp_path / "noise.h5"
     noise.write_bytes(b"\x89HDF\r\n\x1a\n" + bytes(200))
     result = subprocess.run(
-        [sys.executable, "-m", "mcgd_agent.cli", "data", "validate", str(noise)],
+        [sys.executable, "-m", "mcgd_agent.commands.cli", "data", "validate", str(noise)],
         capture_output=True,
         text=True,
         timeout=120,

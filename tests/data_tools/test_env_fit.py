@@ -7,7 +7,7 @@ import pytest
 
 from data_tools import EnvMismatchError, import_omar, load, validate, write_dataset
 from data_tools.errors import REGENERATE_HINT
-from mcgd_agent.cli import main
+from mcgd_agent.commands.cli import main
 
 
 @pytest.fixture

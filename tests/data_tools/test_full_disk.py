@@ -14,7 +14,7 @@ import pytest
 import torch
 
 from data_tools.atomic import NoSpaceError
-from mcgd_agent.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
+from mcgd_agent.base.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
 
 SEGMENTATION_FAULT = (139, -11)
 """Exit statuses of a process killed by SIGSEGV (through a shell, directly)."""
@@ -39,7 +39,7 @@ def full_disk(tmp_path):
 def test_generate_on_a_full_disk_names_the_file_and_leaves_nothing(full_disk):
     target = full_disk / "spread.h5"
     command = [
-        *(sys.executable, "-m", "mcgd_agent.cli", "data", "generate", "mcgd/Spread-v0"),
+        *(sys.executable, "-m", "mcgd_agent.commands.cli", "data", "generate", "mcgd/Spread-v0"),
         *("--quality", "expert", "--episodes", "2000", "-o", str(target), "--quiet"),
     ]
     result = subprocess.run(command, capture_output=True, text=True, timeout=300)

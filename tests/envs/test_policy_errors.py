@@ -9,7 +9,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from mcgd_agent.cli import main
+from mcgd_agent.commands.cli import main
 from mcgd_envs.evaluation import evaluate_under_shifts
 from mcgd_envs.policies import EnvInfo, PolicyCodeError, RandomPolicy, batched_act, resolve_policy
 

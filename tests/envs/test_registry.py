@@ -3,7 +3,7 @@
 import pytest
 
 import mcgd_envs
-from mcgd_agent.cli import main
+from mcgd_agent.commands.cli import main
 from mcgd_envs.wrappers import ShiftedVectorEnv, ShiftWrapper
 
 

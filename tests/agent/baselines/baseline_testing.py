@@ -7,9 +7,9 @@ import dataclasses
 
 import torch
 
-from mcgd_agent.algorithms import algorithm
+from mcgd_agent.base.task import TaskSpec
 from mcgd_agent.baselines.config import BCConfig, DiffusionQLConfig, MATD3BCConfig, OMARConfig
-from mcgd_agent.task import TaskSpec
+from mcgd_agent.training.algorithms import algorithm
 
 from ..agent_testing import random_task
 

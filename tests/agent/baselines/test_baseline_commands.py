@@ -7,10 +7,10 @@ import math
 
 import pytest
 
-from mcgd_agent.algorithms import algorithm
-from mcgd_agent.checkpoint import load_checkpoint
-from mcgd_agent.cli import main
-from mcgd_agent.config import TrainConfig
+from mcgd_agent.base.checkpoint import load_checkpoint
+from mcgd_agent.commands.cli import main
+from mcgd_agent.training.algorithms import algorithm
+from mcgd_agent.training.config import TrainConfig
 
 from ..agent_testing import write_scripted_spread
 from .baseline_testing import BASELINES

@@ -2,7 +2,7 @@ import doctest
 
 import pytest
 
-from mcgd_agent import learning
+from mcgd_agent.base import learning
 from mcgd_agent.baselines import config, networks
 
 

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 import torch
 
-from mcgd_agent.algorithms import algorithm, load_policy
 from mcgd_agent.baselines.actor_policy import ActorPolicy
 from mcgd_agent.baselines.diffusion_policy import DiffusionQLPolicy
 from mcgd_agent.baselines.learner import BaselineLearner
-from mcgd_agent.trainer import Trainer
+from mcgd_agent.training.algorithms import algorithm, load_policy
+from mcgd_agent.training.trainer import Trainer
 
 from ..agent_testing import TINY_TRAIN, random_batch, random_task, write_scripted_spread
 from .baseline_testing import BASELINES, TINY_CONFIGS, make_learner, network_parameters

@@ -1,0 +1,1 @@
+"""What every algorithm builds on: the task, run checkpoints, the policy base, update steps."""

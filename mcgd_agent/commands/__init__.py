@@ -1,0 +1,1 @@
+"""The ``mcgd`` command: its entry point and the agent package's subcommands (train, eval, plot)."""

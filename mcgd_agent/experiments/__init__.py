@@ -1,0 +1,1 @@
+"""Experiments: any policy scored under the shifts, the reproduction suite and the demo."""

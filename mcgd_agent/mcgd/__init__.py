@@ -1,0 +1,1 @@
+"""MCGD itself: its config, diffusion processes, Q-guided sampler, learner and policy."""

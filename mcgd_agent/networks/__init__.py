@@ -1,0 +1,1 @@
+"""The networks: observation normaliser, graph-transformer denoiser and its maps, critics."""

@@ -1,0 +1,1 @@
+"""The loop every algorithm shares: the train config, the algorithm table and the trainer."""
