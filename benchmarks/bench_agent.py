@@ -25,9 +25,9 @@ import numpy as np
 import torch
 
 from benchmarks.timing import SMOKE_HELP, median_rate, print_table
-from mcgd_agent.base.task import TaskSpec
 from mcgd_agent.mcgd.config import MCGDConfig
 from mcgd_agent.mcgd.learner import MCGDLearner
+from mcgd_envs.policies import EnvInfo
 
 OBS_DIM = 18
 ACT_DIM = 2
@@ -39,7 +39,7 @@ MAX_NODES = 1 << 16
 
 def make_learner(num_agents: int, config: MCGDConfig) -> MCGDLearner:
     agents = tuple(f"agent_{i}" for i in range(num_agents))
-    task = TaskSpec(agents, OBS_DIM, ACT_DIM, "mcgd/Spread-v0")
+    task = EnvInfo("mcgd/Spread-v0", agents, OBS_DIM, ACT_DIM, len(agents) * OBS_DIM)
     return MCGDLearner(config, task, torch.zeros(OBS_DIM), torch.ones(OBS_DIM), seed=0)
 
 

@@ -26,6 +26,7 @@ that code, from the policy's own frame down.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import inspect
 import os
@@ -109,7 +110,12 @@ class BatchedPolicy(Protocol):
 
 @dataclass(frozen=True)
 class EnvInfo:
-    """What a policy factory is told about the environment it will act in.
+    """What a policy factory is told about the environment it will act in, and what an agent
+    knows of the task it was trained for (checkpoints store it as ``"task"``).
+
+    >>> EnvInfo.of("mcgd/HalfCheetah-2x3-v0").num_agents
+    2
+
 
     Attributes:
         env_id: the registered id, e.g. ``"mcgd/Spread-v0"``.
@@ -126,6 +132,49 @@ class EnvInfo:
     act_dim: int
     state_dim: int
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def num_agents(self) -> int:
+        """``N``."""
+        return len(self.agents)
+
+    @classmethod
+    def from_dataset(cls, dataset: Any) -> EnvInfo:
+        """The environment of an offline dataset (``data_tools.OfflineDataset``: its id,
+        keyword arguments, agents and sizes)."""
+        return cls(
+            dataset.env_id,
+            tuple(dataset.agents),
+            int(dataset.obs_dim),
+            int(dataset.act_dim),
+            int(dataset.state_dim),
+            dict(dataset.env_kwargs),
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain values, for a checkpoint's ``"task"``."""
+        values = dataclasses.asdict(self)
+        values["agents"] = list(self.agents)
+        values["env_kwargs"] = dict(self.env_kwargs)
+        return values
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> EnvInfo:
+        """The inverse of :meth:`to_dict`. Checkpoints written before ``state_dim`` was stored
+        (their ``"task"`` had agents, sizes, env id and keyword arguments only) get the state
+        size of their environment."""
+        env_id, env_kwargs = str(values["env_id"]), dict(values["env_kwargs"])
+        state_dim = values.get("state_dim")
+        if state_dim is None:
+            state_dim = cls.of(env_id, **env_kwargs).state_dim
+        return cls(
+            env_id,
+            tuple(values["agents"]),
+            int(values["obs_dim"]),
+            int(values["act_dim"]),
+            int(state_dim),
+            env_kwargs,
+        )
 
     @classmethod
     def of(cls, env_id: str, **env_kwargs: Any) -> EnvInfo:

@@ -1,1 +1,1 @@
-"""What every algorithm builds on: the task, run checkpoints, the policy base, update steps."""
+"""What every algorithm builds on: run checkpoints, the joint-policy base, the update steps."""

@@ -16,7 +16,7 @@ import numpy as np
 import torch
 
 from mcgd_agent.base.checkpoint import load_checkpoint
-from mcgd_agent.base.task import TaskSpec
+from mcgd_envs.policies import EnvInfo
 
 
 class JointPolicy(ABC):
@@ -27,7 +27,7 @@ class JointPolicy(ABC):
         seed: the random stream (:attr:`generator`) starts here; :meth:`reset` returns to it.
     """
 
-    def __init__(self, task: TaskSpec, seed: int = 0) -> None:
+    def __init__(self, task: EnvInfo, seed: int = 0) -> None:
         self.task = task
         self.seed = int(seed)
         self.generator = torch.Generator()
@@ -97,7 +97,7 @@ class JointPolicy(ABC):
 
 def load_run(
     directory: str | os.PathLike, configs: Mapping[str, type]
-) -> tuple[Any, TaskSpec, Mapping[str, Any]]:
+) -> tuple[Any, EnvInfo, Mapping[str, Any]]:
     """The algorithm config, the task and the learner state of a run trained by one of the
     algorithms of ``configs`` (algorithm name -> its config class).
 
@@ -113,4 +113,4 @@ def load_run(
             "mcgd_agent.training.algorithms.load_policy."
         )
     config = configs[algo](**checkpoint["algo_config"])
-    return config, TaskSpec.from_dict(checkpoint["task"]), checkpoint["learner"]
+    return config, EnvInfo.from_dict(checkpoint["task"]), checkpoint["learner"]

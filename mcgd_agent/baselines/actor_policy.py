@@ -14,9 +14,9 @@ import os
 import torch
 
 from mcgd_agent.base.joint_policy import JointPolicy, load_run
-from mcgd_agent.base.task import TaskSpec
 from mcgd_agent.baselines.config import BCConfig, MATD3BCConfig, OMARConfig
 from mcgd_agent.baselines.networks import AgentActors
+from mcgd_envs.policies import EnvInfo
 
 ACTOR_ALGORITHMS = {"bc": BCConfig, "matd3bc": MATD3BCConfig, "omar": OMARConfig}
 """The algorithms whose checkpoints hold ``actors`` and an ``actor_hidden_dim``, with their
@@ -32,7 +32,7 @@ class ActorPolicy(JointPolicy):
         seed: kept for :meth:`reset` (the actors are deterministic).
     """
 
-    def __init__(self, task: TaskSpec, actors: AgentActors, seed: int = 0) -> None:
+    def __init__(self, task: EnvInfo, actors: AgentActors, seed: int = 0) -> None:
         super().__init__(task, seed)
         self.actors = actors
 

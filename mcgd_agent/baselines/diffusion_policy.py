@@ -18,16 +18,16 @@ import os
 import torch
 
 from mcgd_agent.base.joint_policy import JointPolicy, load_run
-from mcgd_agent.base.task import TaskSpec
 from mcgd_agent.baselines.config import DiffusionQLConfig
 from mcgd_agent.baselines.networks import AgentDenoisers, DecentralisedCritics
 from mcgd_agent.diffusion.node_diffusion import NodeDiffusion
 from mcgd_agent.diffusion.schedule import NoiseSchedule
 from mcgd_agent.networks.normalization import ObservationNormalizer
+from mcgd_envs.policies import EnvInfo
 
 
 def build_networks(
-    config: DiffusionQLConfig, task: TaskSpec, normalizer: ObservationNormalizer
+    config: DiffusionQLConfig, task: EnvInfo, normalizer: ObservationNormalizer
 ) -> tuple[AgentDenoisers, DecentralisedCritics]:
     """The denoisers and the critics of ``config`` for ``task``, both reading ``normalizer``."""
     sizes = (task.num_agents, task.obs_dim, task.act_dim)
@@ -93,7 +93,7 @@ class DiffusionQLPolicy(JointPolicy):
     def __init__(
         self,
         config: DiffusionQLConfig,
-        task: TaskSpec,
+        task: EnvInfo,
         denoisers: AgentDenoisers,
         critics: DecentralisedCritics,
         seed: int = 0,

@@ -18,11 +18,11 @@ import numpy as np
 import torch
 
 from mcgd_agent.base.learning import learner_state, load_learner_state
-from mcgd_agent.base.task import TaskSpec
 from mcgd_agent.baselines.actor_policy import ActorPolicy
 from mcgd_agent.baselines.networks import AgentActors, DecentralisedCritics
 from mcgd_agent.networks.critics import td_target
 from mcgd_agent.networks.normalization import ObservationNormalizer
+from mcgd_envs.policies import EnvInfo
 
 TRANSITION_KEYS = ("observations", "actions", "rewards", "next_observations", "terminations")
 """The dataset keys of a TD update."""
@@ -48,7 +48,7 @@ class BaselineLearner(ABC):
     def __init__(
         self,
         config: Any,
-        task: TaskSpec,
+        task: EnvInfo,
         observation_mean: torch.Tensor,
         observation_std: torch.Tensor,
         seed: int,

@@ -37,7 +37,6 @@ from mcgd_agent.base.learning import (
     normalised_q_loss,
     polyak_update,
 )
-from mcgd_agent.base.task import TaskSpec
 from mcgd_agent.diffusion.edge_diffusion import edge_cross_entropy
 from mcgd_agent.diffusion.graph import CoordinationGraph
 from mcgd_agent.mcgd.config import MCGDConfig
@@ -46,6 +45,7 @@ from mcgd_agent.mcgd.processes import GraphDiffusion, slot_adjacency
 from mcgd_agent.mcgd.sampler import sample_actions
 from mcgd_agent.networks.critics import td_target
 from mcgd_agent.networks.normalization import ObservationNormalizer
+from mcgd_envs.policies import EnvInfo
 
 BATCH_KEYS = ("observations", "actions", "rewards", "next_observations", "terminations")
 """The dataset keys an update reads."""
@@ -66,7 +66,7 @@ class MCGDLearner:
     def __init__(
         self,
         config: MCGDConfig,
-        task: TaskSpec,
+        task: EnvInfo,
         observation_mean: torch.Tensor,
         observation_std: torch.Tensor,
         seed: int,

@@ -16,17 +16,17 @@ import os
 import torch
 
 from mcgd_agent.base.joint_policy import JointPolicy, load_run
-from mcgd_agent.base.task import TaskSpec
 from mcgd_agent.mcgd.config import MCGDConfig
 from mcgd_agent.mcgd.processes import GraphDiffusion
 from mcgd_agent.mcgd.sampler import sample_actions
 from mcgd_agent.networks.critics import AgentCritics
 from mcgd_agent.networks.denoiser import GraphDenoiser
 from mcgd_agent.networks.normalization import ObservationNormalizer
+from mcgd_envs.policies import EnvInfo
 
 
 def build_networks(
-    config: MCGDConfig, task: TaskSpec, normalizer: ObservationNormalizer
+    config: MCGDConfig, task: EnvInfo, normalizer: ObservationNormalizer
 ) -> tuple[GraphDenoiser, AgentCritics]:
     """The denoiser and the critics of ``config`` for ``task``, both reading ``normalizer``."""
     denoiser = GraphDenoiser(
@@ -65,7 +65,7 @@ class MCGDPolicy(JointPolicy):
     def __init__(
         self,
         config: MCGDConfig,
-        task: TaskSpec,
+        task: EnvInfo,
         denoiser: GraphDenoiser,
         critics: AgentCritics,
         seed: int = 0,

@@ -32,10 +32,10 @@ import data_tools
 import mcgd_envs
 from data_tools.atomic import no_space_as_error, write_atomically
 from mcgd_agent.base.checkpoint import file_fingerprint, load_checkpoint, save_checkpoint
-from mcgd_agent.base.task import TaskSpec
 from mcgd_agent.networks.normalization import observation_statistics
 from mcgd_agent.training.algorithms import algorithm
 from mcgd_agent.training.config import TrainConfig, flat_config
+from mcgd_envs.policies import EnvInfo
 from mcgd_envs.rollout import run_episodes
 
 EVAL_SEED_OFFSET = 1_000_000
@@ -106,7 +106,7 @@ class Trainer:
         self.fingerprint = file_fingerprint(dataset_path)
         self.dataset = data_tools.load(dataset_path)
         entry.learner_class.check_dataset(algo_config, self.dataset)
-        self.task = TaskSpec.from_dataset(self.dataset)
+        self.task = EnvInfo.from_dataset(self.dataset)
         mean, std = observation_statistics(self.dataset.observations)
         self.observation_statistics = (mean, std)
         torch.set_num_threads(train_config.torch_threads)

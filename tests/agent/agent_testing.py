@@ -15,9 +15,9 @@ import torch
 
 import mcgd_envs
 from data_tools import write_dataset
-from mcgd_agent.base.task import TaskSpec
 from mcgd_agent.mcgd.config import MCGDConfig
 from mcgd_agent.training.config import TrainConfig
+from mcgd_envs.policies import EnvInfo
 
 torch.set_num_threads(1)  # tiny networks: one thread is fastest, and two stall on a busy machine
 
@@ -37,13 +37,13 @@ TINY_TRAIN = TrainConfig(steps=10, batch_size=16, eval_every=0, checkpoint_every
 """A loop of a few steps, no evaluation."""
 
 
-def random_task(num_agents: int = 3, obs_dim: int = 6, act_dim: int = 2) -> TaskSpec:
+def random_task(num_agents: int = 3, obs_dim: int = 6, act_dim: int = 2) -> EnvInfo:
     """A task of ``num_agents`` agents of the given sizes."""
     agents = tuple(f"agent_{i}" for i in range(num_agents))
-    return TaskSpec(agents, obs_dim, act_dim, "mcgd/Spread-v0")
+    return EnvInfo("mcgd/Spread-v0", agents, obs_dim, act_dim, num_agents * obs_dim)
 
 
-def random_batch(task: TaskSpec, batch_size: int, seed: int) -> dict[str, torch.Tensor]:
+def random_batch(task: EnvInfo, batch_size: int, seed: int) -> dict[str, torch.Tensor]:
     """A batch of random transitions of ``task``, as an update reads it."""
     stream = torch.Generator().manual_seed(seed)
     shape = (batch_size, task.num_agents)

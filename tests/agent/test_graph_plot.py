@@ -6,17 +6,17 @@ import numpy as np
 import pytest
 import torch
 
-from mcgd_agent.base.task import TaskSpec
 from mcgd_agent.mcgd.learner import MCGDLearner
 from mcgd_agent.mcgd.sampler import ChainTrace, sample_actions
 from mcgd_agent.pictures import graph_plot
 from mcgd_agent.pictures.graph_plot import chosen_steps, plot_graph_episode
 from mcgd_agent.pictures.graph_trace import GraphEpisode, record_graph_episode, traced_actions
+from mcgd_envs.policies import EnvInfo
 
 from .agent_testing import TINY, record_adjacencies
 
-SPREAD = TaskSpec(("agent_0", "agent_1", "agent_2"), 18, 2, "mcgd/Spread-v0")
-CHEETAH = TaskSpec(("agent_0", "agent_1"), 12, 3, "mcgd/HalfCheetah-2x3-v0")
+SPREAD = EnvInfo.of("mcgd/Spread-v0")
+CHEETAH = EnvInfo.of("mcgd/HalfCheetah-2x3-v0")
 FAST = dataclasses.replace(TINY, sampling_steps=1, num_candidates=1)
 """One denoiser call per decision: a 1000-step MuJoCo episode in about a second."""
 

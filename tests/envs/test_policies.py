@@ -151,3 +151,15 @@ def test_a_dict_without_every_agent_is_an_error():
 def test_out_of_range_actions_are_clipped():
     act = batched_act(Returning(np.full((4, 3, 2), 3.0)), SPREAD, "loud")
     assert np.array_equal(act(OBSERVATIONS, STATES), np.ones((4, 3, 2)))
+
+
+def test_env_info_round_trips_through_a_checkpoints_plain_values():
+    info = EnvInfo.of("mcgd/Tag-v0", prey_policy="evader")
+    assert EnvInfo.from_dict(info.to_dict()) == info
+    assert info.num_agents == 3
+
+
+def test_a_task_stored_without_state_dim_gets_its_environments():
+    stored = {"agents": ["agent_0", "agent_1"], "obs_dim": 12, "act_dim": 3}
+    stored |= {"env_id": "mcgd/HalfCheetah-2x3-v0", "env_kwargs": {}}
+    assert EnvInfo.from_dict(stored).state_dim == 17

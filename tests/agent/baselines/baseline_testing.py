@@ -7,9 +7,9 @@ import dataclasses
 
 import torch
 
-from mcgd_agent.base.task import TaskSpec
 from mcgd_agent.baselines.config import BCConfig, DiffusionQLConfig, MATD3BCConfig, OMARConfig
 from mcgd_agent.training.algorithms import algorithm
+from mcgd_envs.policies import EnvInfo
 
 from ..agent_testing import random_task
 
@@ -33,7 +33,7 @@ TINY_CONFIGS = {
 BASELINES = tuple(TINY_CONFIGS)
 
 
-def make_learner(algo: str, seed: int = 0, task: TaskSpec | None = None, **changes):
+def make_learner(algo: str, seed: int = 0, task: EnvInfo | None = None, **changes):
     """The learner of ``algo`` with its tiny config (and ``changes``), unit statistics."""
     task = task or random_task()
     config = dataclasses.replace(TINY_CONFIGS[algo], **changes)
