@@ -5,13 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from mcgd_agent.experiments.reproduce import (
-    Suite,
-    TaskPlan,
-    comparison_lines,
-    format_report,
-    run_suite,
-)
+from mcgd_agent.experiments.report import comparison_lines, format_report
+from mcgd_agent.experiments.reproduce import run_suite
+from mcgd_agent.experiments.suites import Suite, TaskPlan
 from mcgd_envs.evaluation import SHIFTS
 
 TINY = Suite(
