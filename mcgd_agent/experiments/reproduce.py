@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import datetime
+import importlib.util
 import json
 import os
 import sys
@@ -27,51 +28,58 @@ from typing import Any
 
 from tqdm import tqdm
 
-from data_tools.option_types import output_dir, output_file
+from data_tools.option_types import output_dir, output_file, positive_int
 from mcgd_agent.experiments.exit_codes import INTERRUPTED_EXIT_CODE
 from mcgd_agent.experiments.report import combine_seeds, format_report
-from mcgd_agent.experiments.suites import SHORT_RUN_CONFIGS, SUITES, Suite, TaskPlan
+from mcgd_agent.experiments.suite_jobs import dataset_path, evaluate, make_dataset, train
+from mcgd_agent.experiments.suites import SUITES, Suite, load_suite
 from mcgd_envs.package_version import package_version
 
-EVAL_NAME = "shift-eval.json"
 
-
-def run_suite(suite: Suite, out: Path, progress: bool = True) -> dict[str, Any]:
-    """Generates, trains and evaluates everything of ``suite`` under ``out``.
+def run_suite(
+    suite: Suite,
+    out: Path,
+    progress: bool = True,
+    workers: int = 1,
+    address: str | None = None,
+) -> dict[str, Any]:
+    """Generates, trains and evaluates everything of ``suite`` under ``out``: in this process
+    with ``workers=1`` and no ``address``, else on Ray (:mod:`~mcgd_agent.experiments.ray_suite`),
+    with the same numbers (every job depends only on its seeds).
 
     Returns:
-        ``{"suite", "package_version", "date", "seconds", "tasks": {env_id: {"plan", "dataset",
-        "reference_returns", "methods": {method: {shift: summary}}}}}``, each summary the
-        :func:`mcgd_envs.evaluation.summarize` of the per-seed scores (plus ``"normalized"``).
+        ``{"suite", "seeds", "package_version", "date", "cpu_count", "workers", "seconds",
+        "tasks": {env_id: {"plan", "dataset", "reference_returns", "methods": {method: {shift:
+        summary}}}}, "errors": [...]}``, each summary the :func:`mcgd_envs.evaluation.summarize`
+        of the per-seed scores in seed order (plus ``"normalized"``); a method none of whose
+        seeds finished is left out of its task, and ``errors`` names every task that failed.
     """
     from data_tools.generate import reference_returns
 
     started = time.perf_counter()
-    jobs = [
-        (plan, method, seed)
-        for plan in suite.tasks
-        for method in suite.methods
-        for seed in suite.seeds
-    ]
-    datasets = {plan.env_id: _dataset(plan, out, progress) for plan in suite.tasks}
-    evaluations: dict[tuple[str, str], list[dict]] = {}
-    bar = tqdm(jobs, desc=f"reproduce {suite.name}", unit="run", disable=not progress)
-    for plan, method, seed in bar:
-        bar.set_postfix_str(f"{plan.slug} {method} seed {seed}")
-        run_dir = out / plan.slug / f"{method}-seed{seed}"
-        _train(plan, method, seed, datasets[plan.env_id], run_dir)
-        evaluation = _evaluate(plan, method, seed, run_dir)
-        evaluations.setdefault((plan.env_id, method), []).append(evaluation)
+    if (workers > 1 or address is not None) and importlib.util.find_spec("ray") is None:
+        raise ValueError(
+            "--workers above 1 and --ray-address run the suite on Ray, which is not installed; "
+            "pip install 'mcgd-suite[ray]', or run with --workers 1."
+        )
+    if workers == 1 and address is None:
+        evaluations, errors = _run_here(suite, out, progress), []
+    else:
+        from mcgd_agent.experiments.ray_suite import run_on_ray
+
+        evaluations, errors = run_on_ray(suite, out, workers, address, progress)
     tasks = {}
     for plan in suite.tasks:
+        methods = {}
+        for method in suite.methods:
+            by_seed = evaluations.get((plan.env_id, method), {})
+            if by_seed:
+                methods[method] = combine_seeds([by_seed[seed] for seed in sorted(by_seed)])
         tasks[plan.env_id] = {
             "plan": dataclasses.asdict(plan),
-            "dataset": os.fspath(datasets[plan.env_id]),
+            "dataset": dataset_path(plan, out).relative_to(out).as_posix(),
             "reference_returns": list(reference_returns(plan.env_id)),
-            "methods": {
-                method: combine_seeds(evaluations[(plan.env_id, method)])
-                for method in suite.methods
-            },
+            "methods": methods,
         }
     return {
         "suite": suite.name,
@@ -79,59 +87,31 @@ def run_suite(suite: Suite, out: Path, progress: bool = True) -> dict[str, Any]:
         "package_version": package_version(),
         "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d"),
         "cpu_count": os.cpu_count(),
+        "workers": "cluster" if address is not None else workers,
         "seconds": time.perf_counter() - started,
         "tasks": tasks,
+        "errors": errors,
     }
 
 
-def _dataset(plan: TaskPlan, out: Path, progress: bool) -> Path:
-    from data_tools.generate import generate
-
-    path = out / plan.slug / f"{plan.quality}.h5"
-    if path.exists():  # written atomically: a file here is complete
-        return path
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return generate(plan.env_id, plan.quality, plan.dataset_episodes, 0, path, progress=progress)
-
-
-def _train(plan: TaskPlan, method: str, seed: int, dataset: Path, run_dir: Path) -> None:
-    from mcgd_agent.base.checkpoint import CHECKPOINT_NAME
-    from mcgd_agent.training.algorithms import algorithm
-    from mcgd_agent.training.config import TrainConfig
-    from mcgd_agent.training.trainer import Trainer
-
-    if (run_dir / CHECKPOINT_NAME).exists():
-        trainer = Trainer.resume(dataset, run_dir)
-    else:
-        train_config = TrainConfig(
-            steps=plan.train_steps, seed=seed, eval_every=0, checkpoint_every=plan.train_steps
-        )
-        algo_config = algorithm(method).config_class(**SHORT_RUN_CONFIGS.get(method, {}))
-        trainer = Trainer(dataset, run_dir, method, train_config, algo_config)
-    if trainer.step < plan.train_steps and not trainer.train(progress=False):
-        raise KeyboardInterrupt
-
-
-def _evaluate(plan: TaskPlan, method: str, seed: int, run_dir: Path) -> dict[str, Any]:
-    from data_tools.atomic import write_atomically
-    from mcgd_agent.experiments.evaluation import known_reference_returns
-    from mcgd_agent.training.algorithms import load_policy
-    from mcgd_envs.evaluation import evaluate_under_shifts
-
-    path = run_dir / EVAL_NAME
-    if path.exists():
-        return json.loads(path.read_text())
-    results = evaluate_under_shifts(
-        plan.env_id,
-        load_policy(run_dir, seed=seed),
-        episodes=plan.eval_episodes,
-        seeds=(seed,),
-        reference_returns=known_reference_returns(plan.env_id),
-        policy_name=f"{method} ({run_dir})",
-    )
-    text = json.dumps(results, indent=2) + "\n"
-    write_atomically(path, lambda temporary: Path(temporary).write_text(text))
-    return results
+def _run_here(suite: Suite, out: Path, progress: bool) -> dict[tuple[str, str], dict[int, dict]]:
+    """Every job of ``suite`` one after the other in this process, in ``out`` itself."""
+    for plan in suite.tasks:
+        make_dataset(plan, out, progress)
+    jobs = [
+        (plan, method, seed)
+        for plan in suite.tasks
+        for method in suite.methods
+        for seed in suite.seeds
+    ]
+    evaluations: dict[tuple[str, str], dict[int, dict]] = {}
+    bar = tqdm(jobs, desc=f"reproduce {suite.name}", unit="run", disable=not progress)
+    for plan, method, seed in bar:
+        bar.set_postfix_str(f"{plan.slug} {method} seed {seed}")
+        train(plan, method, seed, out)
+        scores = evaluations.setdefault((plan.env_id, method), {})
+        scores[seed] = evaluate(plan, method, seed, out)
+    return evaluations
 
 
 def _reproduce(args: argparse.Namespace) -> int:
@@ -140,7 +120,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     try:
-        results = run_suite(SUITES[args.suite], out, progress=not args.no_progress)
+        results = run_suite(args.suite, out, not args.no_progress, args.workers, args.ray_address)
     except KeyboardInterrupt:
         print(
             f"mcgd reproduce: interrupted; what finished is kept in '{out}'. Run the same "
@@ -148,15 +128,35 @@ def _reproduce(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return INTERRUPTED_EXIT_CODE
-    command = f"mcgd reproduce --suite {args.suite}"
+    command = f"mcgd reproduce --suite {args.suite_name}"
     report = format_report(results, command)
     json_text = json.dumps(results, indent=2) + "\n"
-    write_atomically(out / "results.json", lambda temporary: Path(temporary).write_text(json_text))
+    json_path = Path(args.json) if args.json else out / "results.json"
+    write_atomically(json_path, lambda temporary: Path(temporary).write_text(json_text))
     report_path = Path(args.report)
     write_atomically(report_path, lambda temporary: Path(temporary).write_text(report))
     print(report)
-    print(f"mcgd reproduce: report in '{report_path}', raw results in '{out / 'results.json'}'.")
-    return 0
+    print(f"mcgd reproduce: report in '{report_path}', raw results in '{json_path}'.")
+    for error in results["errors"]:
+        print(f"mcgd reproduce: failed: {_failure_line(error)}", file=sys.stderr)
+    return 1 if results["errors"] else 0
+
+
+def _failure_line(error: dict[str, Any]) -> str:
+    """``"train mcgd seed 1 on mcgd/Spread-v0: ValueError: ..."``."""
+    who = f"{error['method']} seed {error['seed']} " if error["method"] else ""
+    return f"{error['job']} {who}on {error['env_id']}: {error['error']}"
+
+
+class _SuiteArgument(argparse.Action):
+    """``--suite``: a suite's name or a JSON file (:func:`load_suite`), checked as parsed."""
+
+    def __call__(self, parser, namespace, value, option_string=None) -> None:
+        try:
+            suite = SUITES[value] if value in SUITES else load_suite(Path(value))
+        except (ValueError, OSError) as error:
+            parser.error(str(error))
+        namespace.suite, namespace.suite_name = suite, value
 
 
 def add_commands(subparsers: argparse._SubParsersAction) -> None:
@@ -165,7 +165,12 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
         "reproduce",
         help="methods x tasks x shifts from generated datasets, written to docs/results.md",
     )
-    parser.add_argument("--suite", choices=sorted(SUITES), default="quick", help="what to run")
+    parser.add_argument(
+        "--suite",
+        action=_SuiteArgument,
+        default=SUITES["quick"],
+        help=f"{', '.join(SUITES)} or a JSON file of a suite (docs/agent.md); default quick",
+    )
     parser.add_argument(
         "--out",
         default="mcgd-reproduce",
@@ -175,5 +180,20 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--report", default="docs/results.md", type=output_file, help="the Markdown report"
     )
+    parser.add_argument(
+        "--json", type=output_file, help="the results as JSON (default: OUT/results.json)"
+    )
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers",
+        type=positive_int,
+        default=1,
+        help="1 (default): one job after another in this process; N: a local Ray with N CPUs "
+        "(pip install 'mcgd-suite[ray]')",
+    )
+    where.add_argument(
+        "--ray-address",
+        help="join a running Ray cluster ('auto', or the address 'ray start --head' printed)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    parser.set_defaults(handler=_reproduce)
+    parser.set_defaults(handler=_reproduce, suite_name="quick")

@@ -3,7 +3,10 @@ short runs."""
 
 from __future__ import annotations
 
+import dataclasses
+import json
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 
@@ -36,7 +39,7 @@ class Suite:
     """Tasks, methods and seeds of one reproduction.
 
     Attributes:
-        name: ``"quick"`` or ``"full"``.
+        name: ``"quick"``, ``"standard"``, ``"full"``, or a suite file's own name.
         tasks: the tasks, in report order.
         methods: algorithm names of :data:`mcgd_agent.training.algorithms.ALGORITHMS`, MCGD first.
         seeds: training (and evaluation) seeds.
@@ -60,6 +63,17 @@ SUITES = {
         METHODS,
         (0, 1),
     ),
+    "standard": Suite(
+        "standard",
+        (
+            TaskPlan("mcgd/Spread-v0", "expert", 4000, 10_000, 50),
+            TaskPlan("mcgd/Tag-v0", "expert", 4000, 10_000, 50),
+            TaskPlan("mcgd/World-v0", "expert", 4000, 10_000, 50),
+            TaskPlan("mcgd/HalfCheetah-2x3-v0", "good", 100, 10_000, 10),
+        ),
+        METHODS,
+        (0, 1, 2),
+    ),
     "full": Suite(
         "full",
         (
@@ -74,10 +88,77 @@ SUITES = {
         (0, 1, 2, 3, 4),
     ),
 }
-"""The quick suite finishes within an hour on 2 cores; the full one covers the six tasks."""
+"""The quick suite finishes within an hour on 2 cores; the standard one is the paper's Table 2
+(its MPE tasks on expert data, HalfCheetah 2x3 on good data); the full one covers the six
+tasks."""
 
 SHORT_RUN_CONFIGS: dict[str, dict[str, Any]] = {
     "mcgd": {"denoiser_lr": 1e-3, "critic_lr": 1e-3},
 }
 """Config fields changed from the defaults for runs of thousands rather than 10^5 steps (the
 paper's 2e-4 learning rate needs far more steps than a suite can afford on a CPU)."""
+
+
+def load_suite(path: Path) -> Suite:
+    """The suite a JSON file describes: ``{"name", "methods", "seeds", "tasks": [{"env_id",
+    "quality", "dataset_episodes", "train_steps", "eval_episodes"}, ...]}``.
+
+    Raises:
+        ValueError: one line naming the file and the field that is missing, unknown or of the
+            wrong type, or an unknown method or environment id.
+    """
+    from mcgd_agent.training.algorithms import ALGORITHMS
+    from mcgd_envs import registered_ids
+
+    try:
+        values = json.loads(Path(path).read_text())
+    except json.JSONDecodeError as error:
+        raise ValueError(f"suite file '{path}' is not JSON ({error}).") from None
+    _check_fields(
+        path, "the suite", values, {"name": str, "methods": list, "seeds": list, "tasks": list}
+    )
+    unknown = [method for method in values["methods"] if method not in ALGORITHMS]
+    if unknown or not values["methods"]:
+        raise ValueError(
+            f"suite file '{path}': methods {unknown or '[]'} are not algorithms; choose from "
+            f"{sorted(ALGORITHMS)}."
+        )
+    if not values["seeds"] or not all(type(seed) is int and seed >= 0 for seed in values["seeds"]):
+        raise ValueError(f"suite file '{path}': seeds must be a list of integers >= 0.")
+    plans = []
+    for index, task in enumerate(values["tasks"]):
+        where = f"tasks[{index}]"
+        _check_fields(path, where, task, {field.name: field.type for field in _PLAN_FIELDS})
+        if task["env_id"] not in registered_ids():
+            raise ValueError(f"suite file '{path}': {where}.env_id {task['env_id']!r} is unknown.")
+        for name in ("dataset_episodes", "train_steps", "eval_episodes"):
+            if task[name] < 1:
+                raise ValueError(f"suite file '{path}': {where}.{name} must be at least 1.")
+        plans.append(TaskPlan(**task))
+    if not plans:
+        raise ValueError(f"suite file '{path}': tasks is empty; give at least one task.")
+    return Suite(values["name"], tuple(plans), tuple(values["methods"]), tuple(values["seeds"]))
+
+
+_PLAN_FIELDS = dataclasses.fields(TaskPlan)
+_TYPES = {"str": str, "int": int, "list": list}
+
+
+def _check_fields(path: Path, where: str, values: Any, types: dict[str, Any]) -> None:
+    """Raises ValueError unless ``values`` is an object with exactly the fields ``types``
+    names, each of its type (``bool`` is no ``int``)."""
+    if not isinstance(values, dict):
+        raise ValueError(f"suite file '{path}': {where} must be a JSON object.")
+    missing, unknown = sorted(set(types) - set(values)), sorted(set(values) - set(types))
+    if missing or unknown:
+        raise ValueError(
+            f"suite file '{path}': {where} has missing field(s) {missing} and unknown field(s) "
+            f"{unknown}; its fields are {sorted(types)}."
+        )
+    for name, wanted in types.items():
+        kind = _TYPES.get(wanted, wanted) if isinstance(wanted, str) else wanted
+        if type(values[name]) is not kind:
+            raise ValueError(
+                f"suite file '{path}': {where}.{name} must be {kind.__name__}, got "
+                f"{values[name]!r}."
+            )

@@ -1,0 +1,160 @@
+"""The three jobs of a suite, each on a folder laid out like ``--out``: generating a task's
+dataset, training one method with one seed, and scoring the trained run under the shifts.
+
+A job run in this process works in ``--out`` itself. A job run elsewhere (a Ray worker, on this
+machine or another) takes the files it needs as bytes, works in a temporary folder of its own
+and returns the files it made, so the driver writes every artefact under ``--out`` whether or
+not the workers share its file system (:mod:`mcgd_agent.experiments.ray_suite`).
+
+``Files`` map a path relative to the folder (``"spread/expert.h5"``) to the file's bytes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from mcgd_agent.experiments.suites import SHORT_RUN_CONFIGS, TaskPlan
+
+EVAL_NAME = "shift-eval.json"
+Files = dict[str, bytes]
+
+
+def dataset_path(plan: TaskPlan, root: Path) -> Path:
+    """Where ``plan``'s dataset lies under ``root``."""
+    return root / plan.slug / f"{plan.quality}.h5"
+
+
+def run_path(plan: TaskPlan, method: str, seed: int, root: Path) -> Path:
+    """The run directory of ``method`` with ``seed`` on ``plan``'s task under ``root``."""
+    return root / plan.slug / f"{method}-seed{seed}"
+
+
+def make_dataset(plan: TaskPlan, root: Path, progress: bool = False) -> Path:
+    """``plan``'s dataset under ``root``, generated unless it is there (files are written
+    atomically, so a file there is complete)."""
+    from data_tools.generate import generate
+
+    path = dataset_path(plan, root)
+    if path.exists():
+        return path
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return generate(plan.env_id, plan.quality, plan.dataset_episodes, 0, path, progress=progress)
+
+
+def train(plan: TaskPlan, method: str, seed: int, root: Path) -> Path:
+    """Trains ``method`` with ``seed`` on ``plan``'s dataset under ``root`` up to the plan's
+    steps, resuming a run that is there; returns the run directory."""
+    from mcgd_agent.base.checkpoint import CHECKPOINT_NAME
+    from mcgd_agent.training.algorithms import algorithm
+    from mcgd_agent.training.config import TrainConfig
+    from mcgd_agent.training.trainer import Trainer
+
+    dataset, run_dir = dataset_path(plan, root), run_path(plan, method, seed, root)
+    if (run_dir / CHECKPOINT_NAME).exists():
+        trainer = Trainer.resume(dataset, run_dir)
+    else:
+        train_config = TrainConfig(
+            steps=plan.train_steps, seed=seed, eval_every=0, checkpoint_every=plan.train_steps
+        )
+        algo_config = algorithm(method).config_class(**SHORT_RUN_CONFIGS.get(method, {}))
+        trainer = Trainer(dataset, run_dir, method, train_config, algo_config)
+    if trainer.step < plan.train_steps and not trainer.train(progress=False):
+        raise KeyboardInterrupt
+    return run_dir
+
+
+def evaluate(plan: TaskPlan, method: str, seed: int, root: Path) -> dict[str, Any]:
+    """The run's :func:`~mcgd_envs.evaluation.evaluate_under_shifts` results (evaluation seed =
+    training seed), read from ``shift-eval.json`` beside the run or made and written there."""
+    from data_tools.atomic import write_atomically
+    from mcgd_agent.experiments.evaluation import known_reference_returns
+    from mcgd_agent.training.algorithms import load_policy
+    from mcgd_envs.evaluation import evaluate_under_shifts
+
+    run_dir = run_path(plan, method, seed, root)
+    path = run_dir / EVAL_NAME
+    if path.exists():
+        return json.loads(path.read_text())
+    results = evaluate_under_shifts(
+        plan.env_id,
+        load_policy(run_dir, seed=seed),
+        episodes=plan.eval_episodes,
+        seeds=(seed,),
+        reference_returns=known_reference_returns(plan.env_id),
+        policy_name=f"{method} ({run_dir.relative_to(root)})",
+    )
+    text = json.dumps(results, indent=2) + "\n"
+    write_atomically(path, lambda temporary: Path(temporary).write_text(text))
+    return results
+
+
+def read_files(root: Path, paths: list[Path]) -> Files:
+    """The files ``paths`` (files, or folders read whole) as ``Files`` relative to ``root``."""
+    files = {}
+    for path in paths:
+        for file in sorted(path.rglob("*")) if path.is_dir() else [path]:
+            if file.is_file():
+                files[file.relative_to(root).as_posix()] = file.read_bytes()
+    return files
+
+
+def write_files(root: Path, files: Mapping[str, bytes]) -> None:
+    """Writes ``files`` under ``root``, each atomically."""
+    from data_tools.atomic import write_atomically
+
+    for name, content in files.items():
+        path = root / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_atomically(path, lambda temporary, content=content: temporary.write_bytes(content))
+
+
+def portable_dataset(plan: TaskPlan) -> Files:
+    """:func:`make_dataset` in a temporary folder; its file and log."""
+    with tempfile.TemporaryDirectory() as folder:
+        root = Path(folder)
+        with _logged(root, plan.slug, "dataset"):
+            path = make_dataset(plan, root)
+        return read_files(root, [path, root / plan.slug / "dataset.log"])
+
+
+def portable_train(plan: TaskPlan, method: str, seed: int, dataset: Files, run: Files) -> Files:
+    """:func:`train` in a temporary folder holding ``dataset`` and the run so far (``run``,
+    maybe empty); the run directory's files, its log included."""
+    with tempfile.TemporaryDirectory() as folder:
+        root = Path(folder)
+        write_files(root, {**dataset, **run})
+        run_dir = run_path(plan, method, seed, root)
+        run_dir.mkdir(parents=True, exist_ok=True)
+        with _logged(root, run_dir.relative_to(root).as_posix(), "train"):
+            train(plan, method, seed, root)
+        return read_files(root, [run_dir])
+
+
+def portable_evaluate(plan: TaskPlan, method: str, seed: int, run: Files) -> Files:
+    """:func:`evaluate` in a temporary folder holding the run; ``shift-eval.json`` and log."""
+    with tempfile.TemporaryDirectory() as folder:
+        root = Path(folder)
+        write_files(root, run)
+        run_dir = run_path(plan, method, seed, root)
+        with _logged(root, run_dir.relative_to(root).as_posix(), "evaluate"):
+            evaluate(plan, method, seed, root)
+        return read_files(root, [run_dir / EVAL_NAME, run_dir / "evaluate.log"])
+
+
+@contextlib.contextmanager
+def _logged(root: Path, folder: str, job: str):
+    """Captures the job's prints into ``root/folder/<job>.log`` (kept if the job fails too)."""
+    log = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
+            yield
+    finally:
+        path = root / folder / f"{job}.log"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(log.getvalue())

@@ -1,0 +1,159 @@
+"""``mcgd reproduce`` on Ray: the same numbers with 1 worker, 2 workers or a two-node cluster,
+artefacts written by the driver, a failing task reported while the others finish, a killed
+worker retried, and one line where Ray is missing."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from mcgd_agent.commands.cli import main
+from mcgd_agent.experiments.reproduce import run_suite
+from mcgd_agent.experiments.suites import Suite, TaskPlan
+
+ray = pytest.importorskip("ray", reason="the Ray pipeline needs the 'ray' extra")
+
+TINY = Suite(
+    "tiny",
+    (TaskPlan("mcgd/Spread-v0", "expert", dataset_episodes=8, train_steps=6, eval_episodes=2),),
+    methods=("mcgd", "bc"),
+    seeds=(0, 1),
+)
+
+
+@pytest.fixture(scope="module")
+def in_process(tmp_path_factory):
+    return run_suite(TINY, tmp_path_factory.mktemp("here"), progress=False)["tasks"]
+
+
+def test_two_local_workers_give_the_numbers_of_one(in_process, tmp_path):
+    results = run_suite(TINY, tmp_path, progress=False, workers=2)
+    assert results["tasks"] == in_process and results["errors"] == []
+    run = tmp_path / "spread" / "mcgd-seed1"
+    assert {path.name for path in run.iterdir()} >= {
+        "checkpoint.pt",
+        "train.log",
+        "shift-eval.json",
+    }
+
+
+@pytest.mark.slow
+def test_a_two_node_cluster_gives_the_numbers_of_one(in_process, tmp_path):
+    from ray.cluster_utils import Cluster
+
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1})
+    cluster.add_node(num_cpus=1)
+    try:
+        results = run_suite(TINY, tmp_path, progress=False, address=cluster.address)
+    finally:
+        cluster.shutdown()
+    assert results["tasks"] == in_process and results["workers"] == "cluster"
+
+
+def test_a_failing_task_is_reported_and_the_others_finish(tmp_path, capsys):
+    suite_file = tmp_path / "suite.json"
+    tasks = [dict(vars(plan)) for plan in TINY.tasks]
+    tasks.append({**tasks[0], "env_id": "mcgd/Tag-v0", "quality": "good"})  # Tag has no "good"
+    suite = {"name": "half-broken", "methods": ["bc"], "seeds": [0], "tasks": tasks}
+    suite_file.write_text(json.dumps(suite))
+    out, report = tmp_path / "out", tmp_path / "report.md"
+    arguments = ["reproduce", "--suite", str(suite_file), "--out", str(out), "--workers", "2"]
+    assert main([*arguments, "--report", str(report), "--no-progress"]) == 1
+    results = json.loads((out / "results.json").read_text())
+    assert list(results["tasks"]["mcgd/Spread-v0"]["methods"]) == ["bc"]
+    assert results["tasks"]["mcgd/Tag-v0"]["methods"] == {}
+    assert {error["job"] for error in results["errors"]} == {"dataset", "train", "evaluate"}
+    assert "failed: dataset on mcgd/Tag-v0" in capsys.readouterr().err
+    assert (out / "tag" / "dataset.error.log").read_text()
+
+
+@pytest.mark.slow
+def test_a_killed_worker_is_retried_and_the_numbers_hold(in_process, tmp_path):
+    suite_file = tmp_path / "suite.json"
+    plans = [dict(vars(plan)) for plan in TINY.tasks]
+    suite_file.write_text(
+        json.dumps(
+            {
+                "name": "tiny",
+                "methods": list(TINY.methods),
+                "seeds": list(TINY.seeds),
+                "tasks": plans,
+            }
+        )
+    )
+    out = tmp_path / "out"
+    command = [
+        sys.executable,
+        "-m",
+        "mcgd_agent.commands.cli",
+        "reproduce",
+        "--suite",
+        str(suite_file),
+        "--out",
+        str(out),
+        "--report",
+        str(tmp_path / "r.md"),
+        "--workers",
+        "2",
+        "--no-progress",
+    ]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    killed = _kill_a_busy_worker(deadline=time.monotonic() + 120)
+    _, stderr = process.communicate(timeout=300)
+    assert killed and process.returncode == 0, stderr.decode()[-2000:]
+    assert json.loads((out / "results.json").read_text())["tasks"] == in_process
+
+
+def test_workers_without_ray_is_one_line_naming_the_extra(monkeypatch, tmp_path, capsys):
+    import importlib.util
+
+    find_spec = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "ray" else find_spec(name, *a)
+    )
+    arguments = ["reproduce", "--out", str(tmp_path), "--workers", "2", "--no-progress"]
+    assert main([*arguments, "--report", str(tmp_path / "r.md")]) == 2
+    assert "pip install 'mcgd-suite[ray]'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("suite", "message"),
+    [
+        ({"name": "x", "methods": ["mcgd"], "seeds": [0]}, r"missing field\(s\) \['tasks'\]"),
+        ({"name": "x", "methods": ["sac"], "seeds": [0], "tasks": []}, r"\['sac'\] are not"),
+    ],
+)
+def test_a_bad_suite_file_is_one_line_naming_the_field(tmp_path, capsys, suite, message):
+    import re
+
+    path = tmp_path / "suite.json"
+    path.write_text(json.dumps(suite))
+    assert main(["reproduce", "--suite", str(path), "--out", str(tmp_path / "o")]) == 2
+    error = capsys.readouterr().err
+    assert len(error.strip().splitlines()) == 1 and re.search(message, error)
+
+
+def _kill_a_busy_worker(deadline: float) -> bool:
+    """SIGKILLs the first Ray worker process found running a suite job (its title is
+    ``ray::_on_one_thread``); ``False`` if none appeared before ``deadline``."""
+    while time.monotonic() < deadline:
+        for proc in Path("/proc").iterdir():
+            try:
+                title = (proc / "cmdline").read_bytes().split(b"\0")[0]
+            except OSError:
+                continue
+            if title.startswith(b"ray::_on_one_thread"):
+                try:
+                    os.kill(int(proc.name), signal.SIGKILL)
+                except ProcessLookupError:  # it finished meanwhile
+                    continue
+                return True
+        time.sleep(0.05)
+    return False
