@@ -1,1 +1,2 @@
-"""What every algorithm builds on: run checkpoints, the joint-policy base, the update steps."""
+"""What every algorithm builds on: run checkpoints, the device, the joint-policy base, the update
+steps."""

@@ -1,6 +1,6 @@
 """What every trained policy shares (MCGD's and the baselines'): the acting interface of
 :mod:`mcgd_envs.policies` (batched arrays or one environment's dict, a seeded random stream that
-``reset`` restarts) and reading a run directory's checkpoint.
+``reset`` restarts), the device it acts on, and reading a run directory's checkpoint.
 
 A subclass only turns observations into actions (:meth:`JointPolicy.joint_actions`).
 """
@@ -16,6 +16,7 @@ import numpy as np
 import torch
 
 from mcgd_agent.base.checkpoint import load_checkpoint
+from mcgd_agent.base.device import Device, resolve_device
 from mcgd_envs.policies import EnvInfo
 
 
@@ -25,12 +26,15 @@ class JointPolicy(ABC):
     Args:
         task: agents and sizes.
         seed: the random stream (:attr:`generator`) starts here; :meth:`reset` returns to it.
+        device: where the networks are and the actions are computed (the observations go there
+            and the actions come back as NumPy arrays); the random stream lives there too.
     """
 
-    def __init__(self, task: EnvInfo, seed: int = 0) -> None:
+    def __init__(self, task: EnvInfo, seed: int = 0, device: Device = "cpu") -> None:
         self.task = task
         self.seed = int(seed)
-        self.generator = torch.Generator()
+        self.device = resolve_device(device)
+        self.generator = torch.Generator(device=self.device)
         self.reset()
 
     @abstractmethod
@@ -81,7 +85,8 @@ class JointPolicy(ABC):
                 f"(environments, agents, observation), got {array.shape}."
             )
         with torch.inference_mode():
-            return self.joint_actions(torch.from_numpy(array)).numpy()
+            actions = self.joint_actions(torch.from_numpy(array).to(self.device))
+            return actions.cpu().numpy()
 
     def _act_one(self, observations: Mapping[str, Any]) -> dict[str, np.ndarray]:
         agents = self.task.agents

@@ -71,17 +71,30 @@ def normalised_q_loss(q_values: torch.Tensor, first_head: bool) -> torch.Tensor:
 
 def learner_state(learner: Any, names: Sequence[str]) -> dict[str, Any]:
     """What a resumed run needs of ``learner``: the state dicts of its attributes ``names``
-    (networks, averaged copies, optimisers), its ``generator`` state and ``updates`` count."""
+    (networks, averaged copies, optimisers), its ``generator`` state (and that generator's
+    device type) and ``updates`` count."""
     state = {name: getattr(learner, name).state_dict() for name in names}
-    return state | {"generator": learner.generator.get_state(), "updates": learner.updates}
+    generator = learner.generator
+    return state | {
+        "generator": generator.get_state(),
+        "generator_device": generator.device.type,
+        "updates": learner.updates,
+    }
 
 
 def load_learner_state(learner: Any, state: Mapping[str, Any]) -> None:
-    """Restores what :func:`learner_state` returned into ``learner``."""
+    """Restores what :func:`learner_state` returned into ``learner``.
+
+    A CPU and a CUDA generator keep different states, so a run resumed on another device type
+    cannot continue its noise stream: the generator restarts at ``seed + updates`` instead (a
+    state without ``generator_device`` was written on the CPU).
+    """
+    state = dict(state)
+    learner.updates = int(state.pop("updates"))
+    generator_state = state.pop("generator")
+    if state.pop("generator_device", "cpu") == learner.generator.device.type:
+        learner.generator.set_state(generator_state)
+    else:
+        learner.generator.manual_seed(learner.generator.initial_seed() + learner.updates)
     for name, value in state.items():
-        if name == "updates":
-            learner.updates = int(value)
-        elif name == "generator":
-            learner.generator.set_state(value)
-        else:
-            getattr(learner, name).load_state_dict(value)
+        getattr(learner, name).load_state_dict(value)

@@ -13,6 +13,7 @@ import os
 
 import torch
 
+from mcgd_agent.base.device import Device, module_device, resolve_device
 from mcgd_agent.base.joint_policy import JointPolicy, load_run
 from mcgd_agent.baselines.config import BCConfig, MATD3BCConfig, OMARConfig
 from mcgd_agent.baselines.networks import AgentActors
@@ -30,15 +31,19 @@ class ActorPolicy(JointPolicy):
         task: agents and sizes.
         actors: the trained actors.
         seed: kept for :meth:`reset` (the actors are deterministic).
+
+    The policy acts on the device of ``actors``.
     """
 
     def __init__(self, task: EnvInfo, actors: AgentActors, seed: int = 0) -> None:
-        super().__init__(task, seed)
+        super().__init__(task, seed, device=module_device(actors))
         self.actors = actors
 
     @classmethod
-    def load(cls, directory: str | os.PathLike, seed: int = 0) -> ActorPolicy:
-        """The actors of a run directory's checkpoint.
+    def load(
+        cls, directory: str | os.PathLike, seed: int = 0, device: Device = "cpu"
+    ) -> ActorPolicy:
+        """The actors of a run directory's checkpoint, on ``device``.
 
         Raises:
             FileNotFoundError: no run directory or checkpoint there.
@@ -47,7 +52,7 @@ class ActorPolicy(JointPolicy):
         config, task, state = load_run(directory, ACTOR_ALGORITHMS)
         actors = AgentActors(task.num_agents, task.obs_dim, task.act_dim, config.actor_hidden_dim)
         actors.load_state_dict(state["actors"])
-        return cls(task, actors.requires_grad_(False), seed=seed)
+        return cls(task, actors.requires_grad_(False).to(resolve_device(device)), seed=seed)
 
     def joint_actions(self, observations: torch.Tensor) -> torch.Tensor:
         """``pi_i(o_i)``: ``(B, N, obs_dim) -> (B, N, act_dim)``."""

@@ -17,6 +17,7 @@ import os
 
 import torch
 
+from mcgd_agent.base.device import Device, module_device, resolve_device
 from mcgd_agent.base.joint_policy import JointPolicy, load_run
 from mcgd_agent.baselines.config import DiffusionQLConfig
 from mcgd_agent.baselines.networks import AgentDenoisers, DecentralisedCritics
@@ -45,7 +46,8 @@ def action_diffusion(config: DiffusionQLConfig) -> NodeDiffusion:
 def isotropic_factor(actions: torch.Tensor) -> torch.Tensor:
     """The noise factor ``L_i = I`` for every agent of ``actions (B, n, d)``: ``(B, n, d, d)``."""
     batch, num_agents, action_dim = actions.shape
-    return torch.eye(action_dim).expand(batch, num_agents, action_dim, action_dim)
+    identity = torch.eye(action_dim, device=actions.device)
+    return identity.expand(batch, num_agents, action_dim, action_dim)
 
 
 def reverse_chain(
@@ -70,10 +72,12 @@ def reverse_chain(
         float ``(B, n, d)`` in ``[-1, 1]``.
     """
     batch, num_agents, _ = observations.shape
-    actions = torch.randn((batch, num_agents, denoisers.act_dim), generator=generator)
+    device = observations.device
+    shape = (batch, num_agents, denoisers.act_dim)
+    actions = torch.randn(shape, generator=generator, device=device)
     factor = isotropic_factor(actions)
     for step in range(nodes.schedule.num_steps, 0, -1):
-        steps = torch.full((batch,), step, dtype=torch.long)
+        steps = torch.full((batch,), step, dtype=torch.long, device=device)
         predicted = denoisers(actions, steps, observations)
         actions = nodes.ddpm_step(actions, predicted, steps, factor, generator=generator)
     return actions
@@ -88,6 +92,8 @@ class DiffusionQLPolicy(JointPolicy):
         denoisers: the acting (EMA) denoisers.
         critics: the critics that pick among the drawn actions (the target critics).
         seed: the random stream starts here; :meth:`reset` returns to it.
+
+    The policy acts on the device of ``denoisers``.
     """
 
     def __init__(
@@ -98,15 +104,18 @@ class DiffusionQLPolicy(JointPolicy):
         critics: DecentralisedCritics,
         seed: int = 0,
     ) -> None:
-        super().__init__(task, seed)
+        super().__init__(task, seed, device=module_device(denoisers))
         self.config = config
         self.denoisers = denoisers
         self.critics = critics
         self.nodes = action_diffusion(config)
 
     @classmethod
-    def load(cls, directory: str | os.PathLike, seed: int = 0) -> DiffusionQLPolicy:
-        """The policy of a run directory's checkpoint (EMA denoisers and target critics).
+    def load(
+        cls, directory: str | os.PathLike, seed: int = 0, device: Device = "cpu"
+    ) -> DiffusionQLPolicy:
+        """The policy of a run directory's checkpoint (EMA denoisers and target critics), on
+        ``device``.
 
         Raises:
             FileNotFoundError: no run directory or checkpoint there.
@@ -118,9 +127,10 @@ class DiffusionQLPolicy(JointPolicy):
         )
         denoisers.load_state_dict(state["ema_denoisers"])
         critics.load_state_dict(state["target_critics"])
-        return cls(
-            config, task, denoisers.requires_grad_(False), critics.requires_grad_(False), seed
-        )
+        device = resolve_device(device)
+        denoisers.requires_grad_(False).to(device)
+        critics.requires_grad_(False).to(device)
+        return cls(config, task, denoisers, critics, seed)
 
     def joint_actions(self, observations: torch.Tensor) -> torch.Tensor:
         """``action_samples`` chains per environment, one action per agent picked by

@@ -103,12 +103,16 @@ class DiffusionQLLearner(BaselineLearner):
     ) -> dict[str, float]:
         config, nodes = self.config, self.nodes
         steps = torch.randint(
-            1, nodes.schedule.num_steps + 1, (actions.shape[0],), generator=self.generator
+            1,
+            nodes.schedule.num_steps + 1,
+            (actions.shape[0],),
+            generator=self.generator,
+            device=self.device,
         )
         noisy_actions = nodes.q_sample(actions, steps, isotropic_factor(actions), self.generator)
         action_loss = F.mse_loss(self.denoisers(noisy_actions, steps, observations), actions)
         sampled = reverse_chain(self.denoisers, nodes, observations, self.generator)
-        first_head = bool(torch.rand((), generator=self.generator) < 0.5)
+        first_head = bool(torch.rand((), generator=self.generator, device=self.device) < 0.5)
         with frozen(self.critics):
             q_loss = normalised_q_loss(self.critics(inputs, sampled), first_head)
         loss = action_loss + config.q_weight * q_loss

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from mcgd_agent.base.device import Device, resolve_device
 from mcgd_agent.base.learning import learner_state, load_learner_state
 from mcgd_agent.baselines.actor_policy import ActorPolicy
 from mcgd_agent.baselines.networks import AgentActors, DecentralisedCritics
@@ -38,6 +39,9 @@ class BaselineLearner(ABC):
         task: agents and sizes.
         observation_mean, observation_std: float ``(obs_dim,)``, the dataset's statistics.
         seed: seeds the initialisation and the update noise (its own generator).
+        device: where the networks, the batches and the noise live (see
+            :func:`mcgd_agent.base.device.resolve_device`); the initialisation is drawn on the
+            CPU either way.
     """
 
     batch_keys: tuple[str, ...] = TRANSITION_KEYS
@@ -52,18 +56,25 @@ class BaselineLearner(ABC):
         observation_mean: torch.Tensor,
         observation_std: torch.Tensor,
         seed: int,
+        device: Device = "cpu",
     ) -> None:
+        self.device = resolve_device(device)
         self.config = config
         self.task = task
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(seed)
             self.build(ObservationNormalizer(observation_mean, observation_std))
-        self.generator = torch.Generator().manual_seed(seed)
+        for name in self.state_names:
+            part = getattr(self, name)
+            if isinstance(part, torch.nn.Module):
+                part.to(self.device)
+        self.generator = torch.Generator(device=self.device).manual_seed(seed)
         self.updates = 0
 
     @abstractmethod
     def build(self, normalizer: ObservationNormalizer) -> None:
-        """Creates the networks (each reading ``normalizer``), their copies and optimisers."""
+        """Creates the networks (each reading ``normalizer``), their copies and optimisers, on
+        the CPU (the networks of :attr:`state_names` then move to the device)."""
 
     @abstractmethod
     def update(self, batch: Mapping[str, torch.Tensor]) -> dict[str, float]:

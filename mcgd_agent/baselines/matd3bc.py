@@ -88,8 +88,8 @@ class MATD3BCLearner(ActorCriticLearner):
         config = self.config
         with torch.no_grad():
             next_actions = self.target_actors(batch["next_observations"])
-            noise = torch.randn(next_actions.shape, generator=self.generator) * config.policy_noise
-            noise = noise.clamp(-config.noise_clip, config.noise_clip)
+            noise = torch.randn(next_actions.shape, generator=self.generator, device=self.device)
+            noise = (noise * config.policy_noise).clamp(-config.noise_clip, config.noise_clip)
             next_actions = (next_actions + noise).clamp(-1.0, 1.0)
         inputs = self.critics.inputs(batch["observations"])
         loss, q_values = td_critic_loss(

@@ -71,6 +71,7 @@ def cem_search(
     shape: tuple[int, int, int],
     config: OMARConfig,
     generator: torch.Generator | None = None,
+    device: torch.device | str | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The best action a cross-entropy search finds for every agent and transition.
 
@@ -84,15 +85,16 @@ def cem_search(
         shape: ``(B, n, d)``.
         config: the search's settings (``cem_*``).
         generator: the draws' random stream.
+        device: where the search runs (default the CPU).
 
     Returns:
         The best actions float ``(B, n, d)`` and their values ``(B, n)``.
     """
-    mean = torch.zeros(shape)
-    std = torch.full(shape, config.cem_sigma)
+    mean = torch.zeros(shape, device=device)
+    std = torch.full(shape, config.cem_sigma, device=device)
     elites = elite_values = None
     for _ in range(config.cem_iterations):
-        noise = torch.randn((config.cem_samples, *shape), generator=generator)
+        noise = torch.randn((config.cem_samples, *shape), generator=generator, device=device)
         candidates = (mean + std * noise).clamp(-1.0, 1.0)
         values = q_function(candidates)
         if elites is not None:
@@ -137,7 +139,9 @@ class OMARLearner(ActorCriticLearner):
         td_loss, q_values = td_critic_loss(
             self.critics, self.target_critics, batch, inputs, next_actions, config.gamma
         )
-        uniform = torch.rand((config.cql_samples, *actions.shape), generator=self.generator)
+        uniform = torch.rand(
+            (config.cql_samples, *actions.shape), generator=self.generator, device=self.device
+        )
         sampled_q = sampled_values(self.critics, inputs, 2 * uniform - 1)
         penalty = conservative_penalty(q_values, sampled_q).mean(dim=(1, 2)).sum()
         loss = td_loss + config.cql_alpha * penalty
@@ -161,6 +165,7 @@ class OMARLearner(ActorCriticLearner):
                     tuple(policy_actions.shape),
                     config,
                     self.generator,
+                    self.device,
                 )
         policy_better = (policy_q.detach() >= searched_q).unsqueeze(-1)
         best_actions = torch.where(policy_better, policy_actions.detach(), searched)

@@ -5,6 +5,9 @@ of config fields, e.g. a run's ``config.json``), then the options given on the c
 ``--resume`` continues the run in ``--out`` with its stored config; options may only raise
 ``--steps`` (anything else that differs is an error). An option that the chosen ``--algo`` does
 not read is an error, as is a config-file value of the wrong type.
+
+``--device`` (both commands) is not part of the config: a run may resume on another device, and
+``cuda`` on a machine without CUDA is refused before anything is read.
 """
 
 from __future__ import annotations
@@ -47,6 +50,12 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
         "--config", type=input_file, help="JSON file of config fields, e.g. a run's config.json"
     )
     train.add_argument("--resume", action="store_true", help="continue the run in --out")
+    _add_device_argument(
+        train,
+        "where to train: cpu (the default; the same numbers for the same seed as ever), cuda "
+        "(the dataset moves to the GPU once, batches are drawn there), or auto (cuda if "
+        "available, else cpu); a resumed run may change it",
+    )
     train.add_argument("--no-progress", action="store_true", help="no progress bar")
     added = {field.name for field in dataclasses.fields(TrainConfig)}
     add_config_arguments(train, TrainConfig)
@@ -96,7 +105,18 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
         "--torch-threads", type=positive_int, default=1, help="CPU threads of torch (default 1)"
     )
     evaluate.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_device_argument(
+        evaluate,
+        "where a trained agent (a run directory) computes its actions: cpu (default), cuda, or "
+        "auto (cuda if available); other policies ignore it",
+    )
     evaluate.set_defaults(handler=_evaluate)
+
+
+def _add_device_argument(parser: argparse.ArgumentParser, help_text: str) -> None:
+    from mcgd_agent.base.device import DEVICES
+
+    parser.add_argument("--device", default="cpu", choices=DEVICES, help=help_text)
 
 
 def _algorithm_default_notes() -> dict[str, str]:
@@ -120,8 +140,10 @@ def _algorithm_default_notes() -> dict[str, str]:
 
 def _train(args: argparse.Namespace) -> int:
     from mcgd_agent.base.checkpoint import CHECKPOINT_NAME, load_checkpoint
+    from mcgd_agent.base.device import resolve_device
     from mcgd_agent.training.trainer import Trainer
 
+    device = resolve_device(args.device)
     entry = algorithm(args.algo)
     _check_algorithm_options(args)
     if args.resume:
@@ -135,7 +157,7 @@ def _train(args: argparse.Namespace) -> int:
         stored_algo = entry.config_class(**checkpoint["algo_config"])
         train_config, algo_config = _requested_configs(args, entry, stored_train, stored_algo)
         _check_resume_matches((stored_train, stored_algo), (train_config, algo_config), args)
-        trainer = Trainer.resume(args.dataset, args.out, steps=train_config.steps)
+        trainer = Trainer.resume(args.dataset, args.out, steps=train_config.steps, device=device)
     else:
         if (Path(args.out) / CHECKPOINT_NAME).exists():
             raise ValueError(
@@ -145,7 +167,9 @@ def _train(args: argparse.Namespace) -> int:
         train_config, algo_config = _requested_configs(
             args, entry, TrainConfig(), entry.config_class()
         )
-        trainer = Trainer(args.dataset, args.out, args.algo, train_config, algo_config)
+        trainer = Trainer(
+            args.dataset, args.out, args.algo, train_config, algo_config, device=device
+        )
     finished = trainer.train(progress=not args.no_progress)
     if not finished:
         print(
@@ -226,9 +250,11 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     import torch
 
+    from mcgd_agent.base.device import resolve_device
     from mcgd_agent.experiments.evaluation import evaluate_policy, write_reports
     from mcgd_envs.evaluation import describe_scores, format_table
 
+    device = resolve_device(args.device)
     torch.set_num_threads(args.torch_threads)
     if os.getcwd() not in sys.path:  # 'module:factory' finds modules of the working directory
         sys.path.insert(0, os.getcwd())
@@ -240,6 +266,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         seeds,
         progress=not args.no_progress,
         shift_options=args.shift_options,
+        device=device,
     )
     metadata = results["metadata"]
     table = format_table(metadata["env_id"], {metadata["policy"]: results})

@@ -35,6 +35,7 @@ def evaluate_policy(
     seeds: Sequence[int],
     progress: bool = False,
     shift_options: dict[str, dict[str, Any]] | None = None,
+    device: Any = "cpu",
 ) -> dict[str, dict[str, Any]]:
     """The results of :func:`mcgd_envs.evaluation.evaluate_under_shifts` for ``spec``.
 
@@ -42,11 +43,13 @@ def evaluate_policy(
         spec: a run directory, a shipped level, ``"random"`` or ``"module:factory"``.
         env_id: the environment; ``None`` only for a run directory (its training env).
         shifts, episodes, seeds, progress, shift_options: as for ``evaluate_under_shifts``.
+        device: where a run directory's agent acts (``"cpu"``, ``"cuda"``, ``"auto"``);
+            other specs ignore it.
 
     Raises:
         FileNotFoundError, ValueError: see :func:`resolve_agent_policy`, and bad arguments.
     """
-    policy, env = resolve_agent_policy(spec, env_id)
+    policy, env = resolve_agent_policy(spec, env_id, device)
     return evaluate_under_shifts(
         env.env_id,
         policy,
@@ -61,11 +64,13 @@ def evaluate_policy(
     )
 
 
-def resolve_agent_policy(spec: str, env_id: str | None) -> tuple[Policy | BatchedPolicy, EnvInfo]:
+def resolve_agent_policy(
+    spec: str, env_id: str | None, device: Any = "cpu"
+) -> tuple[Policy | BatchedPolicy, EnvInfo]:
     """The policy ``spec`` names and the environment it will be scored in.
 
-    A run directory is tried first; its env defaults to the training env, with the dataset's
-    keyword arguments (also used when ``env_id`` names that env).
+    A run directory is tried first (its agent acting on ``device``); its env defaults to the
+    training env, with the dataset's keyword arguments (also used when ``env_id`` names that env).
 
     Raises:
         FileNotFoundError: ``spec`` is neither an existing path, ``"random"``, nor
@@ -91,7 +96,7 @@ def resolve_agent_policy(spec: str, env_id: str | None) -> tuple[Policy | Batche
         )
     from mcgd_agent.training.algorithms import load_policy
 
-    policy = load_policy(spec)
+    policy = load_policy(spec, device=device)
     task = policy.task
     env_id = task.env_id if env_id is None else env_id
     env = EnvInfo.of(env_id, **(dict(task.env_kwargs) if env_id == task.env_id else {}))

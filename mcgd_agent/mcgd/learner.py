@@ -29,6 +29,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from mcgd_agent.base.device import Device, resolve_device
 from mcgd_agent.base.learning import (
     frozen,
     gradient_step,
@@ -59,6 +60,9 @@ class MCGDLearner:
         task: agents and sizes.
         observation_mean, observation_std: float ``(obs_dim,)``, the dataset's statistics.
         seed: seeds the initialisation and the diffusion noise (its own generator).
+        device: where the networks, the batches and the noise live (see
+            :func:`mcgd_agent.base.device.resolve_device`); the initialisation is drawn on the
+            CPU either way, so a seed starts from the same weights on every device.
     """
 
     batch_keys = BATCH_KEYS
@@ -70,21 +74,24 @@ class MCGDLearner:
         observation_mean: torch.Tensor,
         observation_std: torch.Tensor,
         seed: int,
+        device: Device = "cpu",
     ) -> None:
+        self.device = resolve_device(device)
         self.config = config
         self.task = task
         self.processes = GraphDiffusion.from_config(config)
         normalizer = ObservationNormalizer(observation_mean, observation_std)
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(seed)
-            self.denoiser, self.critics = build_networks(config, task, normalizer)
+            denoiser, critics = build_networks(config, task, normalizer)
+        self.denoiser, self.critics = denoiser.to(self.device), critics.to(self.device)
         self.ema_denoiser = copy.deepcopy(self.denoiser).requires_grad_(False)
         self.target_critics = copy.deepcopy(self.critics).requires_grad_(False)
         self.denoiser_optimizer = torch.optim.Adam(
             self.denoiser.parameters(), lr=config.denoiser_lr
         )
         self.critic_optimizer = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr)
-        self.generator = torch.Generator().manual_seed(seed)
+        self.generator = torch.Generator(device=self.device).manual_seed(seed)
         self.target_settings = config.target_sampler_settings()
         self.updates = 0
 
@@ -164,7 +171,11 @@ class MCGDLearner:
         config, processes, actions = self.config, self.processes, batch["actions"]
         batch_size = actions.shape[0]
         steps = torch.randint(
-            1, processes.schedule.num_steps + 1, (batch_size,), generator=self.generator
+            1,
+            processes.schedule.num_steps + 1,
+            (batch_size,),
+            generator=self.generator,
+            device=self.device,
         )
         if processes.edge_diffusion:
             noisy_slots = processes.edges(graph).q_sample(graph.neighbours, steps, self.generator)
@@ -182,7 +193,7 @@ class MCGDLearner:
             else predicted.new_zeros(())
         )
         action_loss = F.mse_loss(predicted, actions)
-        first_head = bool(torch.rand((), generator=self.generator) < 0.5)
+        first_head = bool(torch.rand((), generator=self.generator, device=self.device) < 0.5)
         with frozen(self.critics):
             q_loss = normalised_q_loss(self.critics(critic_inputs.detach(), predicted), first_head)
         loss = edge_loss + action_loss + config.q_weight * q_loss

@@ -4,6 +4,8 @@
 >>> actions = policy.act_batch(observations)  # (B, N, obs_dim) -> (B, N, act_dim)  # doctest: +SKIP
 >>> policy.act({"agent_0": o0, "agent_1": o1, "agent_2": o2})  # one environment  # doctest: +SKIP
 
+``MCGDPolicy.load(run_dir, seed, device="cuda")`` acts on a GPU (the arrays in and out stay NumPy).
+
 Execution reads every agent's observation: the coordination graph, the neighbourhood means of the
 critics and the denoiser's attention all need the neighbours' observations (see docs/agent.md).
 """
@@ -15,6 +17,7 @@ import os
 
 import torch
 
+from mcgd_agent.base.device import Device, module_device, resolve_device
 from mcgd_agent.base.joint_policy import JointPolicy, load_run
 from mcgd_agent.mcgd.config import MCGDConfig
 from mcgd_agent.mcgd.processes import GraphDiffusion
@@ -60,6 +63,8 @@ class MCGDPolicy(JointPolicy):
         denoiser: the acting (EMA) denoiser.
         critics: the critics that score the candidate actions.
         seed: the sampler's random stream starts here; :meth:`reset` returns to it.
+
+    The policy acts on the device of ``denoiser``.
     """
 
     def __init__(
@@ -75,11 +80,13 @@ class MCGDPolicy(JointPolicy):
         self.critics = critics
         self.processes = GraphDiffusion.from_config(config)
         self.settings = config.sampler_settings()
-        super().__init__(task, seed)
+        super().__init__(task, seed, device=module_device(denoiser))
 
     @classmethod
-    def load(cls, directory: str | os.PathLike, seed: int = 0) -> MCGDPolicy:
-        """The policy of a run directory's checkpoint (EMA denoiser and critics).
+    def load(
+        cls, directory: str | os.PathLike, seed: int = 0, device: Device = "cpu"
+    ) -> MCGDPolicy:
+        """The policy of a run directory's checkpoint (EMA denoiser and critics), on ``device``.
 
         Raises:
             FileNotFoundError: no run directory or checkpoint there.
@@ -90,8 +97,9 @@ class MCGDPolicy(JointPolicy):
         denoiser, critics = build_networks(config, task, normalizer)
         denoiser.load_state_dict(learner["ema_denoiser"])
         critics.load_state_dict(learner["critics"])
-        denoiser.requires_grad_(False)
-        critics.requires_grad_(False)
+        device = resolve_device(device)
+        denoiser.requires_grad_(False).to(device)
+        critics.requires_grad_(False).to(device)
         return cls(config, task, denoiser, critics, seed=seed)
 
     def joint_actions(self, observations: torch.Tensor) -> torch.Tensor:

@@ -67,15 +67,20 @@ class ChainTrace:
 
 
 def candidate_actions(
-    shape: tuple[int, int, int, int], discrete: bool, generator: torch.Generator | None
+    shape: tuple[int, int, int, int],
+    discrete: bool,
+    generator: torch.Generator | None,
+    device: torch.device | str | None = None,
 ) -> torch.Tensor:
-    """``N`` random actions per agent: ``shape = (B, N, n, d)``; uniform in ``[-1, 1]^d``, or
-    one-hot vectors of uniformly drawn actions if ``discrete``."""
+    """``N`` random actions per agent on ``device`` (default the CPU): ``shape = (B, N, n, d)``;
+    uniform in ``[-1, 1]^d``, or one-hot vectors of uniformly drawn actions if ``discrete``."""
     batch, count, agents, action_dim = shape
     if discrete:
-        indices = torch.randint(action_dim, (batch, count, agents), generator=generator)
+        indices = torch.randint(
+            action_dim, (batch, count, agents), generator=generator, device=device
+        )
         return one_hot_actions(indices.flatten(1), action_dim).view(shape)
-    return torch.rand(shape, generator=generator) * 2 - 1
+    return torch.rand(shape, generator=generator, device=device) * 2 - 1
 
 
 def best_candidates(
@@ -116,8 +121,9 @@ def initial_nodes(
     if chains == "shared":
         return own_actions.clone()
     batch, num_agents, action_dim = own_actions.shape
-    nodes = torch.randn(batch, num_agents, num_agents, action_dim, generator=generator)
-    diagonal = torch.arange(num_agents)
+    shape = (batch, num_agents, num_agents, action_dim)
+    nodes = torch.randn(shape, generator=generator, device=own_actions.device)
+    diagonal = torch.arange(num_agents, device=own_actions.device)
     nodes[:, diagonal, diagonal] = own_actions
     return nodes.view(batch * num_agents, num_agents, action_dim)
 
@@ -162,7 +168,7 @@ def sample_actions(
     action_dim = denoiser.action_head.out_features
     graph = processes.coordination_graph(observations)
     shape = (batch, settings.num_candidates, num_agents, action_dim)
-    candidates = candidate_actions(shape, discrete, generator)
+    candidates = candidate_actions(shape, discrete, generator, observations.device)
     own = best_candidates(critics, critics.inputs(observations, graph.neighbours), candidates)
     nodes = initial_nodes(own, settings.chains, generator)
     copies = nodes.shape[0] // batch
@@ -170,7 +176,7 @@ def sample_actions(
     encoding = denoiser.encode(observations).repeat_interleave(copies)
     steps = processes.schedule.sampling_steps(settings.sampling_steps)
     edges = EdgeChain(processes, graph, copies, steps, generator)
-    step_table = denoiser.embed_steps(torch.tensor(steps[:-1]))
+    step_table = denoiser.embed_steps(torch.tensor(steps[:-1], device=observations.device))
     predict = denoiser.weights(num_agents)
     for index, (step, earlier) in enumerate(zip(steps[:-1], steps[1:])):
         edge_logits, predicted = predict(

@@ -4,12 +4,12 @@ An algorithm is three small pieces, so another one (a baseline) is one entry her
 module:
 
 - a frozen config dataclass, one docstring per field (its fields become ``mcgd train`` options);
-- a learner: ``Learner(config, task, observation_mean, observation_std, seed)`` with
-  ``batch_keys`` (the dataset keys an update reads), ``check_dataset(config, dataset)``
+- a learner: ``Learner(config, task, observation_mean, observation_std, seed, device="cpu")``
+  with ``batch_keys`` (the dataset keys an update reads), ``check_dataset(config, dataset)``
   (a classmethod raising ``ValueError`` for data it cannot learn from),
-  ``update(batch) -> {loss name: float}``, ``make_policy(seed)``, ``state_dict()`` and
-  ``load_state_dict(state)``;
-- a policy: ``Policy.load(run_dir, seed)``, ``reset(seed=None)`` and
+  ``update(batch) -> {loss name: float}`` (the batch on the learner's device),
+  ``make_policy(seed)``, ``state_dict()`` and ``load_state_dict(state)``;
+- a policy: ``Policy.load(run_dir, seed, device="cpu")``, ``reset(seed=None)`` and
   ``act(observations (B, N, obs_dim), states=None) -> actions (B, N, act_dim)``.
 
 >>> sorted(ALGORITHMS)
@@ -79,11 +79,19 @@ def algorithm(name: str) -> Algorithm:
     return ALGORITHMS[name]
 
 
-def load_policy(directory: str | os.PathLike, seed: int = 0) -> Any:
-    """The policy of a run directory, whatever algorithm trained it."""
-    from mcgd_agent.base.checkpoint import load_checkpoint
+def load_policy(directory: str | os.PathLike, seed: int = 0, device: Any = "cpu") -> Any:
+    """The policy of a run directory, whatever algorithm trained it, acting on ``device``
+    (``"cpu"``, ``"cuda"``, ``"auto"``: :func:`mcgd_agent.base.device.resolve_device`).
 
-    return algorithm(load_checkpoint(directory)["algo"]).policy_class.load(directory, seed=seed)
+    Raises:
+        ValueError: ``device`` is CUDA where torch finds none (checked before reading the run).
+    """
+    from mcgd_agent.base.checkpoint import load_checkpoint
+    from mcgd_agent.base.device import resolve_device
+
+    device = resolve_device(device)
+    policy_class = algorithm(load_checkpoint(directory)["algo"]).policy_class
+    return policy_class.load(directory, seed=seed, device=device)
 
 
 def _import(dotted: str) -> type:

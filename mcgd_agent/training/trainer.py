@@ -11,6 +11,12 @@ A run directory holds:
   return over ``eval_episodes`` episodes).
 
 Ctrl-C stops after the current step and writes the checkpoint; ``Trainer.resume`` continues it.
+
+``device`` (``"cpu"``, ``"cuda"`` or ``"auto"``) is where the networks train. On the CPU a batch is
+drawn from the dataset's arrays as always, so a seed gives the same numbers as before the option
+existed; on CUDA the dataset's arrays go to the device once and batches are indexed there (the
+same transitions: the indices come from the same NumPy generator). A run may resume on another
+device; its noise stream then restarts (see :func:`mcgd_agent.base.learning.load_learner_state`).
 """
 
 from __future__ import annotations
@@ -32,6 +38,7 @@ import data_tools
 import mcgd_envs
 from data_tools.atomic import no_space_as_error, write_atomically
 from mcgd_agent.base.checkpoint import file_fingerprint, load_checkpoint, save_checkpoint
+from mcgd_agent.base.device import Device, resolve_device
 from mcgd_agent.networks.normalization import observation_statistics
 from mcgd_agent.training.algorithms import algorithm
 from mcgd_agent.training.config import TrainConfig, flat_config
@@ -78,10 +85,13 @@ class Trainer:
         algo: a name of :data:`mcgd_agent.training.algorithms.ALGORITHMS`.
         train_config: the loop's settings.
         algo_config: the algorithm's config (an instance of its config class).
+        device: where to train (:func:`mcgd_agent.base.device.resolve_device`); not part of the
+            config, so a run may continue on another device.
 
     Raises:
         FileNotFoundError, data_tools.DatasetError: the dataset cannot be read.
-        ValueError: the config is not the algorithm's, or the algorithm refuses the data.
+        ValueError: the config is not the algorithm's, the algorithm refuses the data, or
+            ``device`` is CUDA where torch finds none (checked first).
     """
 
     def __init__(
@@ -91,7 +101,9 @@ class Trainer:
         algo: str,
         train_config: TrainConfig,
         algo_config: Any,
+        device: Device = "cpu",
     ) -> None:
+        self.device = resolve_device(device)
         entry = algorithm(algo)
         if not isinstance(algo_config, entry.config_class):
             raise ValueError(
@@ -110,7 +122,10 @@ class Trainer:
         mean, std = observation_statistics(self.dataset.observations)
         self.observation_statistics = (mean, std)
         torch.set_num_threads(train_config.torch_threads)
-        self.learner = entry.learner_class(algo_config, self.task, mean, std, train_config.seed)
+        self.learner = entry.learner_class(
+            algo_config, self.task, mean, std, train_config.seed, device=self.device
+        )
+        self._device_arrays = self._arrays_on_device()
         self.rng = np.random.default_rng(train_config.seed)
         self.step = 0
         self.window = LossWindow()
@@ -119,14 +134,21 @@ class Trainer:
 
     @classmethod
     def resume(
-        cls, dataset_path: str | os.PathLike, run_dir: str | os.PathLike, steps: int | None = None
+        cls,
+        dataset_path: str | os.PathLike,
+        run_dir: str | os.PathLike,
+        steps: int | None = None,
+        device: Device = "cpu",
     ) -> Trainer:
-        """The trainer of ``run_dir``'s checkpoint, ready to continue (up to ``steps`` if given).
+        """The trainer of ``run_dir``'s checkpoint, ready to continue (up to ``steps`` if given)
+        on ``device``.
 
         Raises:
             FileNotFoundError: no checkpoint in ``run_dir``.
-            ValueError: ``dataset_path`` is not the dataset the run was trained on.
+            ValueError: ``dataset_path`` is not the dataset the run was trained on, or
+                ``device`` is CUDA where torch finds none.
         """
+        resolve_device(device)
         checkpoint = load_checkpoint(run_dir)
         fingerprint = file_fingerprint(dataset_path)
         stored = checkpoint["dataset"]
@@ -142,7 +164,9 @@ class Trainer:
         if steps is not None:
             train_config = dataclasses.replace(train_config, steps=steps)
         algo_config = entry.config_class(**checkpoint["algo_config"])
-        trainer = cls(dataset_path, run_dir, checkpoint["algo"], train_config, algo_config)
+        trainer = cls(
+            dataset_path, run_dir, checkpoint["algo"], train_config, algo_config, device=device
+        )
         trainer.learner.load_state_dict(checkpoint["learner"])
         trainer.rng.bit_generator.state = checkpoint["batch_rng"]
         trainer.step = int(checkpoint["step"])
@@ -234,8 +258,25 @@ class Trainer:
 
     def _batch(self) -> dict[str, torch.Tensor]:
         keys = self.learner.batch_keys
+        if self._device_arrays is not None:
+            size = self.train_config.batch_size
+            indices = self.rng.integers(0, self.dataset.num_transitions, size=size)
+            rows = torch.from_numpy(indices).to(self.device)
+            return {key: self._device_arrays[key][rows] for key in keys}
         batch = self.dataset.sample(self.train_config.batch_size, self.rng, keys=keys)
         return {key: torch.as_tensor(batch[key], dtype=torch.float32) for key in keys}
+
+    def _arrays_on_device(self) -> dict[str, torch.Tensor] | None:
+        """Off the CPU: the dataset's arrays of the learner's batch keys as float32 tensors on
+        the device, moved once (``_batch`` draws the indices as ``OfflineDataset.sample`` does);
+        on the CPU ``None``, and batches come from the dataset."""
+        if self.device.type == "cpu":
+            return None
+        keys = self.learner.batch_keys
+        arrays = self.dataset.gather(np.arange(self.dataset.num_transitions), keys=keys)
+        return {
+            key: torch.as_tensor(arrays[key], dtype=torch.float32).to(self.device) for key in keys
+        }
 
     def _log(self, record: Mapping[str, Any]) -> None:
         path = self.run_dir / PROGRESS_NAME
