@@ -5,8 +5,9 @@ For every shift and every seed ``s``, the policy is reset with ``s`` and plays `
 episodes on ``vector_env`` worlds, at most :data:`MAX_WORLDS` at a time. Episode ``e`` of seed
 ``s`` is the one reset with ``s * episodes + e``, so seeds never share a start and the three
 shifts of a seed start from the same states. The score of a seed is the mean team return of its
-episodes; a shift's result is the mean and the standard deviation of the seeds' scores, and,
-where reference returns are given, the same of the normalised scores
+episodes; a shift's result is the mean and the standard deviation of the seeds' scores, their
+interquartile mean and its 95 % bootstrap interval (:mod:`mcgd_envs.intervals`), and, where
+reference returns are given, the same of the normalised scores
 ``100 * (score - random) / (expert - random)``.
 
 >>> from mcgd_envs.policies import EnvInfo, RandomPolicy
@@ -25,6 +26,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from mcgd_envs.intervals import iqm_interval
 from mcgd_envs.package_version import PACKAGE, package_version
 from mcgd_envs.policies import (
     BatchedPolicy,
@@ -79,8 +81,9 @@ def evaluate_under_shifts(
             envs, e.g. ``{"dropout": {"unit": "agent"}}`` to drop whole MuJoCo agents.
 
     Returns:
-        ``{shift: {"mean", "std", "per_seed": [one per seed]}}`` (plus ``"normalized"`` with
-        the same three keys when ``reference_returns`` is given) and ``"metadata"``: env id and
+        ``{shift: {"mean", "std", "iqm", "ci95": [low, high], "per_seed": [one per seed]}}``
+        (:func:`summarize`; plus ``"normalized"`` with the same keys when ``reference_returns``
+        is given) and ``"metadata"``: env id and
         keyword arguments, policy name, shifts and their options, episodes, seeds, reference
         returns, package version and UTC date. Plain floats, ints and strings (ready for
         ``json.dumps``).
@@ -136,12 +139,26 @@ def evaluate_under_shifts(
 
 
 def summarize(per_seed: Sequence[float]) -> dict[str, Any]:
-    """``{"mean", "std", "per_seed"}`` of per-seed scores (``std`` over seeds, ``ddof=0``)."""
+    """``{"mean", "std", "iqm", "ci95", "per_seed"}`` of per-seed scores: ``std`` over seeds
+    (``ddof=0``), ``iqm`` their interquartile mean and ``ci95`` its ``[low, high]`` 95 %
+    bootstrap interval (:func:`mcgd_envs.intervals.iqm_interval`)."""
+    iqm, (low, high) = iqm_interval([np.asarray(per_seed, float)])
     return {
         "mean": float(np.mean(per_seed)),
         "std": float(np.std(per_seed)),
+        "iqm": iqm,
+        "ci95": [low, high],
         "per_seed": [float(score) for score in per_seed],
     }
+
+
+def format_cell(summary: Mapping[str, Any]) -> str:
+    """A :func:`summarize` summary as ``"mean ± std, IQM iqm [low, high]"``."""
+    low, high = summary["ci95"]
+    return (
+        f"{summary['mean']:.1f} ± {summary['std']:.1f}, "
+        f"IQM {summary['iqm']:.1f} [{low:.1f}, {high:.1f}]"
+    )
 
 
 def normalized_scores(
@@ -158,8 +175,8 @@ def shift_results(results: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
 
 
 def format_table(env_id: str, results_by_policy: Mapping[str, Mapping[str, Any]]) -> str:
-    """A Markdown table, one row per policy and one column per shift, each cell
-    ``mean ± std`` of :func:`evaluate_under_shifts`'s results; a policy with normalised scores
+    """A Markdown table, one row per policy and one column per shift, each cell the
+    :func:`format_cell` of :func:`evaluate_under_shifts`'s results; a policy with normalised scores
     gets a second row of them."""
     shifts = list(shift_results(next(iter(results_by_policy.values()))))
     lines = [f"| {env_id} | " + " | ".join(shifts) + " |", "|---|" + "---:|" * len(shifts)]
@@ -187,7 +204,8 @@ def describe_scores(metadata: Mapping[str, Any]) -> str:
     seeds = ", ".join(str(seed) for seed in metadata["seeds"])
     text = (
         f"Team return: mean ± std over seeds {seeds} of the mean over {metadata['episodes']} "
-        "episodes per seed."
+        "episodes per seed, then the seeds' interquartile mean (IQM) and its 95 % bootstrap "
+        "interval [low, high] (wide with few seeds)."
     )
     references = metadata["reference_returns"]
     if references is not None:
@@ -199,7 +217,7 @@ def describe_scores(metadata: Mapping[str, Any]) -> str:
 
 
 def _table_row(name: str, entries: Sequence[Mapping[str, Any]]) -> str:
-    cells = [f"{entry['mean']:.1f} ± {entry['std']:.1f}" for entry in entries]
+    cells = [format_cell(entry) for entry in entries]
     return f"| {name} | " + " | ".join(cells) + " |"
 
 

@@ -73,13 +73,18 @@ def test_random_policy_writes_json_markdown_and_plot(tmp_path, capsys):
         assert len(entry["per_seed"]) == 3 and len(entry["normalized"]["per_seed"]) == 3
         assert entry["mean"] == pytest.approx(np.mean(entry["per_seed"]))
         assert entry["std"] == pytest.approx(np.std(entry["per_seed"]))
+        low, high = entry["ci95"]
+        assert entry["iqm"] == pytest.approx(np.mean(entry["per_seed"]))  # 3 seeds: none cut
+        assert min(entry["per_seed"]) <= low <= entry["iqm"] <= high <= max(entry["per_seed"])
+        assert entry["normalized"]["iqm"] == pytest.approx(np.mean(entry["normalized"]["per_seed"]))
     metadata = results["metadata"]
     assert (metadata["policy"], metadata["seeds"], metadata["episodes"]) == ("random", [0, 1, 2], 3)
     assert metadata["reference_returns"]["random"] == pytest.approx(153.83, abs=0.01)
     report = files["scores.md"].read_text()
     assert all(f"| {shift} " in report or f" {shift} |" in report for shift in SHIFTS)
     assert files["scores.png"].read_bytes()[:4] == b"\x89PNG"
-    row = f"| random | {results['none']['mean']:.1f} ± {results['none']['std']:.1f} |"
+    none = results["none"]
+    row = f"| random | {none['mean']:.1f} ± {none['std']:.1f}, IQM {none['iqm']:.1f} ["
     assert row in capsys.readouterr().out
 
 

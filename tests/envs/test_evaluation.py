@@ -15,6 +15,7 @@ from mcgd_envs.evaluation import (
     format_markdown,
     format_table,
     normalized_scores,
+    summarize,
 )
 from mcgd_envs.policies import EnvInfo, RandomPolicy
 
@@ -61,7 +62,7 @@ def test_results_have_mean_std_one_score_per_seed_and_metadata():
     results = evaluate_under_shifts(SPREAD, LandmarkSeeker(), episodes=8, seeds=[0, 1, 2])
     assert list(results) == [*SHIFTS, "metadata"]
     for shift in SHIFTS:
-        assert set(results[shift]) == {"mean", "std", "per_seed"}
+        assert set(results[shift]) == {"mean", "std", "iqm", "ci95", "per_seed"}
         assert len(results[shift]["per_seed"]) == 3
         assert results[shift]["mean"] == pytest.approx(np.mean(results[shift]["per_seed"]))
         assert results[shift]["std"] == pytest.approx(np.std(results[shift]["per_seed"]))
@@ -190,10 +191,19 @@ def test_an_id_that_fixes_a_shift_is_an_error_naming_its_base_id():
 
 
 def test_table_has_one_row_per_policy_and_one_column_per_shift():
-    result = {"mean": 1.0, "std": 0.5, "per_seed": [1.0]}
+    result = summarize([0.5, 1.5])
     table = format_table(SPREAD, {"x": {"none": result, "dropout": result, "metadata": {}}})
     assert table.splitlines()[0] == "| mcgd/Spread-v0 | none | dropout |"
-    assert table.splitlines()[-1] == "| x | 1.0 ± 0.5 | 1.0 ± 0.5 |"
+    cell = "1.0 ± 0.5, IQM 1.0 [0.5, 1.5]"
+    assert table.splitlines()[-1] == f"| x | {cell} | {cell} |"
+
+
+def test_a_summary_holds_the_iqm_of_the_seeds_and_its_bootstrap_interval():
+    summary = summarize([4.0, 0.0, 1.0, 2.0, 3.0, 100.0, -50.0, 5.0])
+    assert summary["mean"] == pytest.approx(65 / 8)
+    assert summary["iqm"] == pytest.approx(2.5)  # the middle four: 1, 2, 3, 4
+    low, high = summary["ci95"]
+    assert low < 2.5 < high and summary == summarize(summary["per_seed"])
 
 
 def test_markdown_report_holds_every_shift_and_the_normalised_row():
@@ -204,6 +214,7 @@ def test_markdown_report_holds_every_shift_and_the_normalised_row():
     header = next(line for line in report.splitlines() if line.startswith("| mcgd/Spread-v0"))
     assert header == "| mcgd/Spread-v0 | none | attribute | dropout |"
     normalized = next(line for line in report.splitlines() if "(normalised)" in line)
-    cells = [f"{results[s]['normalized']['mean']:.1f} ± 0.0" for s in SHIFTS]
+    means = [f"{results[s]['normalized']['mean']:.1f}" for s in SHIFTS]
+    cells = [f"{mean} ± 0.0, IQM {mean} [{mean}, {mean}]" for mean in means]  # one seed
     assert normalized == "| seeker (normalised) | " + " | ".join(cells) + " |"
     assert "random 150.0 and expert 550.0" in report and "over 2 episodes" in report
