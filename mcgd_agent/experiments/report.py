@@ -1,14 +1,24 @@
-"""``mcgd reproduce``'s results across seeds, and their Markdown report (``docs/results.md``)."""
+"""``mcgd reproduce``'s results across seeds and tasks, and their Markdown report
+(``docs/results.md``).
+
+A verdict reads from the 95 % intervals of the interquartile means (:mod:`mcgd_envs.intervals`):
+MCGD is ahead of (or behind) a baseline only where its interval lies wholly above (below) the
+baseline's; overlapping intervals are "no difference shown".
+"""
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from mcgd_agent.experiments.suites import SHORT_RUN_CONFIGS
-from mcgd_envs.evaluation import SHIFTS, summarize
+from mcgd_envs.evaluation import SHIFTS, format_cell, summarize
+from mcgd_envs.intervals import iqm_interval, probability_of_improvement_interval
 from mcgd_envs.package_version import PACKAGE
+
+AHEAD, BEHIND, NO_DIFFERENCE = "MCGD ahead", "MCGD behind", "no difference shown"
+"""The verdicts of :func:`comparison_lines`."""
 
 
 def combine_seeds(evaluations: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
@@ -18,8 +28,8 @@ def combine_seeds(evaluations: Sequence[Mapping[str, Any]]) -> dict[str, dict[st
         evaluations: :func:`evaluate_under_shifts` results, each for one seed.
 
     Returns:
-        ``{shift: {"mean", "std", "per_seed"}}`` (``"normalized"`` too where the evaluations
-        have it).
+        ``{shift: summary}``, each the :func:`mcgd_envs.evaluation.summarize` of the seeds'
+        scores (``"normalized"`` too where the evaluations have it).
     """
     combined = {}
     for shift in SHIFTS:
@@ -32,6 +42,72 @@ def combine_seeds(evaluations: Sequence[Mapping[str, Any]]) -> dict[str, dict[st
     return combined
 
 
+def aggregates(results: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """Per shift, the across-task aggregates of :func:`run_suite`'s ``results``.
+
+    Returns:
+        ``{shift: {"normalized": {method: {"iqm", "ci95": [low, high], "mean", "tasks"}},
+        "probability_of_improvement": {baseline: {"value", "ci95": [low, high], "tasks"}}}}``:
+        the IQM of the normalised scores of all seeds of the ``tasks`` tasks with reference
+        returns, and the probability that an MCGD seed's team return beats a baseline seed's on
+        the same task, averaged over the ``tasks`` tasks that ran both; both with 95 %
+        stratified-bootstrap intervals (seeds resampled within each task). Plain floats, ready
+        for ``json.dumps``.
+    """
+    tasks = [task["methods"] for task in results["tasks"].values()]
+    methods = list(dict.fromkeys(method for task in tasks for method in task))
+    by_shift = {}
+    for shift in SHIFTS:
+        normalized = {method: _normalized_aggregate(tasks, method, shift) for method in methods}
+        improvement = {
+            baseline: _improvement(tasks, baseline, shift)
+            for baseline in methods
+            if baseline != "mcgd"
+        }
+        by_shift[shift] = {
+            "normalized": {name: entry for name, entry in normalized.items() if entry},
+            "probability_of_improvement": {
+                name: entry for name, entry in improvement.items() if entry
+            },
+        }
+    return by_shift
+
+
+def _normalized_aggregate(
+    tasks: Sequence[Mapping[str, Any]], method: str, shift: str
+) -> dict[str, Any] | None:
+    """``{"iqm", "ci95", "mean", "tasks"}`` of ``method``'s normalised scores under ``shift``
+    over the tasks that have them, or ``None`` where none has."""
+    scores = [
+        task[method][shift]["normalized"]["per_seed"]
+        for task in tasks
+        if method in task and "normalized" in task[method][shift]
+    ]
+    if not scores:
+        return None
+    iqm, (low, high) = iqm_interval(scores)
+    mean = sum(map(sum, scores)) / sum(map(len, scores))
+    return {"iqm": iqm, "ci95": [low, high], "mean": mean, "tasks": len(scores)}
+
+
+def _improvement(
+    tasks: Sequence[Mapping[str, Any]], baseline: str, shift: str
+) -> dict[str, Any] | None:
+    """``{"value", "ci95", "tasks"}``: MCGD's probability of improvement over ``baseline``
+    under ``shift``, from the team returns of the tasks that ran both, or ``None`` where none
+    did."""
+    pairs = [
+        (task["mcgd"][shift]["per_seed"], task[baseline][shift]["per_seed"])
+        for task in tasks
+        if "mcgd" in task and baseline in task
+    ]
+    if not pairs:
+        return None
+    ours, theirs = zip(*pairs)
+    value, (low, high) = probability_of_improvement_interval(ours, theirs)
+    return {"value": value, "ci95": [low, high], "tasks": len(pairs)}
+
+
 def format_report(results: Mapping[str, Any], command: str) -> str:
     """The Markdown report of :func:`run_suite`'s ``results``, made by ``command``."""
     lines = [
@@ -40,9 +116,11 @@ def format_report(results: Mapping[str, Any], command: str) -> str:
         f"Made by `{command}` with {PACKAGE} {results['package_version']} on {results['date']}, "
         f"{results['cpu_count']} CPU cores, in {results['seconds'] / 60:.0f} minutes. Each cell is "
         f"the mean ± std over training seeds {results['seeds']} of the mean team return of the "
-        "evaluation episodes (evaluation seed = training seed); the normalised score "
-        "`100 * (return - random) / (behaviour - random)`, where the task's reference returns are "
-        "known, follows in brackets.",
+        "evaluation episodes (evaluation seed = training seed), then the seeds' interquartile "
+        "mean (IQM) with its 95 % stratified-bootstrap interval [low, high]; the normalised "
+        "score `100 * (return - random) / (behaviour - random)`, where the task's reference "
+        "returns are known, follows as its IQM, `norm.`. With this few seeds the intervals are "
+        "wide: they say how little the seeds pin down.",
         "",
         "Every method runs with its default config (`mcgd train --help`), except "
         + "; ".join(
@@ -61,52 +139,92 @@ def format_report(results: Mapping[str, Any], command: str) -> str:
             f"level (`{Path(task['dataset']).name}`); {plan['train_steps']} training steps per "
             f"method; {plan['eval_episodes']} evaluation episodes per seed and shift.",
             "",
-            "| method | " + " | ".join(SHIFTS) + " |",
-            "|---|" + "---:|" * len(SHIFTS),
+            *_table(
+                "method",
+                {m: [_cell(s[shift]) for shift in SHIFTS] for m, s in task["methods"].items()},
+            ),
+            "",
         ]
-        for method, by_shift in task["methods"].items():
-            cells = [_cell(by_shift[shift]) for shift in SHIFTS]
-            lines.append(f"| {method} | " + " | ".join(cells) + " |")
-        lines.append("")
+    lines += aggregate_lines(aggregates(results))
     lines += ["## Where MCGD does and does not beat the baselines", ""]
     lines += comparison_lines(results)
     return "\n".join(lines) + "\n"
 
 
+def aggregate_lines(by_shift: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    """The Markdown section of :func:`aggregates`: the normalised IQMs across tasks and the
+    probabilities of improvement, each with its interval, one column per shift."""
+    lines = ["## Across tasks", ""]
+    normalized = _rows(by_shift, "normalized", lambda e: _interval(e["iqm"], e["ci95"], ".1f"))
+    if normalized:
+        lines += [
+            "Normalised score: IQM over every seed of every task with reference returns "
+            "[95 % interval].",
+            "",
+            *_table("method", normalized),
+            "",
+        ]
+    improvement = _rows(
+        by_shift, "probability_of_improvement", lambda e: _interval(e["value"], e["ci95"], ".2f")
+    )
+    if improvement:
+        lines += [
+            "Probability of improvement: the chance that an MCGD seed's team return beats a "
+            "baseline seed's on the same task, averaged over tasks [95 % interval]; an interval "
+            "that holds 0.5 shows no difference.",
+            "",
+            *_table("MCGD over", improvement),
+            "",
+        ]
+    return lines
+
+
 def comparison_lines(results: Mapping[str, Any]) -> list[str]:
-    """One line per task and shift comparing MCGD with the best baseline and with Diffusion-QL
-    (the diffusion policy without a coordination graph), then a count of the wins."""
-    lines, wins, cells = [], 0, 0
+    """One line per task and shift comparing MCGD's IQM interval with the best baseline's (the
+    highest IQM) and with Diffusion-QL's (the diffusion policy without a coordination graph),
+    then a count of the verdicts."""
+    lines, verdicts = [], []
     for env_id, task in results["tasks"].items():
         methods = task["methods"]
         if "mcgd" not in methods or len(methods) < 2:
             continue
         for shift in SHIFTS:
-            ours = methods["mcgd"][shift]["mean"]
-            baselines = {name: m[shift]["mean"] for name, m in methods.items() if name != "mcgd"}
-            best = max(baselines, key=baselines.get)
-            verdict = "beats" if ours > baselines[best] else "does not beat"
-            wins += ours > baselines[best]
-            cells += 1
+            ours = methods["mcgd"][shift]
+            baselines = {name: m[shift] for name, m in methods.items() if name != "mcgd"}
+            best = max(baselines, key=lambda name: baselines[name]["iqm"])
+            verdicts.append(_verdict(ours, baselines[best]))
             line = (
-                f"- {env_id}, {shift}: MCGD {ours:.1f} {verdict} the best baseline, {best} "
-                f"{baselines[best]:.1f} ({_relative(ours, baselines[best])})"
+                f"- {env_id}, {shift}: MCGD {_summary_interval(ours)} against the best baseline, "
+                f"{best} {_summary_interval(baselines[best])} "
+                f"({_relative(ours['iqm'], baselines[best]['iqm'])}): {verdicts[-1]}"
             )
             if "diffusion-ql" in baselines and best != "diffusion-ql":
+                dql = baselines["diffusion-ql"]
                 line += (
-                    f"; Diffusion-QL {baselines['diffusion-ql']:.1f} "
-                    f"({_relative(ours, baselines['diffusion-ql'])})"
+                    f"; Diffusion-QL {_summary_interval(dql)} "
+                    f"({_relative(ours['iqm'], dql['iqm'])}): {_verdict(ours, dql)}"
                 )
             lines.append(line + ".")
-    if cells:
+    if verdicts:
         lines += [
             "",
-            f"MCGD is ahead of every baseline in {wins} of {cells} task-shift cells. The paper "
-            "reports +5.7 % over the best diffusion baseline on standard MPE data and up to "
-            "+14.2 % under agent dropout, from far longer training than these runs; a difference "
-            "smaller than the standard deviations above is not a result either way.",
+            f"MCGD is ahead of the best baseline in {verdicts.count(AHEAD)} of {len(verdicts)} "
+            f"task-shift cells and behind it in {verdicts.count(BEHIND)}; the other "
+            f"{verdicts.count(NO_DIFFERENCE)} show no difference (the IQM intervals overlap). "
+            "The paper reports +5.7 % over the best diffusion baseline on standard MPE data and "
+            "up to +14.2 % under agent dropout, from far longer training than these runs.",
         ]
     return lines
+
+
+def _verdict(ours: Mapping[str, Any], theirs: Mapping[str, Any]) -> str:
+    """:data:`AHEAD` or :data:`BEHIND` where the ``ci95`` intervals do not overlap, else
+    :data:`NO_DIFFERENCE`."""
+    if ours["ci95"][0] > theirs["ci95"][1]:
+        return AHEAD
+    if ours["ci95"][1] < theirs["ci95"][0]:
+        return BEHIND
+    return NO_DIFFERENCE
 
 
 def _relative(ours: float, theirs: float) -> str:
@@ -116,8 +234,39 @@ def _relative(ours: float, theirs: float) -> str:
     return f"{100 * (ours - theirs) / abs(theirs):+.1f} %"
 
 
+def _interval(value: float, ci95: Sequence[float], spec: str) -> str:
+    """``"value [low, high]"``, each number formatted with ``spec``."""
+    return f"{value:{spec}} [{ci95[0]:{spec}}, {ci95[1]:{spec}}]"
+
+
+def _summary_interval(summary: Mapping[str, Any]) -> str:
+    """A summary's IQM and interval: ``"110.0 [105.0, 115.0]"``."""
+    return _interval(summary["iqm"], summary["ci95"], ".1f")
+
+
+def _rows(
+    by_shift: Mapping[str, Mapping[str, Any]], key: str, cell: Callable[[Mapping[str, Any]], str]
+) -> dict[str, list[str]]:
+    """``{name: [one cell per shift]}`` of the entries ``by_shift[shift][key][name]`` (``"-"``
+    where a shift lacks one)."""
+    names = dict.fromkeys(name for shift in SHIFTS for name in by_shift[shift][key])
+    return {
+        name: [
+            cell(by_shift[shift][key][name]) if name in by_shift[shift][key] else "-"
+            for shift in SHIFTS
+        ]
+        for name in names
+    }
+
+
+def _table(corner: str, rows: Mapping[str, Sequence[str]]) -> list[str]:
+    """A Markdown table with one column per shift: ``corner`` heads the row names."""
+    lines = [f"| {corner} | " + " | ".join(SHIFTS) + " |", "|---|" + "---:|" * len(SHIFTS)]
+    return lines + [f"| {name} | " + " | ".join(cells) + " |" for name, cells in rows.items()]
+
+
 def _cell(summary: Mapping[str, Any]) -> str:
-    cell = f"{summary['mean']:.1f} ± {summary['std']:.1f}"
+    cell = format_cell(summary)
     if "normalized" in summary:
-        cell += f" [{summary['normalized']['mean']:.0f}]"
+        cell += f", norm. {summary['normalized']['iqm']:.0f}"
     return cell

@@ -5,10 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from mcgd_agent.experiments.report import comparison_lines, format_report
+from mcgd_agent.experiments.report import aggregates, comparison_lines, format_report
 from mcgd_agent.experiments.reproduce import run_suite
 from mcgd_agent.experiments.suites import Suite, TaskPlan
-from mcgd_envs.evaluation import SHIFTS
+from mcgd_envs.evaluation import SHIFTS, summarize
 
 TINY = Suite(
     "tiny",
@@ -56,28 +56,99 @@ def test_the_report_has_a_table_per_task_and_the_comparison(tiny_results):
     assert "`mcgd reproduce --suite tiny`" in report
     assert "| mcgd | " in report and "| bc | " in report
     assert report.count("- mcgd/Spread-v0, ") == len(SHIFTS)
+    assert "| MCGD over | none | attribute | dropout |" in report
 
 
-def _results(mcgd: float, bc: float, dql: float) -> dict:
-    def cell(value):
-        return {shift: {"mean": value, "std": 0.0, "per_seed": [value]} for shift in SHIFTS}
+def test_every_cell_carries_the_iqm_and_its_interval(tiny_results):
+    _, results = tiny_results
+    for by_shift in results["tasks"]["mcgd/Spread-v0"]["methods"].values():
+        for shift in SHIFTS:
+            low, high = by_shift[shift]["ci95"]
+            assert low <= by_shift[shift]["iqm"] <= high
+            assert [low, high] == [
+                min(by_shift[shift]["per_seed"]),
+                max(by_shift[shift]["per_seed"]),
+            ]
+
+
+def _results(mcgd: list[float], bc: list[float], dql: list[float]) -> dict:
+    def cell(per_seed):
+        return {shift: summarize(per_seed) for shift in SHIFTS}
 
     methods = {"mcgd": cell(mcgd), "bc": cell(bc), "diffusion-ql": cell(dql)}
     return {"tasks": {"mcgd/Spread-v0": {"methods": methods}}}
 
 
-def test_the_comparison_names_the_best_baseline_and_the_relative_difference():
-    lines = comparison_lines(_results(mcgd=110.0, bc=100.0, dql=50.0))
+def test_the_comparison_names_the_winner_only_where_the_intervals_do_not_overlap():
+    lines = comparison_lines(_results(mcgd=[110.0, 111.0], bc=[100.0, 101.0], dql=[50.0, 51.0]))
     assert lines[0] == (
-        "- mcgd/Spread-v0, none: MCGD 110.0 beats the best baseline, bc 100.0 (+10.0 %); "
-        "Diffusion-QL 50.0 (+120.0 %)."
+        "- mcgd/Spread-v0, none: MCGD 110.5 [110.0, 111.0] against the best baseline, "
+        "bc 100.5 [100.0, 101.0] (+10.0 %): MCGD ahead; Diffusion-QL 50.5 [50.0, 51.0] "
+        "(+118.8 %): MCGD ahead."
     )
-    assert "in 3 of 3 task-shift cells" in lines[-1]
+    assert "ahead of the best baseline in 3 of 3 task-shift cells and behind it in 0" in lines[-1]
+
+
+def test_overlapping_intervals_are_no_difference_shown_even_with_a_higher_mean():
+    lines = comparison_lines(_results(mcgd=[90.0, 130.0], bc=[100.0, 101.0], dql=[50.0, 51.0]))
+    assert lines[0].startswith(
+        "- mcgd/Spread-v0, none: MCGD 110.0 [90.0, 130.0] against the best baseline, "
+        "bc 100.5 [100.0, 101.0] (+9.5 %): no difference shown;"
+    )
+    assert "in 0 of 3 task-shift cells and behind it in 0; the other 3 show no" in lines[-1]
 
 
 def test_the_comparison_says_so_when_mcgd_is_behind():
-    lines = comparison_lines(_results(mcgd=-12.0, bc=-10.0, dql=-20.0))
+    lines = comparison_lines(_results(mcgd=[-12.0, -13.0], bc=[-10.0, -9.0], dql=[-20.0, -21.0]))
     assert lines[0].startswith(
-        "- mcgd/Spread-v0, none: MCGD -12.0 does not beat the best baseline, bc -10.0 (-20.0 %)"
+        "- mcgd/Spread-v0, none: MCGD -12.5 [-13.0, -12.0] against the best baseline, "
+        "bc -9.5 [-10.0, -9.0] (-31.6 %): MCGD behind"
     )
-    assert "in 0 of 3 task-shift cells" in lines[-1]
+    assert "in 0 of 3 task-shift cells and behind it in 3" in lines[-1]
+
+
+def test_aggregates_give_mcgd_probability_one_over_a_baseline_it_always_beats():
+    results = _results(mcgd=[110.0, 111.0], bc=[100.0, 101.0], dql=[110.0, 111.0])
+    by_shift = aggregates(results)
+    improvement = by_shift["dropout"]["probability_of_improvement"]
+    assert improvement["bc"] == {"value": 1.0, "ci95": [1.0, 1.0], "tasks": 1}
+    assert improvement["diffusion-ql"]["value"] == 0.5
+    assert by_shift["none"]["normalized"] == {}
+
+
+def test_aggregates_take_the_iqm_of_the_normalised_scores_of_every_task():
+    results = _results(mcgd=[0.0], bc=[0.0], dql=[0.0])
+    tasks = {}
+    for env_id, normalized in (("a", [0.0, 10.0, 20.0, 30.0]), ("b", [40.0, 50.0, 60.0, 70.0])):
+        by_shift = {
+            shift: {**summarize([1.0] * 4), "normalized": summarize(normalized)} for shift in SHIFTS
+        }
+        tasks[env_id] = {"methods": {"mcgd": by_shift}}
+    results["tasks"] = tasks
+    entry = aggregates(results)["none"]["normalized"]["mcgd"]
+    assert entry["iqm"] == pytest.approx(35.0) and entry["mean"] == pytest.approx(35.0)
+    assert entry["tasks"] == 2 and entry["ci95"][0] < 35.0 < entry["ci95"][1]
+
+
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        (["--device", "cuda"], "finds no CUDA device"),
+        (["--gpus-per-run", "-1"], "--gpus-per-run must be 0 or more"),
+    ],
+    ids=["cuda-without-cuda", "negative-gpus"],
+)
+def test_device_options_that_cannot_run_are_one_line_before_any_work(
+    tmp_path, capsys, arguments, message
+):
+    import torch
+
+    from mcgd_agent.commands.cli import main
+
+    if arguments[0] == "--device" and torch.cuda.is_available():
+        pytest.skip("CUDA exists here")
+    out = tmp_path / "out"
+    command = ["reproduce", "--out", str(out), "--report", str(tmp_path / "r.md"), *arguments]
+    assert main(command) == 2
+    assert message in capsys.readouterr().err
+    assert list(out.iterdir()) == []
