@@ -1,2 +1,1 @@
-"""What every algorithm builds on: run checkpoints, the device, the joint-policy base, the update
-steps."""
+"""What every algorithm builds on: run checkpoints, devices, the joint-policy base, update steps."""

@@ -44,12 +44,17 @@ def run_on_ray(
     workers: int | None = None,
     address: str | None = None,
     progress: bool = True,
+    device: str = "cpu",
+    gpus_per_run: float = 0.0,
 ) -> tuple[Evaluations, list[dict[str, Any]]]:
     """Runs what is not finished under ``out`` of ``suite`` on Ray.
 
     Args:
         workers: CPUs of a Ray started here (ignored with ``address``).
         address: a running cluster to join (``"auto"`` or ``"host:port"``).
+        device: where training runs and trained policies act (``"cpu"``, ``"cuda"``,
+            ``"auto"``), resolved by each worker on its own machine.
+        gpus_per_run: the share of a GPU each training run and evaluation asks Ray for.
 
     Returns:
         The evaluations, and one ``{"job", "env_id", "method", "seed", "error"}`` per task that
@@ -65,13 +70,16 @@ def run_on_ray(
     else:
         ray.init(address=address, logging_level="ERROR")
     try:
-        return _run(ray, suite, out, progress)
+        return _run(ray, suite, out, progress, device, gpus_per_run)
     finally:
         ray.shutdown()
 
 
-def _run(ray: Any, suite: Suite, out: Path, progress: bool) -> tuple[Evaluations, list[dict]]:
+def _run(
+    ray: Any, suite: Suite, out: Path, progress: bool, device: str, gpus_per_run: float
+) -> tuple[Evaluations, list[dict]]:
     job = ray.remote(num_cpus=1, max_retries=MAX_RETRIES)(_on_one_thread)
+    run_job = job.options(num_gpus=gpus_per_run)
     evaluations: Evaluations = {}
     pending: dict[Any, tuple[str, TaskPlan, str | None, int | None]] = {}
     datasets = {}
@@ -91,8 +99,9 @@ def _run(ray: Any, suite: Suite, out: Path, progress: bool) -> tuple[Evaluations
                     scores[seed] = _json(read_files(out, [run_dir / EVAL_NAME]))
                     continue
                 run = read_files(out, [run_dir]) if run_dir.is_dir() else {}
-                trained = job.remote(portable_train, plan, method, seed, datasets[plan], run)
-                scored = job.remote(portable_evaluate, plan, method, seed, trained)
+                dataset = datasets[plan]
+                trained = run_job.remote(portable_train, plan, method, seed, dataset, run, device)
+                scored = run_job.remote(portable_evaluate, plan, method, seed, trained, device)
                 pending[trained] = ("train", plan, method, seed)
                 pending[scored] = ("evaluate", plan, method, seed)
     return evaluations, _collect(ray, pending, evaluations, out, progress, suite.name)

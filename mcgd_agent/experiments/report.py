@@ -148,7 +148,22 @@ def format_report(results: Mapping[str, Any], command: str) -> str:
     lines += aggregate_lines(aggregates(results))
     lines += ["## Where MCGD does and does not beat the baselines", ""]
     lines += comparison_lines(results)
+    lines += failure_lines(results.get("errors", []))
     return "\n".join(lines) + "\n"
+
+
+def failure_lines(errors: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The report's section on the tasks that failed (none: no section); each task's full
+    error is in ``<job>.error.log`` under the suite's folder."""
+    if not errors:
+        return []
+    return ["", "## Tasks that failed", "", *(f"- {failure_text(error)}" for error in errors)]
+
+
+def failure_text(error: Mapping[str, Any]) -> str:
+    """``"train mcgd seed 1 on mcgd/Spread-v0: ValueError: ..."``."""
+    who = f" {error['method']} seed {error['seed']}" if error["method"] else ""
+    return f"{error['job']}{who} on {error['env_id']}: {error['error']}"
 
 
 def aggregate_lines(by_shift: Mapping[str, Mapping[str, Any]]) -> list[str]:

@@ -29,8 +29,14 @@ from typing import Any
 from tqdm import tqdm
 
 from data_tools.option_types import output_dir, output_file, positive_int
+from mcgd_agent.base.device import DEVICES, resolve_device
 from mcgd_agent.experiments.exit_codes import INTERRUPTED_EXIT_CODE
-from mcgd_agent.experiments.report import combine_seeds, format_report
+from mcgd_agent.experiments.report import (
+    aggregates,
+    combine_seeds,
+    failure_text,
+    format_report,
+)
 from mcgd_agent.experiments.suite_jobs import dataset_path, evaluate, make_dataset, train
 from mcgd_agent.experiments.suites import SUITES, Suite, load_suite
 from mcgd_envs.package_version import package_version
@@ -42,10 +48,14 @@ def run_suite(
     progress: bool = True,
     workers: int = 1,
     address: str | None = None,
+    device: str = "cpu",
+    gpus_per_run: float = 0.0,
 ) -> dict[str, Any]:
     """Generates, trains and evaluates everything of ``suite`` under ``out``: in this process
     with ``workers=1`` and no ``address``, else on Ray (:mod:`~mcgd_agent.experiments.ray_suite`),
-    with the same numbers (every job depends only on its seeds).
+    with the same numbers (every job depends only on its seeds). ``device`` is where training
+    runs and trained policies act; on Ray each training run and evaluation asks for
+    ``gpus_per_run`` of a GPU.
 
     Returns:
         ``{"suite", "seeds", "package_version", "date", "cpu_count", "workers", "seconds",
@@ -62,12 +72,17 @@ def run_suite(
             "--workers above 1 and --ray-address run the suite on Ray, which is not installed; "
             "pip install 'mcgd-suite[ray]', or run with --workers 1."
         )
+    resolve_device(device)  # CUDA asked for where there is none: one line, before any work
+    if gpus_per_run < 0:
+        raise ValueError(f"--gpus-per-run must be 0 or more, got {gpus_per_run}.")
     if workers == 1 and address is None:
-        evaluations, errors = _run_here(suite, out, progress), []
+        evaluations, errors = _run_here(suite, out, progress, device), []
     else:
         from mcgd_agent.experiments.ray_suite import run_on_ray
 
-        evaluations, errors = run_on_ray(suite, out, workers, address, progress)
+        evaluations, errors = run_on_ray(
+            suite, out, workers, address, progress, device, gpus_per_run
+        )
     tasks = {}
     for plan in suite.tasks:
         methods = {}
@@ -94,7 +109,9 @@ def run_suite(
     }
 
 
-def _run_here(suite: Suite, out: Path, progress: bool) -> dict[tuple[str, str], dict[int, dict]]:
+def _run_here(
+    suite: Suite, out: Path, progress: bool, device: str
+) -> dict[tuple[str, str], dict[int, dict]]:
     """Every job of ``suite`` one after the other in this process, in ``out`` itself."""
     for plan in suite.tasks:
         make_dataset(plan, out, progress)
@@ -108,9 +125,9 @@ def _run_here(suite: Suite, out: Path, progress: bool) -> dict[tuple[str, str], 
     bar = tqdm(jobs, desc=f"reproduce {suite.name}", unit="run", disable=not progress)
     for plan, method, seed in bar:
         bar.set_postfix_str(f"{plan.slug} {method} seed {seed}")
-        train(plan, method, seed, out)
+        train(plan, method, seed, out, device)
         scores = evaluations.setdefault((plan.env_id, method), {})
-        scores[seed] = evaluate(plan, method, seed, out)
+        scores[seed] = evaluate(plan, method, seed, out, device)
     return evaluations
 
 
@@ -120,7 +137,15 @@ def _reproduce(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     try:
-        results = run_suite(args.suite, out, not args.no_progress, args.workers, args.ray_address)
+        results = run_suite(
+            args.suite,
+            out,
+            not args.no_progress,
+            args.workers,
+            args.ray_address,
+            args.device,
+            args.gpus_per_run,
+        )
     except KeyboardInterrupt:
         print(
             f"mcgd reproduce: interrupted; what finished is kept in '{out}'. Run the same "
@@ -130,6 +155,7 @@ def _reproduce(args: argparse.Namespace) -> int:
         return INTERRUPTED_EXIT_CODE
     command = f"mcgd reproduce --suite {args.suite_name}"
     report = format_report(results, command)
+    results["aggregates"] = aggregates(results)
     json_text = json.dumps(results, indent=2) + "\n"
     json_path = Path(args.json) if args.json else out / "results.json"
     write_atomically(json_path, lambda temporary: Path(temporary).write_text(json_text))
@@ -138,14 +164,8 @@ def _reproduce(args: argparse.Namespace) -> int:
     print(report)
     print(f"mcgd reproduce: report in '{report_path}', raw results in '{json_path}'.")
     for error in results["errors"]:
-        print(f"mcgd reproduce: failed: {_failure_line(error)}", file=sys.stderr)
+        print(f"mcgd reproduce: failed: {failure_text(error)}", file=sys.stderr)
     return 1 if results["errors"] else 0
-
-
-def _failure_line(error: dict[str, Any]) -> str:
-    """``"train mcgd seed 1 on mcgd/Spread-v0: ValueError: ..."``."""
-    who = f"{error['method']} seed {error['seed']} " if error["method"] else ""
-    return f"{error['job']} {who}on {error['env_id']}: {error['error']}"
 
 
 class _SuiteArgument(argparse.Action):
@@ -194,6 +214,19 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     where.add_argument(
         "--ray-address",
         help="join a running Ray cluster ('auto', or the address 'ray start --head' printed)",
+    )
+    parser.add_argument(
+        "--device",
+        choices=DEVICES,
+        default="cpu",
+        help="where training runs and trained policies act (auto: CUDA where it exists)",
+    )
+    parser.add_argument(
+        "--gpus-per-run",
+        type=float,
+        default=0.0,
+        help="on Ray, the share of a GPU each training run and evaluation asks for (e.g. 0.25 "
+        "with --device cuda puts four runs on a GPU)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(handler=_reproduce, suite_name="quick")

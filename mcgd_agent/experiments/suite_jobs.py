@@ -47,9 +47,10 @@ def make_dataset(plan: TaskPlan, root: Path, progress: bool = False) -> Path:
     return generate(plan.env_id, plan.quality, plan.dataset_episodes, 0, path, progress=progress)
 
 
-def train(plan: TaskPlan, method: str, seed: int, root: Path) -> Path:
+def train(plan: TaskPlan, method: str, seed: int, root: Path, device: str = "cpu") -> Path:
     """Trains ``method`` with ``seed`` on ``plan``'s dataset under ``root`` up to the plan's
-    steps, resuming a run that is there; returns the run directory."""
+    steps on ``device`` (:func:`mcgd_agent.base.device.resolve_device`), resuming a run that is
+    there; returns the run directory."""
     from mcgd_agent.base.checkpoint import CHECKPOINT_NAME
     from mcgd_agent.training.algorithms import algorithm
     from mcgd_agent.training.config import TrainConfig
@@ -57,21 +58,24 @@ def train(plan: TaskPlan, method: str, seed: int, root: Path) -> Path:
 
     dataset, run_dir = dataset_path(plan, root), run_path(plan, method, seed, root)
     if (run_dir / CHECKPOINT_NAME).exists():
-        trainer = Trainer.resume(dataset, run_dir)
+        trainer = Trainer.resume(dataset, run_dir, device=device)
     else:
         train_config = TrainConfig(
             steps=plan.train_steps, seed=seed, eval_every=0, checkpoint_every=plan.train_steps
         )
         algo_config = algorithm(method).config_class(**SHORT_RUN_CONFIGS.get(method, {}))
-        trainer = Trainer(dataset, run_dir, method, train_config, algo_config)
+        trainer = Trainer(dataset, run_dir, method, train_config, algo_config, device=device)
     if trainer.step < plan.train_steps and not trainer.train(progress=False):
         raise KeyboardInterrupt
     return run_dir
 
 
-def evaluate(plan: TaskPlan, method: str, seed: int, root: Path) -> dict[str, Any]:
+def evaluate(
+    plan: TaskPlan, method: str, seed: int, root: Path, device: str = "cpu"
+) -> dict[str, Any]:
     """The run's :func:`~mcgd_envs.evaluation.evaluate_under_shifts` results (evaluation seed =
-    training seed), read from ``shift-eval.json`` beside the run or made and written there."""
+    training seed, the policy acting on ``device``), read from ``shift-eval.json`` beside the
+    run or made and written there."""
     from data_tools.atomic import write_atomically
     from mcgd_agent.experiments.evaluation import known_reference_returns
     from mcgd_agent.training.algorithms import load_policy
@@ -83,7 +87,7 @@ def evaluate(plan: TaskPlan, method: str, seed: int, root: Path) -> dict[str, An
         return json.loads(path.read_text())
     results = evaluate_under_shifts(
         plan.env_id,
-        load_policy(run_dir, seed=seed),
+        load_policy(run_dir, seed=seed, device=device),
         episodes=plan.eval_episodes,
         seeds=(seed,),
         reference_returns=known_reference_returns(plan.env_id),
@@ -123,7 +127,9 @@ def portable_dataset(plan: TaskPlan) -> Files:
         return read_files(root, [path, root / plan.slug / "dataset.log"])
 
 
-def portable_train(plan: TaskPlan, method: str, seed: int, dataset: Files, run: Files) -> Files:
+def portable_train(
+    plan: TaskPlan, method: str, seed: int, dataset: Files, run: Files, device: str = "cpu"
+) -> Files:
     """:func:`train` in a temporary folder holding ``dataset`` and the run so far (``run``,
     maybe empty); the run directory's files, its log included."""
     with tempfile.TemporaryDirectory() as folder:
@@ -132,18 +138,20 @@ def portable_train(plan: TaskPlan, method: str, seed: int, dataset: Files, run: 
         run_dir = run_path(plan, method, seed, root)
         run_dir.mkdir(parents=True, exist_ok=True)
         with _logged(root, run_dir.relative_to(root).as_posix(), "train"):
-            train(plan, method, seed, root)
+            train(plan, method, seed, root, device)
         return read_files(root, [run_dir])
 
 
-def portable_evaluate(plan: TaskPlan, method: str, seed: int, run: Files) -> Files:
+def portable_evaluate(
+    plan: TaskPlan, method: str, seed: int, run: Files, device: str = "cpu"
+) -> Files:
     """:func:`evaluate` in a temporary folder holding the run; ``shift-eval.json`` and log."""
     with tempfile.TemporaryDirectory() as folder:
         root = Path(folder)
         write_files(root, run)
         run_dir = run_path(plan, method, seed, root)
         with _logged(root, run_dir.relative_to(root).as_posix(), "evaluate"):
-            evaluate(plan, method, seed, root)
+            evaluate(plan, method, seed, root, device)
         return read_files(root, [run_dir / EVAL_NAME, run_dir / "evaluate.log"])
 
 

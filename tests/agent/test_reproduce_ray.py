@@ -71,6 +71,7 @@ def test_a_failing_task_is_reported_and_the_others_finish(tmp_path, capsys):
     assert results["tasks"]["mcgd/Tag-v0"]["methods"] == {}
     assert {error["job"] for error in results["errors"]} == {"dataset", "train", "evaluate"}
     assert "failed: dataset on mcgd/Tag-v0" in capsys.readouterr().err
+    assert "- dataset on mcgd/Tag-v0: " in report.read_text().split("## Tasks that failed")[1]
     assert (out / "tag" / "dataset.error.log").read_text()
 
 
