@@ -61,7 +61,8 @@ def run_on_ray(
         failed.
 
     Raises:
-        KeyboardInterrupt: after cancelling the tasks still running.
+        KeyboardInterrupt: after ``ray.shutdown``, which ends a local Ray and its workers, and
+            on a cluster ends this job, whose tasks then stop.
     """
     import ray
 
@@ -134,10 +135,6 @@ def _collect(
                 if kind == "evaluate":
                     evaluations[(plan.env_id, method)][seed] = _json(files)
             bar.update()
-    except KeyboardInterrupt:
-        for ref in remaining:
-            ray.cancel(ref, force=True)
-        raise
     finally:
         bar.close()
     return errors

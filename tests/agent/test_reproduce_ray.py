@@ -112,6 +112,44 @@ def test_a_killed_worker_is_retried_and_the_numbers_hold(in_process, tmp_path):
     assert json.loads((out / "results.json").read_text())["tasks"] == in_process
 
 
+@pytest.mark.slow
+def test_ctrl_c_stops_the_workers_and_a_rerun_finishes_with_the_same_numbers(in_process, tmp_path):
+    suite_file = tmp_path / "suite.json"
+    plans = [dict(vars(plan)) for plan in TINY.tasks]
+    suite = {"name": "tiny", "methods": list(TINY.methods), "seeds": list(TINY.seeds)}
+    suite_file.write_text(json.dumps({**suite, "tasks": plans}))
+    out = tmp_path / "out"
+    command = [
+        sys.executable,
+        "-m",
+        "mcgd_agent.commands.cli",
+        "reproduce",
+        "--suite",
+        str(suite_file),
+        "--out",
+        str(out),
+        "--report",
+        str(tmp_path / "r.md"),
+        "--workers",
+        "2",
+        "--no-progress",
+    ]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 120
+    while not (out / "spread" / "expert.h5").exists() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130
+    assert stderr.decode().strip().splitlines() == [
+        f"mcgd reproduce: interrupted; what finished is kept in '{out}'. Run the same "
+        "command again to continue."
+    ]
+    rerun = subprocess.run(command, capture_output=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stderr.decode()[-2000:]
+    assert json.loads((out / "results.json").read_text())["tasks"] == in_process
+
+
 def test_workers_without_ray_is_one_line_naming_the_extra(monkeypatch, tmp_path, capsys):
     import importlib.util
 
