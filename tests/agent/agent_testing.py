@@ -15,6 +15,7 @@ import torch
 
 import mcgd_envs
 from data_tools import write_dataset
+from mcgd_agent.experiments.suites import Suite, TaskPlan
 from mcgd_agent.mcgd.config import MCGDConfig
 from mcgd_agent.training.config import TrainConfig
 from mcgd_envs.policies import EnvInfo
@@ -138,3 +139,12 @@ def record_adjacencies(denoiser: torch.nn.Module) -> list[torch.Tensor]:
 
     denoiser.weights = recording_weights
     return seen
+
+
+TINY_SUITE = Suite(
+    "tiny",
+    (TaskPlan("mcgd/Spread-v0", "expert", dataset_episodes=8, train_steps=6, eval_episodes=2),),
+    methods=("mcgd", "bc"),
+    seeds=(0, 1),
+)
+"""A reproduction suite of seconds: 8 Spread episodes, 6 training steps, MCGD and BC, 2 seeds."""

@@ -7,15 +7,9 @@ import pytest
 
 from mcgd_agent.experiments.report import aggregates, comparison_lines, format_report
 from mcgd_agent.experiments.reproduce import run_suite
-from mcgd_agent.experiments.suites import Suite, TaskPlan
 from mcgd_envs.evaluation import SHIFTS, summarize
 
-TINY = Suite(
-    "tiny",
-    (TaskPlan("mcgd/Spread-v0", "expert", dataset_episodes=8, train_steps=6, eval_episodes=2),),
-    methods=("mcgd", "bc"),
-    seeds=(0, 1),
-)
+from .agent_testing import TINY_SUITE as TINY
 
 
 @pytest.fixture(scope="module")

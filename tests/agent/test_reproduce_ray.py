@@ -16,16 +16,10 @@ import pytest
 
 from mcgd_agent.commands.cli import main
 from mcgd_agent.experiments.reproduce import run_suite
-from mcgd_agent.experiments.suites import Suite, TaskPlan
+
+from .agent_testing import TINY_SUITE as TINY
 
 ray = pytest.importorskip("ray", reason="the Ray pipeline needs the 'ray' extra")
-
-TINY = Suite(
-    "tiny",
-    (TaskPlan("mcgd/Spread-v0", "expert", dataset_episodes=8, train_steps=6, eval_episodes=2),),
-    methods=("mcgd", "bc"),
-    seeds=(0, 1),
-)
 
 
 @pytest.fixture(scope="module")
@@ -77,34 +71,7 @@ def test_a_failing_task_is_reported_and_the_others_finish(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_a_killed_worker_is_retried_and_the_numbers_hold(in_process, tmp_path):
-    suite_file = tmp_path / "suite.json"
-    plans = [dict(vars(plan)) for plan in TINY.tasks]
-    suite_file.write_text(
-        json.dumps(
-            {
-                "name": "tiny",
-                "methods": list(TINY.methods),
-                "seeds": list(TINY.seeds),
-                "tasks": plans,
-            }
-        )
-    )
-    out = tmp_path / "out"
-    command = [
-        sys.executable,
-        "-m",
-        "mcgd_agent.commands.cli",
-        "reproduce",
-        "--suite",
-        str(suite_file),
-        "--out",
-        str(out),
-        "--report",
-        str(tmp_path / "r.md"),
-        "--workers",
-        "2",
-        "--no-progress",
-    ]
+    out, command = tmp_path / "out", two_worker_command(tmp_path)
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     killed = _kill_a_busy_worker(deadline=time.monotonic() + 120)
     _, stderr = process.communicate(timeout=300)
@@ -114,26 +81,7 @@ def test_a_killed_worker_is_retried_and_the_numbers_hold(in_process, tmp_path):
 
 @pytest.mark.slow
 def test_ctrl_c_stops_the_workers_and_a_rerun_finishes_with_the_same_numbers(in_process, tmp_path):
-    suite_file = tmp_path / "suite.json"
-    plans = [dict(vars(plan)) for plan in TINY.tasks]
-    suite = {"name": "tiny", "methods": list(TINY.methods), "seeds": list(TINY.seeds)}
-    suite_file.write_text(json.dumps({**suite, "tasks": plans}))
-    out = tmp_path / "out"
-    command = [
-        sys.executable,
-        "-m",
-        "mcgd_agent.commands.cli",
-        "reproduce",
-        "--suite",
-        str(suite_file),
-        "--out",
-        str(out),
-        "--report",
-        str(tmp_path / "r.md"),
-        "--workers",
-        "2",
-        "--no-progress",
-    ]
+    out, command = tmp_path / "out", two_worker_command(tmp_path)
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 120
     while not (out / "spread" / "expert.h5").exists() and time.monotonic() < deadline:
@@ -177,6 +125,17 @@ def test_a_bad_suite_file_is_one_line_naming_the_field(tmp_path, capsys, suite, 
     assert main(["reproduce", "--suite", str(path), "--out", str(tmp_path / "o")]) == 2
     error = capsys.readouterr().err
     assert len(error.strip().splitlines()) == 1 and re.search(message, error)
+
+
+def two_worker_command(folder: Path) -> list[str]:
+    """``mcgd reproduce`` of TINY (as a suite file in ``folder``) on 2 Ray workers, into
+    ``folder/out``, as a command line of its own process."""
+    suite = {"name": TINY.name, "methods": list(TINY.methods), "seeds": list(TINY.seeds)}
+    suite["tasks"] = [dict(vars(plan)) for plan in TINY.tasks]
+    (folder / "suite.json").write_text(json.dumps(suite))
+    arguments = ["--suite", str(folder / "suite.json"), "--out", str(folder / "out")]
+    arguments += ["--report", str(folder / "r.md"), "--workers", "2", "--no-progress"]
+    return [sys.executable, "-m", "mcgd_agent.commands.cli", "reproduce", *arguments]
 
 
 def _kill_a_busy_worker(deadline: float) -> bool:
