@@ -145,7 +145,7 @@ def format_report(results: Mapping[str, Any], command: str) -> str:
             ),
             "",
         ]
-    lines += aggregate_lines(aggregates(results))
+    lines += aggregate_lines(results["aggregates"])
     lines += ["## Where MCGD does and does not beat the baselines", ""]
     lines += comparison_lines(results)
     lines += failure_lines(results.get("errors", []))

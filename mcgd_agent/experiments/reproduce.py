@@ -60,9 +60,10 @@ def run_suite(
     Returns:
         ``{"suite", "seeds", "package_version", "date", "cpu_count", "workers", "seconds",
         "tasks": {env_id: {"plan", "dataset", "reference_returns", "methods": {method: {shift:
-        summary}}}}, "errors": [...]}``, each summary the :func:`mcgd_envs.evaluation.summarize`
-        of the per-seed scores in seed order (plus ``"normalized"``); a method none of whose
-        seeds finished is left out of its task, and ``errors`` names every task that failed.
+        summary}}}}, "errors": [...], "aggregates": {...}}``, each summary the
+        :func:`mcgd_envs.evaluation.summarize` of the per-seed scores in seed order (plus ``"normalized"``); a method none of whose
+        seeds finished is left out of its task, ``errors`` names every task that failed, and
+        ``aggregates`` holds :func:`~mcgd_agent.experiments.report.aggregates` of the rest.
     """
     from data_tools.generate import reference_returns
 
@@ -96,7 +97,7 @@ def run_suite(
             "reference_returns": list(reference_returns(plan.env_id)),
             "methods": methods,
         }
-    return {
+    results = {
         "suite": suite.name,
         "seeds": list(suite.seeds),
         "package_version": package_version(),
@@ -107,6 +108,8 @@ def run_suite(
         "tasks": tasks,
         "errors": errors,
     }
+    results["aggregates"] = aggregates(results)
+    return results
 
 
 def _run_here(
@@ -155,7 +158,6 @@ def _reproduce(args: argparse.Namespace) -> int:
         return INTERRUPTED_EXIT_CODE
     command = f"mcgd reproduce --suite {args.suite_name}"
     report = format_report(results, command)
-    results["aggregates"] = aggregates(results)
     json_text = json.dumps(results, indent=2) + "\n"
     json_path = Path(args.json) if args.json else out / "results.json"
     write_atomically(json_path, lambda temporary: Path(temporary).write_text(json_text))
