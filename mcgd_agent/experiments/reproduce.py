@@ -61,9 +61,10 @@ def run_suite(
         ``{"suite", "seeds", "package_version", "date", "cpu_count", "workers", "seconds",
         "tasks": {env_id: {"plan", "dataset", "reference_returns", "methods": {method: {shift:
         summary}}}}, "errors": [...], "aggregates": {...}}``, each summary the
-        :func:`mcgd_envs.evaluation.summarize` of the per-seed scores in seed order (plus ``"normalized"``); a method none of whose
-        seeds finished is left out of its task, ``errors`` names every task that failed, and
-        ``aggregates`` holds :func:`~mcgd_agent.experiments.report.aggregates` of the rest.
+        :func:`mcgd_envs.evaluation.summarize` of the per-seed scores in seed order (plus
+        ``"normalized"``); a method none of whose seeds finished is left out of its task,
+        ``errors`` names every task that failed, and ``aggregates`` holds
+        :func:`~mcgd_agent.experiments.report.aggregates` of the rest.
     """
     from data_tools.generate import reference_returns
 
