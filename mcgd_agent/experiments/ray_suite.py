@@ -101,8 +101,13 @@ def _run(
                     continue
                 run = read_files(out, [run_dir]) if run_dir.is_dir() else {}
                 dataset = datasets[plan]
-                trained = run_job.remote(portable_train, plan, method, seed, dataset, run, device)
-                scored = run_job.remote(portable_evaluate, plan, method, seed, trained, device)
+                variant = suite.variant(method)
+                trained = run_job.remote(
+                    portable_train, plan, method, seed, variant, dataset, run, device
+                )
+                scored = run_job.remote(
+                    portable_evaluate, plan, method, seed, trained, device, suite.shifts
+                )
                 pending[trained] = ("train", plan, method, seed)
                 pending[scored] = ("evaluate", plan, method, seed)
     return evaluations, _collect(ray, pending, evaluations, out, progress, suite.name)

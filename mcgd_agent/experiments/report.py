@@ -12,7 +12,6 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from mcgd_agent.experiments.suites import SHORT_RUN_CONFIGS
 from mcgd_envs.evaluation import SHIFTS, format_cell, summarize
 from mcgd_envs.intervals import iqm_interval, probability_of_improvement_interval
 from mcgd_envs.package_version import PACKAGE
@@ -25,14 +24,16 @@ def combine_seeds(evaluations: Sequence[Mapping[str, Any]]) -> dict[str, dict[st
     """One summary per shift over training seeds, from each seed's one-seed evaluation.
 
     Args:
-        evaluations: :func:`evaluate_under_shifts` results, each for one seed.
+        evaluations: :func:`evaluate_under_shifts` results, each for one seed, all under the
+            same shifts.
 
     Returns:
-        ``{shift: summary}``, each the :func:`mcgd_envs.evaluation.summarize` of the seeds'
-        scores (``"normalized"`` too where the evaluations have it).
+        ``{shift: summary}`` for the shifts of the evaluations, each the
+        :func:`mcgd_envs.evaluation.summarize` of the seeds' scores (``"normalized"`` too
+        where the evaluations have it).
     """
     combined = {}
-    for shift in SHIFTS:
+    for shift in [shift for shift in SHIFTS if shift in evaluations[0]]:
         summary = summarize([value for entry in evaluations for value in entry[shift]["per_seed"]])
         if "normalized" in evaluations[0][shift]:
             summary["normalized"] = summarize(
@@ -43,7 +44,7 @@ def combine_seeds(evaluations: Sequence[Mapping[str, Any]]) -> dict[str, dict[st
 
 
 def aggregates(results: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
-    """Per shift, the across-task aggregates of :func:`run_suite`'s ``results``.
+    """Per shift of the suite, the across-task aggregates of :func:`run_suite`'s ``results``.
 
     Returns:
         ``{shift: {"normalized": {method: {"iqm", "ci95": [low, high], "mean", "tasks"}},
@@ -57,7 +58,7 @@ def aggregates(results: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     tasks = [task["methods"] for task in results["tasks"].values()]
     methods = list(dict.fromkeys(method for task in tasks for method in task))
     by_shift = {}
-    for shift in SHIFTS:
+    for shift in suite_shifts(results):
         normalized = {method: _normalized_aggregate(tasks, method, shift) for method in methods}
         improvement = {
             baseline: _improvement(tasks, baseline, shift)
@@ -71,6 +72,12 @@ def aggregates(results: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
             },
         }
     return by_shift
+
+
+def suite_shifts(results: Mapping[str, Any]) -> tuple[str, ...]:
+    """The worlds ``results`` were scored in (all of :data:`SHIFTS` for results older than the
+    ``"shifts"`` field)."""
+    return tuple(results.get("shifts", SHIFTS))
 
 
 def _normalized_aggregate(
@@ -122,14 +129,10 @@ def format_report(results: Mapping[str, Any], command: str) -> str:
         "returns are known, follows as its IQM, `norm.`. With this few seeds the intervals are "
         "wide: they say how little the seeds pin down.",
         "",
-        "Every method runs with its default config (`mcgd train --help`), except "
-        + "; ".join(
-            f"{method}: " + ", ".join(f"`{name}` {value}" for name, value in fields.items())
-            for method, fields in SHORT_RUN_CONFIGS.items()
-        )
-        + " (runs this short need larger learning rates than the paper's 2e-4).",
+        config_line(results),
         "",
     ]
+    shifts = suite_shifts(results)
     for env_id, task in results["tasks"].items():
         plan = task["plan"]
         lines += [
@@ -141,7 +144,8 @@ def format_report(results: Mapping[str, Any], command: str) -> str:
             "",
             *_table(
                 "method",
-                {m: [_cell(s[shift]) for shift in SHIFTS] for m, s in task["methods"].items()},
+                {m: [_cell(s[shift]) for shift in shifts] for m, s in task["methods"].items()},
+                shifts,
             ),
             "",
         ]
@@ -150,6 +154,23 @@ def format_report(results: Mapping[str, Any], command: str) -> str:
     lines += comparison_lines(results)
     lines += failure_lines(results.get("errors", []))
     return "\n".join(lines) + "\n"
+
+
+def config_line(results: Mapping[str, Any]) -> str:
+    """The sentence naming each method's algorithm and the config fields it changes."""
+    changes = []
+    for method, variant in results.get("configs", {}).items():
+        fields = ", ".join(f"`{name}` {value}" for name, value in variant["config"].items())
+        algo = "" if variant["algo"] == method else f"{variant['algo']}"
+        if algo or fields:
+            changes.append(f"{method}: " + " with ".join(part for part in (algo, fields) if part))
+    if not changes:
+        return "Every method runs with its default config (`mcgd train --help`)."
+    return (
+        "Every method runs with its default config (`mcgd train --help`), except "
+        + "; ".join(changes)
+        + "."
+    )
 
 
 def failure_lines(errors: Sequence[Mapping[str, Any]]) -> list[str]:
@@ -170,13 +191,14 @@ def aggregate_lines(by_shift: Mapping[str, Mapping[str, Any]]) -> list[str]:
     """The Markdown section of :func:`aggregates`: the normalised IQMs across tasks and the
     probabilities of improvement, each with its interval, one column per shift."""
     lines = ["## Across tasks", ""]
+    shifts = tuple(by_shift)
     normalized = _rows(by_shift, "normalized", lambda e: _interval(e["iqm"], e["ci95"], ".1f"))
     if normalized:
         lines += [
             "Normalised score: IQM over every seed of every task with reference returns "
             "[95 % interval].",
             "",
-            *_table("method", normalized),
+            *_table("method", normalized, shifts),
             "",
         ]
     improvement = _rows(
@@ -188,7 +210,7 @@ def aggregate_lines(by_shift: Mapping[str, Mapping[str, Any]]) -> list[str]:
             "baseline seed's on the same task, averaged over tasks [95 % interval]; an interval "
             "that holds 0.5 shows no difference.",
             "",
-            *_table("MCGD over", improvement),
+            *_table("MCGD over", improvement, shifts),
             "",
         ]
     return lines
@@ -203,7 +225,7 @@ def comparison_lines(results: Mapping[str, Any]) -> list[str]:
         methods = task["methods"]
         if "mcgd" not in methods or len(methods) < 2:
             continue
-        for shift in SHIFTS:
+        for shift in suite_shifts(results):
             ours = methods["mcgd"][shift]
             baselines = {name: m[shift] for name, m in methods.items() if name != "mcgd"}
             best = max(baselines, key=lambda name: baselines[name]["iqm"])
@@ -264,19 +286,20 @@ def _rows(
 ) -> dict[str, list[str]]:
     """``{name: [one cell per shift]}`` of the entries ``by_shift[shift][key][name]`` (``"-"``
     where a shift lacks one)."""
-    names = dict.fromkeys(name for shift in SHIFTS for name in by_shift[shift][key])
+    names = dict.fromkeys(name for shift in by_shift for name in by_shift[shift][key])
     return {
         name: [
             cell(by_shift[shift][key][name]) if name in by_shift[shift][key] else "-"
-            for shift in SHIFTS
+            for shift in by_shift
         ]
         for name in names
     }
 
 
-def _table(corner: str, rows: Mapping[str, Sequence[str]]) -> list[str]:
-    """A Markdown table with one column per shift: ``corner`` heads the row names."""
-    lines = [f"| {corner} | " + " | ".join(SHIFTS) + " |", "|---|" + "---:|" * len(SHIFTS)]
+def _table(corner: str, rows: Mapping[str, Sequence[str]], shifts: Sequence[str]) -> list[str]:
+    """A Markdown table with one column per shift of ``shifts``: ``corner`` heads the row
+    names."""
+    lines = [f"| {corner} | " + " | ".join(shifts) + " |", "|---|" + "---:|" * len(shifts)]
     return lines + [f"| {name} | " + " | ".join(cells) + " |" for name, cells in rows.items()]
 
 

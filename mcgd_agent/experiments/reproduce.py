@@ -58,7 +58,8 @@ def run_suite(
     ``gpus_per_run`` of a GPU.
 
     Returns:
-        ``{"suite", "seeds", "package_version", "date", "cpu_count", "workers", "seconds",
+        ``{"suite", "shifts", "configs" (each method's algorithm and changed config fields),
+        "seeds", "package_version", "date", "cpu_count", "workers", "seconds",
         "tasks": {env_id: {"plan", "dataset", "reference_returns", "methods": {method: {shift:
         summary}}}}, "errors": [...], "aggregates": {...}}``, each summary the
         :func:`mcgd_envs.evaluation.summarize` of the per-seed scores in seed order (plus
@@ -100,6 +101,8 @@ def run_suite(
         }
     results = {
         "suite": suite.name,
+        "shifts": list(suite.shifts),
+        "configs": {method: dataclasses.asdict(suite.variant(method)) for method in suite.methods},
         "seeds": list(suite.seeds),
         "package_version": package_version(),
         "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d"),
@@ -129,9 +132,9 @@ def _run_here(
     bar = tqdm(jobs, desc=f"reproduce {suite.name}", unit="run", disable=not progress)
     for plan, method, seed in bar:
         bar.set_postfix_str(f"{plan.slug} {method} seed {seed}")
-        train(plan, method, seed, out, device)
+        train(plan, method, seed, out, suite.variant(method), device)
         scores = evaluations.setdefault((plan.env_id, method), {})
-        scores[seed] = evaluate(plan, method, seed, out, device)
+        scores[seed] = evaluate(plan, method, seed, out, device, suite.shifts)
     return evaluations
 
 

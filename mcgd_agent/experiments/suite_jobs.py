@@ -19,7 +19,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from mcgd_agent.experiments.suites import SHORT_RUN_CONFIGS, TaskPlan
+from mcgd_agent.experiments.suites import TaskPlan, Variant
+from mcgd_envs.evaluation import SHIFTS
 
 EVAL_NAME = "shift-eval.json"
 Files = dict[str, bytes]
@@ -47,10 +48,13 @@ def make_dataset(plan: TaskPlan, root: Path, progress: bool = False) -> Path:
     return generate(plan.env_id, plan.quality, plan.dataset_episodes, 0, path, progress=progress)
 
 
-def train(plan: TaskPlan, method: str, seed: int, root: Path, device: str = "cpu") -> Path:
-    """Trains ``method`` with ``seed`` on ``plan``'s dataset under ``root`` up to the plan's
-    steps on ``device`` (:func:`mcgd_agent.base.device.resolve_device`), resuming a run that is
-    there; returns the run directory."""
+def train(
+    plan: TaskPlan, method: str, seed: int, root: Path, variant: Variant, device: str = "cpu"
+) -> Path:
+    """Trains ``method`` (``variant``'s algorithm and config) with ``seed`` on ``plan``'s
+    dataset under ``root`` up to the plan's steps on ``device``
+    (:func:`mcgd_agent.base.device.resolve_device`), resuming a run that is there; returns the
+    run directory."""
     from mcgd_agent.base.checkpoint import CHECKPOINT_NAME
     from mcgd_agent.training.algorithms import algorithm
     from mcgd_agent.training.config import TrainConfig
@@ -61,21 +65,30 @@ def train(plan: TaskPlan, method: str, seed: int, root: Path, device: str = "cpu
         trainer = Trainer.resume(dataset, run_dir, device=device)
     else:
         train_config = TrainConfig(
-            steps=plan.train_steps, seed=seed, eval_every=0, checkpoint_every=plan.train_steps
+            steps=plan.train_steps,
+            seed=seed,
+            eval_every=plan.eval_every,
+            eval_episodes=plan.eval_episodes,
+            checkpoint_every=plan.train_steps,
         )
-        algo_config = algorithm(method).config_class(**SHORT_RUN_CONFIGS.get(method, {}))
-        trainer = Trainer(dataset, run_dir, method, train_config, algo_config, device=device)
+        algo_config = algorithm(variant.algo).config_class(**variant.config)
+        trainer = Trainer(dataset, run_dir, variant.algo, train_config, algo_config, device=device)
     if trainer.step < plan.train_steps and not trainer.train(progress=False):
         raise KeyboardInterrupt
     return run_dir
 
 
 def evaluate(
-    plan: TaskPlan, method: str, seed: int, root: Path, device: str = "cpu"
+    plan: TaskPlan,
+    method: str,
+    seed: int,
+    root: Path,
+    device: str = "cpu",
+    shifts: tuple[str, ...] = SHIFTS,
 ) -> dict[str, Any]:
-    """The run's :func:`~mcgd_envs.evaluation.evaluate_under_shifts` results (evaluation seed =
-    training seed, the policy acting on ``device``), read from ``shift-eval.json`` beside the
-    run or made and written there."""
+    """The run's :func:`~mcgd_envs.evaluation.evaluate_under_shifts` results under ``shifts``
+    (evaluation seed = training seed, the policy acting on ``device``), read from
+    ``shift-eval.json`` beside the run or made and written there."""
     from data_tools.atomic import write_atomically
     from mcgd_agent.experiments.evaluation import known_reference_returns
     from mcgd_agent.training.algorithms import load_policy
@@ -88,6 +101,7 @@ def evaluate(
     results = evaluate_under_shifts(
         plan.env_id,
         load_policy(run_dir, seed=seed, device=device),
+        shifts=shifts,
         episodes=plan.eval_episodes,
         seeds=(seed,),
         reference_returns=known_reference_returns(plan.env_id),
@@ -128,7 +142,13 @@ def portable_dataset(plan: TaskPlan) -> Files:
 
 
 def portable_train(
-    plan: TaskPlan, method: str, seed: int, dataset: Files, run: Files, device: str = "cpu"
+    plan: TaskPlan,
+    method: str,
+    seed: int,
+    variant: Variant,
+    dataset: Files,
+    run: Files,
+    device: str = "cpu",
 ) -> Files:
     """:func:`train` in a temporary folder holding ``dataset`` and the run so far (``run``,
     maybe empty); the run directory's files, its log included."""
@@ -138,12 +158,17 @@ def portable_train(
         run_dir = run_path(plan, method, seed, root)
         run_dir.mkdir(parents=True, exist_ok=True)
         with _logged(root, run_dir.relative_to(root).as_posix(), "train"):
-            train(plan, method, seed, root, device)
+            train(plan, method, seed, root, variant, device)
         return read_files(root, [run_dir])
 
 
 def portable_evaluate(
-    plan: TaskPlan, method: str, seed: int, run: Files, device: str = "cpu"
+    plan: TaskPlan,
+    method: str,
+    seed: int,
+    run: Files,
+    device: str = "cpu",
+    shifts: tuple[str, ...] = SHIFTS,
 ) -> Files:
     """:func:`evaluate` in a temporary folder holding the run; ``shift-eval.json`` and log."""
     with tempfile.TemporaryDirectory() as folder:
@@ -151,7 +176,7 @@ def portable_evaluate(
         write_files(root, run)
         run_dir = run_path(plan, method, seed, root)
         with _logged(root, run_dir.relative_to(root).as_posix(), "evaluate"):
-            evaluate(plan, method, seed, root, device)
+            evaluate(plan, method, seed, root, device, shifts)
         return read_files(root, [run_dir / EVAL_NAME, run_dir / "evaluate.log"])
 
 

@@ -1,13 +1,16 @@
-"""What ``mcgd reproduce`` runs: suites of tasks, methods and seeds, and the config changes of
-short runs."""
+"""What ``mcgd reproduce`` runs: suites of tasks, methods and seeds, the config changes of
+short runs, and suite files (JSON) that name config variants of a method, as a sweep does."""
 
 from __future__ import annotations
 
 import dataclasses
 import json
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from mcgd_envs.evaluation import SHIFTS
 
 
 @dataclass(frozen=True)
@@ -20,6 +23,8 @@ class TaskPlan:
         dataset_episodes: episodes in the dataset.
         train_steps: gradient steps of every method.
         eval_episodes: evaluation episodes per seed and shift.
+        eval_every: steps between the standard-world evaluations a run logs in its
+            ``progress.jsonl`` (its learning curve, ``mcgd plot curves``); 0: none.
     """
 
     env_id: str
@@ -27,11 +32,25 @@ class TaskPlan:
     dataset_episodes: int
     train_steps: int
     eval_episodes: int
+    eval_every: int = 0
 
     @property
     def slug(self) -> str:
         """``"spread"`` for ``"mcgd/Spread-v0"``: the task's folder name."""
         return self.env_id.split("/")[-1].removesuffix("-v0").lower()
+
+
+@dataclass(frozen=True)
+class Variant:
+    """How one method of a suite trains.
+
+    Attributes:
+        algo: the algorithm (:data:`mcgd_agent.training.algorithms.ALGORITHMS`).
+        config: config fields changed from the algorithm's defaults.
+    """
+
+    algo: str
+    config: Mapping[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -41,14 +60,27 @@ class Suite:
     Attributes:
         name: ``"quick"``, ``"standard"``, ``"full"``, or a suite file's own name.
         tasks: the tasks, in report order.
-        methods: algorithm names of :data:`mcgd_agent.training.algorithms.ALGORITHMS`, MCGD first.
+        methods: names of algorithms (:data:`mcgd_agent.training.algorithms.ALGORITHMS`) or of
+            ``variants``, MCGD first; each names its run folders and its rows in the report.
         seeds: training (and evaluation) seeds.
+        variants: methods that are an algorithm with a changed config (a sweep's points).
+        shifts: the worlds every run is scored in (a sweep that chooses hyper-parameters
+            scores the standard world only, ``("none",)``).
     """
 
     name: str
     tasks: tuple[TaskPlan, ...]
     methods: tuple[str, ...]
     seeds: tuple[int, ...]
+    variants: Mapping[str, Variant] = field(default_factory=dict)
+    shifts: tuple[str, ...] = SHIFTS
+
+    def variant(self, method: str) -> Variant:
+        """How ``method`` trains: its variant, or the algorithm of that name with
+        :data:`SHORT_RUN_CONFIGS`."""
+        if method in self.variants:
+            return self.variants[method]
+        return Variant(method, SHORT_RUN_CONFIGS.get(method, {}))
 
 
 METHODS = ("mcgd", "diffusion-ql", "omar", "matd3bc", "bc")
@@ -101,13 +133,13 @@ paper's 2e-4 learning rate needs far more steps than a suite can afford on a CPU
 
 def load_suite(path: Path) -> Suite:
     """The suite a JSON file describes: ``{"name", "methods", "seeds", "tasks": [{"env_id",
-    "quality", "dataset_episodes", "train_steps", "eval_episodes"}, ...]}``.
+    "quality", "dataset_episodes", "train_steps", "eval_episodes", "eval_every"?}, ...],
+    "variants"?: {name: {"algo", "config"}}, "shifts"?: [...]}`` (``?``: optional).
 
     Raises:
         ValueError: one line naming the file and the field that is missing, unknown or of the
-            wrong type, or an unknown method or environment id.
+            wrong type, an unknown method, algorithm, config field, shift or environment id.
     """
-    from mcgd_agent.training.algorithms import ALGORITHMS
     from mcgd_envs import registered_ids
 
     try:
@@ -115,47 +147,119 @@ def load_suite(path: Path) -> Suite:
     except json.JSONDecodeError as error:
         raise ValueError(f"suite file '{path}' is not JSON ({error}).") from None
     _check_fields(
-        path, "the suite", values, {"name": str, "methods": list, "seeds": list, "tasks": list}
+        path,
+        "the suite",
+        values,
+        {"name": str, "methods": list, "seeds": list, "tasks": list},
+        optional={"variants": dict, "shifts": list},
     )
-    unknown = [method for method in values["methods"] if method not in ALGORITHMS]
-    if unknown or not values["methods"]:
-        raise ValueError(
-            f"suite file '{path}': methods {unknown or '[]'} are not algorithms; choose from "
-            f"{sorted(ALGORITHMS)}."
-        )
+    variants = {
+        name: _variant(path, name, entry) for name, entry in values.get("variants", {}).items()
+    }
+    _check_methods(path, values["methods"], variants)
     if not values["seeds"] or not all(type(seed) is int and seed >= 0 for seed in values["seeds"]):
         raise ValueError(f"suite file '{path}': seeds must be a list of integers >= 0.")
+    shifts = tuple(values.get("shifts", SHIFTS))
+    if not shifts or not set(shifts) <= set(SHIFTS) or len(set(shifts)) < len(shifts):
+        raise ValueError(
+            f"suite file '{path}': shifts {list(shifts)} must be distinct names of {list(SHIFTS)}."
+        )
     plans = []
     for index, task in enumerate(values["tasks"]):
         where = f"tasks[{index}]"
-        _check_fields(path, where, task, {field.name: field.type for field in _PLAN_FIELDS})
+        _check_fields(path, where, task, _PLAN_TYPES, optional={"eval_every": int})
         if task["env_id"] not in registered_ids():
             raise ValueError(f"suite file '{path}': {where}.env_id {task['env_id']!r} is unknown.")
         for name in ("dataset_episodes", "train_steps", "eval_episodes"):
             if task[name] < 1:
                 raise ValueError(f"suite file '{path}': {where}.{name} must be at least 1.")
+        if task.get("eval_every", 0) < 0:
+            raise ValueError(f"suite file '{path}': {where}.eval_every must be 0 or more.")
         plans.append(TaskPlan(**task))
     if not plans:
         raise ValueError(f"suite file '{path}': tasks is empty; give at least one task.")
-    return Suite(values["name"], tuple(plans), tuple(values["methods"]), tuple(values["seeds"]))
+    return Suite(
+        values["name"],
+        tuple(plans),
+        tuple(values["methods"]),
+        tuple(values["seeds"]),
+        variants,
+        shifts,
+    )
 
 
-_PLAN_FIELDS = dataclasses.fields(TaskPlan)
-_TYPES = {"str": str, "int": int, "list": list}
+def _variant(path: Path, name: str, entry: Any) -> Variant:
+    """The variant ``name`` of a suite file, its algorithm and config fields checked."""
+    from data_tools.config_arguments import check_field_types
+    from mcgd_agent.training.algorithms import ALGORITHMS
+
+    where = f"variants.{name}"
+    _check_fields(path, where, entry, {"algo": str, "config": dict})
+    if entry["algo"] not in ALGORITHMS:
+        raise ValueError(
+            f"suite file '{path}': {where}.algo {entry['algo']!r} is not an algorithm; choose "
+            f"from {sorted(ALGORITHMS)}."
+        )
+    config_class = ALGORITHMS[entry["algo"]].config_class
+    fields = {config_field.name for config_field in dataclasses.fields(config_class)}
+    if unknown := sorted(set(entry["config"]) - fields):
+        raise ValueError(
+            f"suite file '{path}': {where}.config has fields {unknown} that {entry['algo']} "
+            "does not have ('mcgd train --help' lists them)."
+        )
+    try:
+        check_field_types(entry["config"], f"suite file '{path}', {where}.config", config_class)
+        config_class(**entry["config"])
+    except (TypeError, ValueError) as error:
+        raise ValueError(str(error).rstrip(".") + f" (suite file '{path}', {where}).") from None
+    return Variant(entry["algo"], entry["config"])
 
 
-def _check_fields(path: Path, where: str, values: Any, types: dict[str, Any]) -> None:
+def _check_methods(path: Path, methods: list, variants: Mapping[str, Variant]) -> None:
+    """Raises ValueError unless every method is an algorithm or a variant, once each."""
+    from mcgd_agent.training.algorithms import ALGORITHMS
+
+    unknown = [method for method in methods if method not in ALGORITHMS and method not in variants]
+    if unknown or not methods:
+        raise ValueError(
+            f"suite file '{path}': methods {unknown or '[]'} are neither algorithms nor "
+            f"variants; choose from {sorted(ALGORITHMS)} or name a variant in 'variants'."
+        )
+    if len(set(methods)) < len(methods):
+        raise ValueError(f"suite file '{path}': methods {methods} name a method twice.")
+
+
+_PLAN_TYPES = {
+    plan_field.name: plan_field.type
+    for plan_field in dataclasses.fields(TaskPlan)
+    if plan_field.name != "eval_every"
+}
+_TYPES = {"str": str, "int": int, "list": list, "dict": dict}
+
+
+def _check_fields(
+    path: Path,
+    where: str,
+    values: Any,
+    types: Mapping[str, Any],
+    optional: Mapping[str, Any] | None = None,
+) -> None:
     """Raises ValueError unless ``values`` is an object with exactly the fields ``types``
-    names, each of its type (``bool`` is no ``int``)."""
+    names, and any of ``optional``, each of its type (``bool`` is no ``int``)."""
+    optional = optional or {}
     if not isinstance(values, dict):
         raise ValueError(f"suite file '{path}': {where} must be a JSON object.")
-    missing, unknown = sorted(set(types) - set(values)), sorted(set(values) - set(types))
+    missing = sorted(set(types) - set(values))
+    unknown = sorted(set(values) - set(types) - set(optional))
     if missing or unknown:
         raise ValueError(
             f"suite file '{path}': {where} has missing field(s) {missing} and unknown field(s) "
-            f"{unknown}; its fields are {sorted(types)}."
+            f"{unknown}; its fields are {sorted(types)}"
+            + (f", optionally {sorted(optional)}." if optional else ".")
         )
-    for name, wanted in types.items():
+    for name, wanted in {**types, **optional}.items():
+        if name not in values:
+            continue
         kind = _TYPES.get(wanted, wanted) if isinstance(wanted, str) else wanted
         if type(values[name]) is not kind:
             raise ValueError(

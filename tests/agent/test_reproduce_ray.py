@@ -110,11 +110,48 @@ def test_workers_without_ray_is_one_line_naming_the_extra(monkeypatch, tmp_path,
     assert "pip install 'mcgd-suite[ray]'" in capsys.readouterr().err
 
 
+_SWEEP = {
+    "name": "x",
+    "methods": ["m", "bc"],
+    "seeds": [0],
+    "variants": {"m": {"algo": "mcgd", "config": {"q_weight": 0.5}}},
+    "tasks": [
+        {
+            "env_id": "mcgd/Spread-v0",
+            "quality": "expert",
+            "dataset_episodes": 2,
+            "train_steps": 2,
+            "eval_episodes": 1,
+        }
+    ],
+}
+"""A valid suite file: variant ``m`` of MCGD and BC."""
+
+
 @pytest.mark.parametrize(
     ("suite", "message"),
     [
         ({"name": "x", "methods": ["mcgd"], "seeds": [0]}, r"missing field\(s\) \['tasks'\]"),
-        ({"name": "x", "methods": ["sac"], "seeds": [0], "tasks": []}, r"\['sac'\] are not"),
+        ({"name": "x", "methods": ["sac"], "seeds": [0], "tasks": []}, r"\['sac'\] are neither"),
+        (
+            {**_SWEEP, "variants": {"m": {"algo": "sac", "config": {}}}},
+            r"variants\.m\.algo 'sac' is not an algorithm",
+        ),
+        (
+            {**_SWEEP, "variants": {"m": {"algo": "mcgd", "config": {"width": 3}}}},
+            r"variants\.m\.config has fields \['width'\] that mcgd does not have",
+        ),
+        (
+            {**_SWEEP, "variants": {"m": {"algo": "mcgd", "config": {"q_weight": "big"}}}},
+            r"q_weight must be a float, got 'big'.*variants\.m",
+        ),
+        (
+            {**_SWEEP, "variants": {"m": {"algo": "mcgd", "config": {"q_weight": -1.0}}}},
+            r"q_weight.*variants\.m",
+        ),
+        ({**_SWEEP, "shifts": ["none", "rain"]}, r"shifts \['none', 'rain'\] must be distinct"),
+        ({**_SWEEP, "methods": ["bc", "bc"]}, r"name a method twice"),
+        ({**_SWEEP, "variants": {}}, r"methods \['m'\] are neither algorithms nor variants"),
     ],
 )
 def test_a_bad_suite_file_is_one_line_naming_the_field(tmp_path, capsys, suite, message):
