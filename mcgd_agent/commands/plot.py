@@ -1,4 +1,5 @@
-"""``mcgd plot trajectories`` and ``mcgd plot graph``: pictures like the paper's Figures 4 and 5.
+"""``mcgd plot trajectories``, ``mcgd plot graph`` and ``mcgd plot curves``: pictures like the
+paper's Figures 4 and 5, and learning curves.
 
 - ``trajectories``: one MPE episode of a policy in the standard, attribute-shifted and dropout
   worlds, side by side (:func:`mcgd_envs.trajectory_plot.plot_shift_trajectories`). The policy is
@@ -6,6 +7,8 @@
   of the task (``expert``, ``medium``), played without rollout noise.
 - ``graph``: the coordination graph an MCGD run decided on at evenly spaced steps of one episode
   (:mod:`mcgd_agent.pictures.graph_plot`).
+- ``curves``: the standard-world evaluations training runs logged, one line per method, seeds
+  averaged (:mod:`mcgd_agent.pictures.learning_curves`).
 
 An existing directory always counts as a run directory, even when its name is a level's. Torch
 and matplotlib are imported only when a command runs, so ``mcgd`` starts fast.
@@ -23,8 +26,10 @@ MPE_TASKS = "mcgd/Spread-v0, mcgd/Tag-v0, mcgd/World-v0"
 
 
 def add_commands(subparsers: argparse._SubParsersAction) -> None:
-    """Mounts ``mcgd plot trajectories`` and ``mcgd plot graph`` on the ``mcgd`` command."""
-    plot = subparsers.add_parser("plot", help="pictures: shifted trajectories, coordination graphs")
+    """Mounts ``mcgd plot trajectories``, ``graph`` and ``curves`` on the ``mcgd`` command."""
+    plot = subparsers.add_parser(
+        "plot", help="pictures: shifted trajectories, coordination graphs, learning curves"
+    )
     commands = plot.add_subparsers(dest="plot_command", required=True)
 
     trajectories = commands.add_parser(
@@ -50,6 +55,21 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
         help="evenly spaced steps of the episode drawn (6)",
     )
     graph.set_defaults(handler=_graph)
+
+    curves = commands.add_parser(
+        "curves", help="learning curves of training runs from their progress.jsonl"
+    )
+    curves.add_argument(
+        "runs",
+        nargs="+",
+        help="run directories (trained with --eval-every); '<method>-seed<k>' folders of one "
+        "method are averaged",
+    )
+    curves.add_argument("--title", default="", help="the picture's title")
+    curves.add_argument(
+        "-o", "--out", required=True, type=output_file, help="the picture to write (.png)"
+    )
+    curves.set_defaults(handler=_curves)
 
     for command in (trajectories, graph):
         command.add_argument(
@@ -97,6 +117,16 @@ def _graph(args: argparse.Namespace) -> int:
         args.out,
         lambda temporary: plot_graph_episode(episode, temporary, args.panels, args.policy),
     )
+    print(f"mcgd plot: wrote {args.out}")
+    return 0
+
+
+def _curves(args: argparse.Namespace) -> int:
+    from data_tools.atomic import write_atomically
+    from mcgd_agent.pictures.learning_curves import plot_curves, read_curves
+
+    curves = read_curves(args.runs)
+    write_atomically(args.out, lambda temporary: plot_curves(curves, temporary, args.title))
     print(f"mcgd plot: wrote {args.out}")
     return 0
 

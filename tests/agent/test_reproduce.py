@@ -146,3 +146,43 @@ def test_device_options_that_cannot_run_are_one_line_before_any_work(
     assert main(command) == 2
     assert message in capsys.readouterr().err
     assert list(out.iterdir()) == []
+
+
+def test_a_sweep_trains_its_variants_scores_only_its_worlds_and_logs_curves(tmp_path):
+    import dataclasses
+
+    from mcgd_agent.experiments.suites import Variant
+
+    plan = dataclasses.replace(TINY.tasks[0], train_steps=4, eval_every=2)
+    sweep = dataclasses.replace(
+        TINY,
+        name="sweep",
+        tasks=(plan,),
+        methods=("mcgd-q0", "bc"),
+        seeds=(0,),
+        variants={"mcgd-q0": Variant("mcgd", {"q_weight": 0.0, "hidden_dim": 32})},
+        shifts=("none",),
+    )
+    results = run_suite(sweep, tmp_path, progress=False)
+    run = tmp_path / "spread" / "mcgd-q0-seed0"
+    config = json.loads((run / "config.json").read_text())
+    assert (config["algo"], config["q_weight"], config["hidden_dim"]) == ("mcgd", 0.0, 32)
+    evaluations = [
+        record["step"]
+        for record in map(json.loads, (run / "progress.jsonl").read_text().splitlines())
+        if record["kind"] == "eval"
+    ]
+    assert evaluations == [2, 4]
+    methods = results["tasks"]["mcgd/Spread-v0"]["methods"]
+    assert {method: sorted(by_shift) for method, by_shift in methods.items()} == {
+        "mcgd-q0": ["none"],
+        "bc": ["none"],
+    }
+    assert results["shifts"] == ["none"] and list(results["aggregates"]) == ["none"]
+    assert results["configs"]["mcgd-q0"] == {
+        "algo": "mcgd",
+        "config": {"q_weight": 0.0, "hidden_dim": 32},
+    }
+    report = format_report(results, "mcgd reproduce --suite sweep.json")
+    assert "| method | none |" in report and "attribute" not in report
+    assert "mcgd-q0: mcgd with `q_weight` 0.0, `hidden_dim` 32" in report

@@ -1,0 +1,124 @@
+"""Learning curves from the ``progress.jsonl`` of training runs: the standard-world evaluations a
+run logs every ``--eval-every`` steps, one line per method.
+
+Runs whose folders differ only in a ``-seed<k>`` suffix (``mcgd-seed0``, ``mcgd-seed1``, as
+``mcgd reproduce`` names them) are one method: its line is the mean over the seeds at every step
+they share, with a band of one standard deviation, and each seed's curve thin beside it.
+
+>>> curves = read_curves(["runs/mcgd-seed0", "runs/mcgd-seed1", "runs/bc-seed0"])  # doctest: +SKIP
+>>> sorted(curves)  # doctest: +SKIP
+['bc', 'mcgd']
+>>> plot_curves(curves, "curves.png", title="Spread expert")  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mcgd_agent.training.trainer import PROGRESS_NAME
+
+_SEED_SUFFIX = re.compile(r"-seed\d+$")
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One run's evaluations.
+
+    Attributes:
+        run: the run directory.
+        steps: int ``(E,)``, the training steps of the evaluations, increasing.
+        returns: float ``(E,)``, their mean team returns.
+    """
+
+    run: Path
+    steps: np.ndarray
+    returns: np.ndarray
+
+
+def method_name(run: str | os.PathLike) -> str:
+    """The method a run directory belongs to: its folder name without a ``-seed<k>`` suffix."""
+    return _SEED_SUFFIX.sub("", Path(run).resolve().name)
+
+
+def read_curve(run: str | os.PathLike) -> Curve:
+    """The evaluations logged in ``run/progress.jsonl``.
+
+    Raises:
+        ValueError: no such log, or a log without evaluations (one line naming the run and the
+            fix).
+    """
+    path = Path(run) / PROGRESS_NAME
+    if not path.is_file():
+        raise ValueError(
+            f"'{run}' has no {PROGRESS_NAME}; pass run directories of 'mcgd train' or "
+            "'mcgd reproduce'."
+        )
+    records = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    evaluations = [record for record in records if record.get("kind") == "eval"]
+    if not evaluations:
+        raise ValueError(
+            f"'{run}' logged no evaluations; train it with '--eval-every N' (or a suite task's "
+            "'eval_every') to draw its learning curve."
+        )
+    steps = np.array([record["step"] for record in evaluations], dtype=np.int64)
+    returns = np.array([record["return_mean"] for record in evaluations], dtype=np.float64)
+    return Curve(Path(run), steps, returns)
+
+
+def read_curves(runs: Sequence[str | os.PathLike]) -> dict[str, list[Curve]]:
+    """``{method: [its runs' curves]}`` in the order the methods first appear in ``runs``."""
+    curves: dict[str, list[Curve]] = {}
+    for run in runs:
+        curves.setdefault(method_name(run), []).append(read_curve(run))
+    return curves
+
+
+def mean_curve(curves: Sequence[Curve]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The steps every curve evaluated at, and the mean and std of the returns there.
+
+    Returns:
+        ``steps`` int ``(E,)``, ``mean`` and ``std`` float ``(E,)`` (std 0 for one curve).
+    """
+    shared = set(curves[0].steps.tolist())
+    for curve in curves[1:]:
+        shared &= set(curve.steps.tolist())
+    steps = np.array(sorted(shared), dtype=np.int64)
+    table = np.stack(
+        [curve.returns[np.searchsorted(curve.steps, steps)] for curve in curves]
+    )  # (seeds, E)
+    return steps, table.mean(axis=0), table.std(axis=0)
+
+
+def plot_curves(
+    curves: Mapping[str, Sequence[Curve]], path: str | os.PathLike, title: str = ""
+) -> None:
+    """Draws ``curves`` (from :func:`read_curves`) into the picture ``path`` (.png)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(figsize=(6.4, 4.0), dpi=110)
+    for index, (method, runs) in enumerate(curves.items()):
+        color = f"C{index % 10}"
+        for curve in runs:
+            axes.plot(curve.steps, curve.returns, color=color, linewidth=0.6, alpha=0.35)
+        steps, mean, std = mean_curve(runs)
+        seeds = f"{len(runs)} seed{'s' if len(runs) > 1 else ''}"
+        axes.plot(steps, mean, color=color, linewidth=2.0, label=f"{method} ({seeds})")
+        axes.fill_between(steps, mean - std, mean + std, color=color, alpha=0.15, linewidth=0)
+    axes.set_xlabel("training step")
+    axes.set_ylabel("mean team return (standard world)")
+    axes.set_title(title)
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize="small")
+    figure.tight_layout()
+    figure.savefig(path, format="png")
+    plt.close(figure)
