@@ -16,6 +16,7 @@ from mcgd_agent.diffusion.schedule import NOISE_SCHEDULES
 
 NODE_UPDATES = ("replace", "ddpm", "ddim")
 CHAIN_MODES = ("per_agent", "shared")
+SELECTIONS = ("start", "final")
 
 
 @dataclass(frozen=True)
@@ -27,12 +28,17 @@ class SamplerSettings:
         node_update: ``"replace"`` (Algorithm 1), ``"ddpm"`` or ``"ddim"``.
         num_candidates: ``N``, candidate actions per agent.
         chains: ``"per_agent"`` (one chain per agent) or ``"shared"`` (one per environment).
+        selection: where the critics choose among the ``N`` candidates: ``"start"``
+            (Algorithm 1: the best uniform candidate starts the chain) or ``"final"`` (``N``
+            shared chains start from the candidates and each agent executes its row of the
+            chain its critics rate highest at the end).
     """
 
     sampling_steps: int
     node_update: str = "replace"
     num_candidates: int = 50
     chains: str = "shared"
+    selection: str = "start"
 
     def __post_init__(self) -> None:
         if self.node_update not in NODE_UPDATES:
@@ -43,6 +49,12 @@ class SamplerSettings:
             raise ValueError(f"chains must be one of {CHAIN_MODES}, got {self.chains!r}.")
         if self.num_candidates < 1:
             raise ValueError(f"num_candidates must be at least 1, got {self.num_candidates}.")
+        if self.selection not in SELECTIONS:
+            raise ValueError(f"selection must be one of {SELECTIONS}, got {self.selection!r}.")
+        if self.selection == "final" and self.chains != "shared":
+            raise ValueError(
+                "selection 'final' runs one shared chain per candidate; set chains to 'shared'."
+            )
 
 
 @dataclass(frozen=True)
@@ -109,6 +121,10 @@ class MCGDConfig:
     what every agent computes from common random numbers, n times cheaper and as good on Spread
     (507.5 vs 509.0); 'per_agent': every agent runs its own chain with the others' start actions
     N(0, I), Algorithm 1 read literally."""
+    candidate_selection: str = "start"
+    """Where the critics choose among the N candidates: 'start' (Algorithm 1: the best uniform
+    candidate starts the chain) or 'final' (N shared chains start from the candidates; each agent
+    executes its row of the chain its critics rate highest, as Diffusion-QL selects)."""
 
     def __post_init__(self) -> None:
         require(self.diffusion_steps >= 2, "diffusion_steps", self.diffusion_steps, ">= 2")
@@ -133,12 +149,23 @@ class MCGDConfig:
             require(1 <= value <= self.diffusion_steps, name, value, wanted)
         require_choice("node_update", self.node_update, NODE_UPDATES)
         require_choice("chains", self.chains, CHAIN_MODES)
+        require_choice("candidate_selection", self.candidate_selection, SELECTIONS)
+        require(
+            self.candidate_selection == "start" or self.chains == "shared",
+            "chains",
+            self.chains,
+            "'shared' with candidate_selection 'final'",
+        )
         require_choice("noise_schedule", self.noise_schedule, NOISE_SCHEDULES)
 
     def sampler_settings(self) -> SamplerSettings:
         """The :class:`SamplerSettings` of acting."""
         return SamplerSettings(
-            self.sampling_steps, self.node_update, self.num_candidates, self.chains
+            self.sampling_steps,
+            self.node_update,
+            self.num_candidates,
+            self.chains,
+            self.candidate_selection,
         )
 
     def target_sampler_settings(self) -> SamplerSettings:

@@ -16,6 +16,13 @@ For every environment:
    become ``A_hat`` (``"replace"``, Algorithm 1) or take a DDPM / DDIM step;
 4. agent ``i`` executes row ``i`` of its chain's last prediction.
 
+With ``selection="final"`` the critics choose at the end instead: ``N`` shared chains per
+environment start from the ``N`` candidates (unscored), and agent ``i`` executes its row of the
+chain whose last prediction its critics rate highest (Diffusion-QL's way of choosing). A start
+candidate is chosen by its critics but then denoised by a chain whose first prediction, at step
+``K``, learned to ignore its nearly pure-noise input; ``docs/agent.md`` measures what is left of
+the choice.
+
 Without edge diffusion (MCGD-CD) the graph stays the k-NN graph of the observations.
 
 A :class:`ChainTrace` passed as ``trace`` receives the graph the executed prediction was made on
@@ -169,8 +176,13 @@ def sample_actions(
     graph = processes.coordination_graph(observations)
     shape = (batch, settings.num_candidates, num_agents, action_dim)
     candidates = candidate_actions(shape, discrete, generator, observations.device)
-    own = best_candidates(critics, critics.inputs(observations, graph.neighbours), candidates)
-    nodes = initial_nodes(own, settings.chains, generator)
+    critic_inputs = critics.inputs(observations, graph.neighbours)
+    if settings.selection == "final":
+        nodes = candidates.flatten(0, 1)  # (B * N, n, d), an environment's chains adjacent
+    else:
+        nodes = initial_nodes(
+            best_candidates(critics, critic_inputs, candidates), settings.chains, generator
+        )
     copies = nodes.shape[0] // batch
     neighbours = graph.neighbours.repeat_interleave(copies, dim=0)
     encoding = denoiser.encode(observations).repeat_interleave(copies)
@@ -191,10 +203,17 @@ def sample_actions(
     if trace is not None:
         trace.graph, trace.adjacency = graph, edges.adjacency
         trace.edge_probabilities = torch.softmax(edge_logits, dim=-1)
-    actions = executed_actions(predicted, batch, settings.chains)
+    if settings.selection == "final":
+        finals = _valid_actions(predicted, discrete).view(shape)
+        return best_candidates(critics, critic_inputs, finals)
+    return _valid_actions(executed_actions(predicted, batch, settings.chains), discrete)
+
+
+def _valid_actions(predicted: torch.Tensor, discrete: bool) -> torch.Tensor:
+    """Predictions ``(..., d)`` as actions: clipped to ``[-1, 1]``, or one-hot argmax vectors."""
     if discrete:
-        return one_hot_actions(decode_one_hot(actions), action_dim)
-    return actions.clamp(-1.0, 1.0)
+        return one_hot_actions(decode_one_hot(predicted), predicted.shape[-1])
+    return predicted.clamp(-1.0, 1.0)
 
 
 class EdgeChain:

@@ -15,6 +15,11 @@ from mcgd_agent.training.config import TrainConfig, flat_config, split_config
         ({"num_heads": 5}, "num_heads must be a divisor of hidden_dim"),
         ({"node_update": "euler"}, "node_update must be one of"),
         ({"chains": "all"}, "chains must be one of"),
+        ({"candidate_selection": "best"}, "candidate_selection must be one of"),
+        (
+            {"candidate_selection": "final", "chains": "per_agent"},
+            "chains must be 'shared' with candidate_selection 'final'",
+        ),
         ({"shrinkage": 0.0}, r"shrinkage must be in \(0, 1\]"),
         ({"diffusion_steps": 30}, "sampling_steps must be in 1..diffusion_steps"),
         ({"target_num_candidates": 0}, "target_num_candidates must be at least 1"),
