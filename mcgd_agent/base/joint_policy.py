@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from data_tools.config_arguments import check_field_types
 from mcgd_agent.base.checkpoint import load_checkpoint
 from mcgd_agent.base.device import Device, resolve_device
 from mcgd_envs.policies import EnvInfo
@@ -101,14 +102,21 @@ class JointPolicy(ABC):
 
 
 def load_run(
-    directory: str | os.PathLike, configs: Mapping[str, type]
+    directory: str | os.PathLike,
+    configs: Mapping[str, type],
+    acting: Mapping[str, Any] | None = None,
 ) -> tuple[Any, EnvInfo, Mapping[str, Any]]:
     """The algorithm config, the task and the learner state of a run trained by one of the
     algorithms of ``configs`` (algorithm name -> its config class).
 
+    Args:
+        acting: config fields that change how the trained agent acts, not what it learned (the
+            config class's ``ACTING_FIELDS``, e.g. MCGD's sampler), replacing the run's.
+
     Raises:
         FileNotFoundError: no run directory or checkpoint there.
-        ValueError: the run was trained by another algorithm.
+        ValueError: the run was trained by another algorithm; ``acting`` holds a field that is
+            not an acting field of the run's algorithm, or a value the config refuses.
     """
     checkpoint = load_checkpoint(directory)
     algo = checkpoint.get("algo")
@@ -117,5 +125,14 @@ def load_run(
             f"'{directory}' holds a {algo!r} run, not one of {list(configs)}; load any run with "
             "mcgd_agent.training.algorithms.load_policy."
         )
-    config = configs[algo](**checkpoint["algo_config"])
+    config_class = configs[algo]
+    acting = dict(acting or {})
+    allowed = getattr(config_class, "ACTING_FIELDS", ())
+    if unknown := sorted(set(acting) - set(allowed)):
+        raise ValueError(
+            f"{unknown} do not change how a {algo!r} run acts; its acting fields are "
+            f"{list(allowed) or 'none'}."
+        )
+    check_field_types(acting, "--acting", config_class)
+    config = config_class(**{**checkpoint["algo_config"], **acting})
     return config, EnvInfo.from_dict(checkpoint["task"]), checkpoint["learner"]

@@ -10,6 +10,8 @@ nothing else (the actors draw no noise).
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
+from typing import Any
 
 import torch
 
@@ -41,15 +43,22 @@ class ActorPolicy(JointPolicy):
 
     @classmethod
     def load(
-        cls, directory: str | os.PathLike, seed: int = 0, device: Device = "cpu"
+        cls,
+        directory: str | os.PathLike,
+        seed: int = 0,
+        device: Device = "cpu",
+        acting: Mapping[str, Any] | None = None,
     ) -> ActorPolicy:
         """The actors of a run directory's checkpoint, on ``device``.
+
+        ``acting`` replaces fields of how the agent acts (see
+        :func:`~mcgd_agent.base.joint_policy.load_run`).
 
         Raises:
             FileNotFoundError: no run directory or checkpoint there.
             ValueError: the run is not one of :data:`ACTOR_ALGORITHMS`.
         """
-        config, task, state = load_run(directory, ACTOR_ALGORITHMS)
+        config, task, state = load_run(directory, ACTOR_ALGORITHMS, acting)
         actors = AgentActors(task.num_agents, task.obs_dim, task.act_dim, config.actor_hidden_dim)
         actors.load_state_dict(state["actors"])
         return cls(task, actors.requires_grad_(False).to(resolve_device(device)), seed=seed)

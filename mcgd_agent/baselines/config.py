@@ -12,6 +12,7 @@ A field shares its name with another algorithm's field only where it means the s
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from data_tools.config_checks import check_ranges, require, require_choice
 from mcgd_agent.diffusion.schedule import NOISE_SCHEDULES
@@ -119,6 +120,9 @@ class OMARConfig(ActorCriticConfig):
 class DiffusionQLConfig:
     """Diffusion-QL (Wang et al. 2023) for every agent on its own: a DDPM over its action given
     its own observation, twin decentralised critics, and the normalised Q term."""
+
+    ACTING_FIELDS: ClassVar[tuple[str, ...]] = ("action_samples",)
+    """The fields only acting reads (``mcgd eval --acting``)."""
 
     diffusion_steps: int = 5
     """K, the number of noising iterations (Diffusion-QL uses 5)."""

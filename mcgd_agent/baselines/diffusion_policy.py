@@ -14,6 +14,8 @@ critics (Diffusion-QL's ``sample_action``).
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
+from typing import Any
 
 import torch
 
@@ -112,16 +114,23 @@ class DiffusionQLPolicy(JointPolicy):
 
     @classmethod
     def load(
-        cls, directory: str | os.PathLike, seed: int = 0, device: Device = "cpu"
+        cls,
+        directory: str | os.PathLike,
+        seed: int = 0,
+        device: Device = "cpu",
+        acting: Mapping[str, Any] | None = None,
     ) -> DiffusionQLPolicy:
         """The policy of a run directory's checkpoint (EMA denoisers and target critics), on
         ``device``.
+
+        ``acting`` replaces fields of how the agent acts (see
+        :func:`~mcgd_agent.base.joint_policy.load_run`).
 
         Raises:
             FileNotFoundError: no run directory or checkpoint there.
             ValueError: the run is not a Diffusion-QL one.
         """
-        config, task, state = load_run(directory, {"diffusion-ql": DiffusionQLConfig})
+        config, task, state = load_run(directory, {"diffusion-ql": DiffusionQLConfig}, acting)
         denoisers, critics = build_networks(
             config, task, ObservationNormalizer.identity(task.obs_dim)
         )

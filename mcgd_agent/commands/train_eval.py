@@ -89,6 +89,14 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
         "drops whole MuJoCo agents instead of one joint (docs/shifts.md)",
     )
     evaluate.add_argument(
+        "--acting",
+        type=acting_json,
+        default=None,
+        help="JSON object of fields of how a trained agent acts, replacing its run's, e.g. "
+        '\'{"node_update": "ddpm", "candidate_selection": "final"}\' for MCGD\'s sampler or '
+        "'{\"action_samples\": 10}' for Diffusion-QL",
+    )
+    evaluate.add_argument(
         "--episodes", type=positive_int, default=100, help="episodes per seed and shift"
     )
     evaluate.add_argument(
@@ -267,6 +275,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         shift_options=args.shift_options,
         device=device,
+        acting=args.acting,
     )
     metadata = results["metadata"]
     table = format_table(metadata["env_id"], {metadata["policy"]: results})
@@ -285,6 +294,19 @@ def shift_options_json(text: str) -> dict[str, dict[str, Any]]:
         raise argparse.ArgumentTypeError(
             "--shift-options must be a JSON object of shift -> object of options, e.g. "
             '\'{"dropout": {"unit": "agent"}}\'.'
+        )
+    return value
+
+
+def acting_json(text: str) -> dict[str, Any]:
+    """``--acting``: a JSON object of config field -> value."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise argparse.ArgumentTypeError(f"--acting is not JSON ({error}).") from None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(
+            "--acting must be a JSON object of field -> value, e.g. '{\"num_candidates\": 10}'."
         )
     return value
 

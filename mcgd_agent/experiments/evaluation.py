@@ -36,6 +36,7 @@ def evaluate_policy(
     progress: bool = False,
     shift_options: dict[str, dict[str, Any]] | None = None,
     device: Any = "cpu",
+    acting: dict[str, Any] | None = None,
 ) -> dict[str, dict[str, Any]]:
     """The results of :func:`mcgd_envs.evaluation.evaluate_under_shifts` for ``spec``.
 
@@ -45,11 +46,13 @@ def evaluate_policy(
         shifts, episodes, seeds, progress, shift_options: as for ``evaluate_under_shifts``.
         device: where a run directory's agent acts (``"cpu"``, ``"cuda"``, ``"auto"``);
             other specs ignore it.
+        acting: fields of how a run directory's agent acts, replacing its config's (MCGD's
+            sampler, Diffusion-QL's ``action_samples``).
 
     Raises:
         FileNotFoundError, ValueError: see :func:`resolve_agent_policy`, and bad arguments.
     """
-    policy, env = resolve_agent_policy(spec, env_id, device)
+    policy, env = resolve_agent_policy(spec, env_id, device, acting)
     return evaluate_under_shifts(
         env.env_id,
         policy,
@@ -65,12 +68,13 @@ def evaluate_policy(
 
 
 def resolve_agent_policy(
-    spec: str, env_id: str | None, device: Any = "cpu"
+    spec: str, env_id: str | None, device: Any = "cpu", acting: dict[str, Any] | None = None
 ) -> tuple[Policy | BatchedPolicy, EnvInfo]:
     """The policy ``spec`` names and the environment it will be scored in.
 
-    A run directory is tried first (its agent acting on ``device``); its env defaults to the
-    training env, with the dataset's keyword arguments (also used when ``env_id`` names that env).
+    A run directory is tried first (its agent acting on ``device``, with ``acting`` replacing
+    fields of how it acts); its env defaults to the training env, with the dataset's keyword
+    arguments (also used when ``env_id`` names that env).
 
     Raises:
         FileNotFoundError: ``spec`` is neither an existing path, ``"random"``, nor
@@ -84,6 +88,11 @@ def resolve_agent_policy(
                 f"policy {spec!r} needs --env (only a run directory knows its environment); "
                 "'mcgd envs' lists the ids."
             )
+        if acting:
+            raise ValueError(
+                f"--acting changes how a trained agent acts; policy {spec!r} is not a run "
+                "directory of 'mcgd train'. Leave --acting out."
+            )
         env = EnvInfo.of(env_id)
         if spec in TRAINED_LEVELS:
             return shipped_behavior(env_id, spec), env
@@ -96,7 +105,7 @@ def resolve_agent_policy(
         )
     from mcgd_agent.training.algorithms import load_policy
 
-    policy = load_policy(spec, device=device)
+    policy = load_policy(spec, device=device, acting=acting)
     task = policy.task
     env_id = task.env_id if env_id is None else env_id
     env = EnvInfo.of(env_id, **(dict(task.env_kwargs) if env_id == task.env_id else {}))

@@ -10,6 +10,7 @@ saves them with the training loop's (:mod:`mcgd_agent.training.config`).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from data_tools.config_checks import check_ranges, require, require_choice
 from mcgd_agent.diffusion.schedule import NOISE_SCHEDULES
@@ -60,6 +61,17 @@ class SamplerSettings:
 @dataclass(frozen=True)
 class MCGDConfig:
     """The MCGD agent: graph diffusion, denoiser and critic sizes, losses, sampling."""
+
+    ACTING_FIELDS: ClassVar[tuple[str, ...]] = (
+        "sampling_steps",
+        "node_update",
+        "num_candidates",
+        "chains",
+        "candidate_selection",
+    )
+    """The fields a trained agent's sampler reads and training does not (``mcgd eval
+    --acting``); ``node_update`` is also the TD targets' update, so a changed one acts
+    differently from how the critics were trained."""
 
     diffusion_steps: int = 50
     """K, the number of noising iterations (the paper uses 50-200)."""

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import copy
 import os
+from collections.abc import Mapping
+from typing import Any
 
 import torch
 
@@ -84,15 +86,22 @@ class MCGDPolicy(JointPolicy):
 
     @classmethod
     def load(
-        cls, directory: str | os.PathLike, seed: int = 0, device: Device = "cpu"
+        cls,
+        directory: str | os.PathLike,
+        seed: int = 0,
+        device: Device = "cpu",
+        acting: Mapping[str, Any] | None = None,
     ) -> MCGDPolicy:
         """The policy of a run directory's checkpoint (EMA denoiser and critics), on ``device``.
+
+        ``acting`` replaces fields of how the agent acts (see
+        :func:`~mcgd_agent.base.joint_policy.load_run`).
 
         Raises:
             FileNotFoundError: no run directory or checkpoint there.
             ValueError: the checkpoint is not an MCGD one.
         """
-        config, task, learner = load_run(directory, {"mcgd": MCGDConfig})
+        config, task, learner = load_run(directory, {"mcgd": MCGDConfig}, acting)
         normalizer = ObservationNormalizer.identity(task.obs_dim)
         denoiser, critics = build_networks(config, task, normalizer)
         denoiser.load_state_dict(learner["ema_denoiser"])

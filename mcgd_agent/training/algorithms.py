@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import importlib
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -79,9 +80,15 @@ def algorithm(name: str) -> Algorithm:
     return ALGORITHMS[name]
 
 
-def load_policy(directory: str | os.PathLike, seed: int = 0, device: Any = "cpu") -> Any:
+def load_policy(
+    directory: str | os.PathLike,
+    seed: int = 0,
+    device: Any = "cpu",
+    acting: Mapping[str, Any] | None = None,
+) -> Any:
     """The policy of a run directory, whatever algorithm trained it, acting on ``device``
-    (``"cpu"``, ``"cuda"``, ``"auto"``: :func:`mcgd_agent.base.device.resolve_device`).
+    (``"cpu"``, ``"cuda"``, ``"auto"``: :func:`mcgd_agent.base.device.resolve_device`), with
+    ``acting`` replacing fields of how it acts (the config class's ``ACTING_FIELDS``).
 
     Raises:
         ValueError: ``device`` is CUDA where torch finds none (checked before reading the run).
@@ -91,7 +98,7 @@ def load_policy(directory: str | os.PathLike, seed: int = 0, device: Any = "cpu"
 
     device = resolve_device(device)
     policy_class = algorithm(load_checkpoint(directory)["algo"]).policy_class
-    return policy_class.load(directory, seed=seed, device=device)
+    return policy_class.load(directory, seed=seed, device=device, acting=acting)
 
 
 def _import(dotted: str) -> type:

@@ -225,3 +225,27 @@ def test_seeds_are_ranges_and_lists(text, seeds):
 def test_bad_seeds_are_clear_errors(text, message):
     with pytest.raises(ValueError, match=re.escape(message)):
         parse_seeds(text)
+
+
+def test_acting_changes_an_mcgd_runs_sampler_and_refuses_other_fields(run_dir, capsys):
+    from mcgd_agent.training.algorithms import load_policy
+
+    policy = load_policy(run_dir, acting={"node_update": "ddpm", "candidate_selection": "final"})
+    assert (policy.settings.node_update, policy.settings.selection) == ("ddpm", "final")
+    assert load_policy(run_dir).settings.selection == "start"
+    arguments = ["eval", "--policy", str(run_dir), "--episodes", "1", "--seeds", "0"]
+    for acting, message in [
+        ('{"q_weight": 0}', "['q_weight'] do not change how a 'mcgd' run acts"),
+        ('{"num_candidates": "many"}', "--acting: num_candidates must be an int"),
+        ('{"candidate_selection": "best"}', "candidate_selection must be one of"),
+        ("[1]", "--acting must be a JSON object"),
+    ]:
+        assert main([*arguments, "--acting", acting]) == 2
+        lines = capsys.readouterr().err.strip().splitlines()
+        assert len(lines) == 1 and message in lines[0], lines
+
+
+def test_acting_is_refused_for_a_policy_that_is_not_a_run(capsys):
+    arguments = ["eval", "--policy", "random", "--env", "mcgd/Spread-v0", "--episodes", "1"]
+    assert main([*arguments, "--acting", '{"num_candidates": 5}']) == 2
+    assert "is not a run directory of 'mcgd train'" in capsys.readouterr().err
