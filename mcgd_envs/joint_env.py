@@ -7,7 +7,13 @@
   the same reward, so this equals predator 0's; in MuJoCo the reward is shared);
 * terminated: any agent terminated (agents of these tasks end together); truncated: the episode
   hit its time limit and did not terminate;
-* info: ``{"agents": per-agent infos, "rewards": per-agent rewards, "state": global state}``.
+* info: ``{"agents": per-agent infos, "rewards": per-agent rewards, "state": global state}``,
+  one structure at reset and after every step, so recorders that stack infos (Minari's
+  ``DataCollector(record_infos=True)``) take them: reset infos hold ``rewards`` of 0.0 and the
+  per-agent infos that only steps report at their reset value (``prey_reward`` 0.0 in Tag and
+  World, :attr:`~mcgd_envs.mpe.parallel.MPEParallelEnv.step_info_defaults`). The per-agent
+  infos follow ``info_format`` (:mod:`mcgd_envs.info_formats`): ``gymnasium.make(id,
+  info_format="flat")`` gives them as flat dicts of numpy arrays.
 
 As Gymnasium asks, every call returns fresh objects: observations and infos are copies, so data
 a user keeps is never changed by a later step.
@@ -23,6 +29,7 @@ import numpy as np
 from gymnasium import spaces
 
 from mcgd_envs.actions import InvalidActionError
+from mcgd_envs.info_formats import step_info_defaults
 from mcgd_envs.registry import make_parallel
 
 
@@ -33,7 +40,7 @@ class JointEnv(gymnasium.Env):
     >>> env = gymnasium.make("mcgd/Spread-v0")
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
 
     def __init__(self, env_id: str, render_mode: str | None = None, **kwargs: Any):
         self.parallel = make_parallel(env_id, render_mode=render_mode, **kwargs)
@@ -57,7 +64,12 @@ class JointEnv(gymnasium.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         observations, infos = self.parallel.reset(seed=seed, options=options)
-        info = {"agents": infos, "state": self.parallel.state()}
+        step_only = step_info_defaults(self.parallel)
+        info = {
+            "agents": {agent: {**step_only, **info} for agent, info in infos.items()},
+            "rewards": dict.fromkeys(self.agent_names, 0.0),
+            "state": self.parallel.state(),
+        }
         return _fresh(observations), copy.deepcopy(info)
 
     def step(self, action: np.ndarray):

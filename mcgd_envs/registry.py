@@ -4,7 +4,8 @@ Every task module (for example ``mcgd_envs.mpe.spread_v0``) exports ``parallel_e
 ``env(**kwargs)`` (AEC) and ``vector_env(num_envs, seed=None, **kwargs)``. The registry maps an
 id such as ``"mcgd/Spread-v0"`` to that module and to the keyword arguments the id fixes, and
 registers the id with Gymnasium so that ``gymnasium.make(id)`` returns the joint view
-(:class:`mcgd_envs.joint_env.JointEnv`).
+(:class:`mcgd_envs.joint_env.JointEnv`) and ``gymnasium.make_vec(id, num_envs)`` the batched
+engine behind the same spaces (:class:`mcgd_envs.gymnasium_vector.JointVectorEnv`).
 
 Modules are imported only when an environment is built, so ``import mcgd_envs`` stays cheap.
 """
@@ -52,12 +53,14 @@ _SPECS: dict[str, EnvSpec] = {}
 
 
 def register(spec: EnvSpec) -> None:
-    """Adds ``spec`` to the table and registers its id with Gymnasium (joint view)."""
+    """Adds ``spec`` to the table and registers its id with Gymnasium (joint view, and the
+    batched engine as its vector entry point)."""
     _SPECS[spec.env_id] = spec
     if spec.env_id not in gymnasium.registry:
         gymnasium.register(
             id=spec.env_id,
             entry_point="mcgd_envs.joint_env:JointEnv",
+            vector_entry_point="mcgd_envs.gymnasium_vector:JointVectorEnv",
             kwargs={"env_id": spec.env_id},
             disable_env_checker=False,
         )
@@ -140,34 +143,42 @@ def _construct(env_id: str, constructor, *arguments: Any, **kwargs: Any):
     raise ValueError(f"{env_id!r} takes no keyword {name!r}; {route}.") from None
 
 
-def make_parallel(env_id: str, **kwargs: Any):
+def make_parallel(env_id: str, info_format: str = "nested", **kwargs: Any):
     """A PettingZoo ``ParallelEnv`` for ``env_id``.
 
     ``shift="attribute" | "dropout"`` (with ``shift_options``, the keyword arguments of
     :class:`~mcgd_envs.wrappers.AttributeShift` / :class:`~mcgd_envs.wrappers.AgentDropout`)
     wraps the env in that shift; the ``-AttributeShift-v0`` / ``-Dropout-v0`` ids fix it.
+    ``info_format="flat"`` gives every agent's infos as a flat dict of numpy arrays, the same
+    keys at reset and at every step (:mod:`mcgd_envs.info_formats`).
 
     >>> import mcgd_envs
     >>> env = mcgd_envs.make_parallel("mcgd/Spread-v0", shift="dropout")
     """
+    from mcgd_envs.info_formats import FlatInfos, checked_info_format
+
+    flat = checked_info_format(info_format) == "flat"
     module, merged, rule = _resolve(env_id, kwargs)
     env = _construct(env_id, module.parallel_env, **merged)
-    if rule is None:
-        return env
-    from mcgd_envs.wrappers.parallel import ShiftWrapper
+    if rule is not None:
+        from mcgd_envs.wrappers.parallel import ShiftWrapper
 
-    return ShiftWrapper(env, rule)
+        env = ShiftWrapper(env, rule)
+    return FlatInfos(env) if flat else env
 
 
-def make_aec(env_id: str, **kwargs: Any):
-    """A PettingZoo ``AECEnv`` for ``env_id`` (shifted ids: the shifted parallel env turned
-    into an AEC env by PettingZoo's ``parallel_to_aec``)."""
+def make_aec(env_id: str, info_format: str = "nested", **kwargs: Any):
+    """A PettingZoo ``AECEnv`` for ``env_id`` (shifted ids and ``info_format="flat"``: the
+    parallel env of :func:`make_parallel` turned into an AEC env by PettingZoo's
+    ``parallel_to_aec``)."""
+    from mcgd_envs.info_formats import checked_info_format
+
     module, merged, rule = _resolve(env_id, kwargs)
-    if rule is None:
+    if rule is None and checked_info_format(info_format) == "nested":
         return _construct(env_id, module.env, **merged)
     from pettingzoo.utils.conversions import parallel_to_aec
 
-    return parallel_to_aec(make_parallel(env_id, **kwargs))
+    return parallel_to_aec(make_parallel(env_id, info_format=info_format, **kwargs))
 
 
 def vector_env(env_id: str, num_envs: int, seed: int | None = None, **kwargs: Any):

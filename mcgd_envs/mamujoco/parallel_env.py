@@ -14,6 +14,8 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from mcgd_envs.actions import write_agent_actions
+from mcgd_envs.episode_length import check_max_cycles
+from mcgd_envs.human_window import HumanWindow
 from mcgd_envs.mamujoco.rendering import TrackingRenderer
 from mcgd_envs.mamujoco.tasks import Task
 from mcgd_envs.mamujoco.worlds import MujocoWorlds
@@ -27,8 +29,10 @@ class MaMuJoCoParallelEnv(SeededGenerator, ParallelEnv):
     """A MaMuJoCo task with PettingZoo's parallel API, observations and rewards as ``mamujoco_v1``.
 
     Args:
-        render_mode: ``None`` or ``"rgb_array"``.
+        render_mode: ``None``, ``"human"`` (a window shows the pictures after every reset and
+            step, :mod:`mcgd_envs.human_window`) or ``"rgb_array"``.
         width, height: size of rendered pictures, pixels.
+        max_cycles: steps after which an episode is truncated (MaMuJoCo's 1000 by default).
 
     Attributes:
         task: the task (set by each task's subclass).
@@ -37,14 +41,31 @@ class MaMuJoCoParallelEnv(SeededGenerator, ParallelEnv):
     """
 
     task: Task
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 20, "is_parallelizable": True}
+    metadata = {
+        "render_modes": ["human", "rgb_array"],
+        "render_fps": 20,
+        "is_parallelizable": True,
+    }
 
-    def __init__(self, render_mode: str | None = None, width: int = 480, height: int = 480):
-        if render_mode not in (None, "rgb_array"):
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 480,
+        max_cycles: int = MAX_EPISODE_STEPS,
+    ):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
-                f"render_mode {render_mode!r} is not supported; use None or 'rgb_array'."
+                f"render_mode {render_mode!r} is not supported; use None or one of "
+                f"{self.metadata['render_modes']}."
             )
         self.render_mode = render_mode
+        self.max_cycles = check_max_cycles(max_cycles)
+        self._window = (
+            HumanWindow(self.task.name, self.metadata["render_fps"])
+            if render_mode == "human"
+            else None
+        )
         self._render_size = (width, height)
         self._renderer: TrackingRenderer | None = None
         self._worlds = MujocoWorlds(self.task, 1)
@@ -108,6 +129,8 @@ class MaMuJoCoParallelEnv(SeededGenerator, ParallelEnv):
         self._steps = 0
         self._reset_once = True
         self.agents = self.possible_agents[:]
+        if self._window is not None:
+            self.render()
         return self._observations(), dict.fromkeys(self.agents, self._info)
 
     def step(self, actions: dict[str, np.ndarray]):
@@ -123,7 +146,7 @@ class MaMuJoCoParallelEnv(SeededGenerator, ParallelEnv):
         if not agents:
             raise RuntimeError(
                 "step() needs a running episode: call reset() first (episodes end after "
-                f"termination or {MAX_EPISODE_STEPS} steps)."
+                f"termination or {self.max_cycles} steps)."
             )
         worlds = self._worlds
         write_agent_actions(
@@ -131,7 +154,7 @@ class MaMuJoCoParallelEnv(SeededGenerator, ParallelEnv):
         )
         reward, ended = worlds.step_one()
         self._steps += 1
-        truncated = self._steps >= MAX_EPISODE_STEPS
+        truncated = self._steps >= self.max_cycles
         result = (
             self._observations(),
             dict.fromkeys(agents, reward),
@@ -141,6 +164,8 @@ class MaMuJoCoParallelEnv(SeededGenerator, ParallelEnv):
         )
         if ended or truncated:
             self.agents = []
+        if self._window is not None:
+            self.render()
         return result
 
     def state(self) -> np.ndarray:
@@ -199,7 +224,9 @@ class MaMuJoCoParallelEnv(SeededGenerator, ParallelEnv):
         self._refresh_info()
 
     def render(self) -> np.ndarray | None:
-        """An RGB picture ``uint8 (height, width, 3)`` when ``render_mode="rgb_array"``."""
+        """An RGB picture ``uint8 (height, width, 3)`` for ``"rgb_array"``; ``None`` for
+        ``"human"``, which shows it in the window (the env does so after every reset and
+        step)."""
         if self.render_mode is None:
             gymnasium.logger.warn(
                 "render() was called without a render mode; create the environment with "
@@ -208,12 +235,18 @@ class MaMuJoCoParallelEnv(SeededGenerator, ParallelEnv):
             return None
         if self._renderer is None:
             self._renderer = TrackingRenderer(self.model, *self._render_size)
-        return self._renderer.render(self.data)
+        picture = self._renderer.render(self.data)
+        if self._window is None:
+            return picture
+        self._window.show(picture)
+        return None
 
     def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        if self._window is not None:
+            self._window.close()
         self._worlds.close()
 
     def _observations(self) -> dict[str, np.ndarray]:

@@ -21,6 +21,7 @@ from gymnasium.utils import seeding
 
 from mcgd_envs.actions import check_batch_actions
 from mcgd_envs.copying import WritableWhenUnpickled
+from mcgd_envs.episode_length import check_max_cycles
 from mcgd_envs.mamujoco.models import bytes_per_world
 from mcgd_envs.mamujoco.parallel_env import MAX_EPISODE_STEPS
 from mcgd_envs.mamujoco.tasks import Task
@@ -47,6 +48,7 @@ class MaMuJoCoVectorEnv(WritableWhenUnpickled):
         processes: 1 or 2 processes stepping the worlds; ``None``: 2 from
             ``TWO_PROCESSES_FROM`` worlds on, where the second core pays for the hand-over
             (1 inside a daemonic process, which may not start children).
+        max_cycles: steps after which an episode is truncated (MaMuJoCo's 1000 by default).
 
     >>> import mcgd_envs
     >>> batch = mcgd_envs.vector_env("mcgd/HalfCheetah-2x3-v0", num_envs=16, seed=0)
@@ -54,9 +56,15 @@ class MaMuJoCoVectorEnv(WritableWhenUnpickled):
     """
 
     def __init__(
-        self, task: Task, num_envs: int, seed: int | None = None, processes: int | None = None
+        self,
+        task: Task,
+        num_envs: int,
+        seed: int | None = None,
+        processes: int | None = None,
+        max_cycles: int = MAX_EPISODE_STEPS,
     ):
         self.num_envs = checked_num_worlds(num_envs)
+        self.max_cycles = check_max_cycles(max_cycles)
         check_worlds_fit(self.num_envs, bytes_per_world(task), task.name)
         if processes is None:  # a daemonic process (a Pool's worker) may not start children
             large = self.num_envs >= TWO_PROCESSES_FROM[task.robot.xml_file]
@@ -115,7 +123,7 @@ class MaMuJoCoVectorEnv(WritableWhenUnpickled):
 
         Returns:
             ``obs float32 (B, N, obs_dim)``, ``rewards float32 (B, N)``, ``terminated bool (B,)``,
-            ``truncated bool (B,)`` (the 1000-step limit), and infos with ``final_obs float32
+            ``truncated bool (B,)`` (the ``max_cycles`` limit), and infos with ``final_obs float32
             (B, N, obs_dim)``, ``final_state float32 (B, state_dim)`` and ``attributes``
             (read-only). Where no world ended, ``final_obs`` may be the ``obs`` array itself.
 
@@ -130,7 +138,7 @@ class MaMuJoCoVectorEnv(WritableWhenUnpickled):
         agent_actions = check_batch_actions(actions, self._action_shape)
         team_rewards, terminated = self._worlds.step(agent_actions, next_step_soon)
         self._steps += 1
-        truncated = self._steps >= MAX_EPISODE_STEPS
+        truncated = self._steps >= self.max_cycles
         final_obs = self._worlds.observations().astype(np.float32)
         final_state = self._worlds.states().astype(np.float32)
         ended = np.flatnonzero(terminated | truncated)

@@ -11,7 +11,9 @@ Conventions shared by every task (``spread_v0``, ``tag_v0``, ``world_v0``):
 * episodes never terminate; they are truncated after ``max_cycles`` steps (25, as OMAR's runner);
 * ``infos[agent]["attributes"]`` holds the attributes in force (``{"speed": float64 (N,)}``),
   one dict shared by all agents; Tag and World add ``infos[agent]["prey_reward"]`` after steps;
-* ``render_mode="rgb_array"`` gives ``(400, 400, 3)`` uint8 pictures drawn with numpy.
+* ``render_mode="rgb_array"`` gives ``(400, 400, 3)`` uint8 pictures drawn with numpy;
+  ``render_mode="human"`` shows them in a window after every reset and step
+  (:mod:`mcgd_envs.human_window`).
 """
 
 from __future__ import annotations
@@ -26,6 +28,8 @@ from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from mcgd_envs.actions import stack_agent_actions
+from mcgd_envs.episode_length import check_max_cycles
+from mcgd_envs.human_window import HumanWindow
 from mcgd_envs.mpe.render import draw_arena
 from mcgd_envs.mpe.scenario import Scenario
 from mcgd_envs.mpe.worlds import WorldBatch, check_speed_range, check_speeds
@@ -40,17 +44,10 @@ def task_metadata(name: str) -> dict[str, Any]:
     """The PettingZoo metadata dict of the task called ``name`` (e.g. ``"spread_v0"``)."""
     return {
         "name": name,
-        "render_modes": ["rgb_array"],
+        "render_modes": ["human", "rgb_array"],
         "is_parallelizable": True,
         "render_fps": 10,
     }
-
-
-def check_max_cycles(max_cycles: int) -> int:
-    """Validates a ``max_cycles=`` keyword (episode length in steps)."""
-    if int(max_cycles) != max_cycles or max_cycles < 1:
-        raise ValueError(f"max_cycles must be a positive integer, got {max_cycles!r}.")
-    return int(max_cycles)
 
 
 def observation_box(dim: int) -> spaces.Box:
@@ -70,7 +67,7 @@ class MPEParallelEnv(SeededGenerator, ParallelEnv):
         scenario: the task.
         max_cycles: steps per episode.
         speed_range: bounds of the per-episode speed draw of every learning agent.
-        render_mode: ``None`` or ``"rgb_array"``.
+        render_mode: ``None``, ``"human"`` or ``"rgb_array"``.
     """
 
     metadata: dict[str, Any] = task_metadata("mpe")
@@ -90,6 +87,11 @@ class MPEParallelEnv(SeededGenerator, ParallelEnv):
         self.scenario = scenario
         self.max_cycles = check_max_cycles(max_cycles)
         self.render_mode = render_mode
+        self._window = (
+            HumanWindow(self.metadata["name"], self.metadata["render_fps"])
+            if render_mode == "human"
+            else None
+        )
         self.possible_agents = list(scenario.learner_names)
         self.agents: list[str] = []
         self.observation_spaces = {
@@ -112,6 +114,13 @@ class MPEParallelEnv(SeededGenerator, ParallelEnv):
     def attributes(self) -> dict[str, np.ndarray]:
         """``{"speed": float64 (N,)}``: the learners' speed multipliers in force."""
         return {"speed": self._worlds.speed[0].copy()}
+
+    @property
+    def step_info_defaults(self) -> dict[str, float]:
+        """The numeric per-agent infos that steps add and resets lack, with the value they
+        take at reset where a layout needs them there (``info_format="flat"``, the joint
+        view): ``{"prey_reward": 0.0}`` in Tag and World, else empty."""
+        return {} if self.scenario.prey_policy is None else {"prey_reward": 0.0}
 
     def set_attributes(self, speed: np.ndarray) -> None:
         """Sets the learners' speed multipliers (``(N,)``, finite, >= 0) from the next step on."""
@@ -138,6 +147,8 @@ class MPEParallelEnv(SeededGenerator, ParallelEnv):
         self.agents = self.possible_agents[:]
         self._obs = self._worlds.observe()
         self._info = self._attribute_info()
+        if self._window is not None:
+            self.render()
         return dict(zip(self.agents, self._obs[0])), dict.fromkeys(self.agents, self._info)
 
     def step(self, actions: dict[str, np.ndarray]):
@@ -161,6 +172,8 @@ class MPEParallelEnv(SeededGenerator, ParallelEnv):
         )
         if truncated:
             self.agents = []
+        if self._window is not None:
+            self.render()
         return result
 
     def state(self) -> np.ndarray:
@@ -168,18 +181,27 @@ class MPEParallelEnv(SeededGenerator, ParallelEnv):
         return self._obs.reshape(-1)
 
     def render(self) -> np.ndarray | None:
+        """The picture, ``uint8 (400, 400, 3)``, for ``"rgb_array"``; ``None`` for
+        ``"human"``, which shows it in the window (the env does so after every reset and
+        step)."""
         if self.render_mode is None:
             gymnasium.logger.warn(
                 "render() called without a render_mode; pass render_mode='rgb_array'."
             )
             return None
         bodies = self.scenario.bodies
-        return draw_arena(
+        picture = draw_arena(
             self._worlds.positions[0], bodies.sizes, self.scenario.colors, bodies.num_agents
         )
+        if self._window is None:
+            return picture
+        self._window.show(picture)
+        return None
 
     def close(self) -> None:
-        """Nothing to release: rendering keeps no window."""
+        """Closes the ``"human"`` window, if one is open."""
+        if self._window is not None:
+            self._window.close()
 
 
 def pettingzoo_constructors(

@@ -24,7 +24,8 @@ and ``speed = 0`` freezes the agent.
 >>> env = spread_v0.parallel_env()
 >>> observations, infos = env.reset(seed=0)
 
-Arguments: ``max_cycles=25``, ``speed_range=(0.8, 1.0)``, ``render_mode=None | "rgb_array"``.
+Arguments: ``max_cycles=25``, ``speed_range=(0.8, 1.0)``,
+``render_mode=None | "human" | "rgb_array"``.
 """
 
 from __future__ import annotations

@@ -28,7 +28,7 @@ obstacles ``U(-0.9, 0.9)``, then the predators' speed multipliers ``U(speed_rang
 >>> observations, infos = env.reset(seed=0)
 
 Arguments: ``max_cycles=25``, ``speed_range=(0.8, 1.0)``, ``prey_policy=None``,
-``render_mode=None | "rgb_array"``.
+``render_mode=None | "human" | "rgb_array"``.
 """
 
 from __future__ import annotations

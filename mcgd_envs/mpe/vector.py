@@ -23,12 +23,12 @@ from gymnasium.utils import seeding
 
 from mcgd_envs.actions import check_batch_actions
 from mcgd_envs.copying import WritableWhenUnpickled
+from mcgd_envs.episode_length import check_max_cycles
 from mcgd_envs.mpe.parallel import (
     ACT_DIM,
     DEFAULT_MAX_CYCLES,
     DEFAULT_SPEED_RANGE,
     action_box,
-    check_max_cycles,
     observation_box,
 )
 from mcgd_envs.mpe.scenario import Scenario

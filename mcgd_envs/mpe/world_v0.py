@@ -33,7 +33,7 @@ OMAR's ``pretrained_adv_model.pt``; or a callable ``(B, 22) -> (B, 2)``). Reset:
 >>> observations, infos = env.reset(seed=0)
 
 Arguments: ``max_cycles=25``, ``speed_range=(0.8, 1.0)``, ``prey_policy=None``,
-``forest_hiding=False``, ``render_mode=None | "rgb_array"``.
+``forest_hiding=False``, ``render_mode=None | "human" | "rgb_array"``.
 """
 
 from __future__ import annotations

@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
-import numpy as np
+import functools
 
+import numpy as np
+import pytest
+
+import mcgd_envs
 from mcgd_envs.mamujoco import ant_2x4_v0, ant_4x2_v0, halfcheetah_2x3_v0
+from mcgd_envs.mamujoco.rendering import RenderingUnavailableError
 
 MODULES = [halfcheetah_2x3_v0, ant_2x4_v0, ant_4x2_v0]
 ENV_IDS = ["mcgd/HalfCheetah-2x3-v0", "mcgd/Ant-2x4-v0", "mcgd/Ant-4x2-v0"]
@@ -31,3 +36,26 @@ def random_actions(env, rng: np.random.Generator, low: float = -1.0, high: float
 def stacked(observations: dict, agents) -> np.ndarray:
     """A PettingZoo observation dict as one ``(N, obs_dim)`` array in ``agents`` order."""
     return np.stack([observations[agent] for agent in agents])
+
+
+@functools.cache
+def rendering_unavailable_reason() -> str | None:
+    """``None`` where MuJoCo can render off-screen, else the error naming the fix."""
+    env = mcgd_envs.make_parallel(
+        "mcgd/HalfCheetah-2x3-v0", render_mode="rgb_array", width=8, height=8
+    )
+    env.reset(seed=0)
+    try:
+        env.render()
+    except RenderingUnavailableError as error:
+        return str(error)
+    finally:
+        env.close()
+    return None
+
+
+def needs_rendering():
+    """Skips the calling test, with the fix, where MuJoCo cannot render off-screen."""
+    reason = rendering_unavailable_reason()
+    if reason is not None:
+        pytest.skip(reason)

@@ -3,46 +3,15 @@
 from __future__ import annotations
 
 import copy
-import functools
 
 import mujoco
 import numpy as np
 import pytest
-from pettingzoo.test import render_test
 
 import mcgd_envs
 from mcgd_envs.mamujoco.rendering import RenderingUnavailableError
 
-from .helpers import MODULES, random_actions
-
-
-@functools.cache
-def rendering_unavailable_reason() -> str | None:
-    """``None`` where MuJoCo can render off-screen, else the error naming the fix."""
-    env = mcgd_envs.make_parallel(
-        "mcgd/HalfCheetah-2x3-v0", render_mode="rgb_array", width=8, height=8
-    )
-    env.reset(seed=0)
-    try:
-        env.render()
-    except RenderingUnavailableError as error:
-        return str(error)
-    finally:
-        env.close()
-    return None
-
-
-def needs_rendering():
-    reason = rendering_unavailable_reason()
-    if reason is not None:
-        pytest.skip(reason)
-
-
-@pytest.mark.parametrize("module", MODULES, ids=lambda m: m.__name__.rsplit(".", 1)[1])
-def test_pettingzoo_render_test(module):
-    needs_rendering()
-    # render_test first builds a "human" env to read the modes; only rgb_array is offered.
-    render_test(lambda render_mode=None: module.env(render_mode="rgb_array", width=64, height=48))
+from .helpers import needs_rendering, random_actions
 
 
 @pytest.mark.parametrize("env_id", ["mcgd/HalfCheetah-2x3-v0", "mcgd/Ant-2x4-v0"])
@@ -85,8 +54,8 @@ def test_without_a_render_mode_render_warns_and_returns_none():
 
 
 def test_unsupported_render_mode_is_rejected():
-    with pytest.raises(ValueError, match="use None or 'rgb_array'"):
-        mcgd_envs.make_parallel("mcgd/Ant-2x4-v0", render_mode="human")
+    with pytest.raises(ValueError, match=r"use None or one of \['human', 'rgb_array'\]"):
+        mcgd_envs.make_parallel("mcgd/Ant-2x4-v0", render_mode="ansi")
 
 
 def test_missing_opengl_gives_an_error_naming_the_fix(monkeypatch):

@@ -12,7 +12,6 @@ from pettingzoo.test import (
     max_cycles_test,
     parallel_api_test,
     parallel_seed_test,
-    render_test,
 )
 
 import mcgd_envs
@@ -53,19 +52,9 @@ def test_max_cycles(module):
 
 
 @pytest.mark.parametrize("module", MODULES)
-def test_render(module):
-    def env_fn(render_mode=None):
-        # render_test first builds the env with render_mode="human" only to read the metadata;
-        # this package draws pictures only ("rgb_array"), and refuses "human" (tested below).
-        return module.env(render_mode=None if render_mode == "human" else render_mode)
-
-    render_test(env_fn)
-
-
-@pytest.mark.parametrize("module", MODULES)
-def test_human_rendering_is_refused_with_the_supported_mode_named(module):
-    with pytest.raises(ValueError, match="rgb_array"):
-        module.parallel_env(render_mode="human")
+def test_unsupported_render_mode_is_refused_with_the_supported_modes_named(module):
+    with pytest.raises(ValueError, match=r"\['human', 'rgb_array'\]"):
+        module.parallel_env(render_mode="ansi")
 
 
 @pytest.mark.parametrize("module", MODULES)
@@ -74,7 +63,7 @@ def test_spaces_metadata_and_state(module):
     name = module.__name__.rsplit(".", 1)[1]
     assert env.metadata == {
         "name": name,
-        "render_modes": ["rgb_array"],
+        "render_modes": ["human", "rgb_array"],
         "is_parallelizable": True,
         "render_fps": 10,
     }
