@@ -1,4 +1,4 @@
-"""``mcgd data``: inspecting, validating and importing dataset files.
+"""``mcgd data``: inspecting, validating, importing and exporting dataset files.
 
 Paths and counts are checked as the options are parsed (:mod:`data_tools.option_types`); bad
 data raises a :class:`~data_tools.errors.DatasetError` (a ``ValueError``). The ``mcgd`` entry
@@ -67,6 +67,14 @@ def _generate(args: argparse.Namespace) -> int:
         overwrite=args.overwrite,
     )
     print(dataset_card(load(path)))
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from data_tools.minari_export import export_minari
+
+    folder = export_minari(args.file, args.dataset_id, overwrite=args.overwrite)
+    print(f"OK {args.dataset_id}: Minari dataset in '{folder}'")
     return 0
 
 
@@ -149,6 +157,17 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     generate.add_argument("--overwrite", action="store_true", help="replace an existing output")
     generate.add_argument("--quiet", action="store_true", help="no progress bar")
     generate.set_defaults(handler=_generate)
+
+    export = commands.add_parser("export", help="write a dataset file in another library's format")
+    export.add_argument("file", help="dataset file (.h5)")  # load() names a missing file
+    export.add_argument(
+        "--format", required=True, choices=["minari"], help="minari: a local Minari dataset"
+    )
+    export.add_argument(
+        "--dataset-id", required=True, help="Minari dataset id, e.g. mcgd/spread-expert-v0"
+    )
+    export.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
+    export.set_defaults(handler=_export)
 
     listing = commands.add_parser("list", help="quality levels available per task")
     listing.set_defaults(handler=_list)

@@ -1,0 +1,69 @@
+"""TorchRL's ``PettingZooWrapper`` on every id with ``info_format="flat"``: its spec check, a
+rollout, and the shift still readable as numbers in the rollout's tensordict."""
+
+import numpy as np
+import pytest
+
+import mcgd_envs
+from mcgd_envs.info_formats import SHIFT_NAMES
+
+torchrl_envs = pytest.importorskip(
+    "torchrl.envs", reason="TorchRL is not installed: pip install 'mcgd-suite[torchrl]'"
+)
+from torchrl.envs.utils import check_env_specs  # noqa: E402
+
+pytestmark = pytest.mark.filterwarnings("ignore:PettingZoo in TorchRL is tested")
+
+ROLLOUT_STEPS = 50
+
+
+def _shift_name(env_id: str) -> str:
+    return mcgd_envs.spec(env_id).kwargs.get("shift", "none")
+
+
+@pytest.mark.parametrize("env_id", mcgd_envs.registered_ids())
+def test_every_id_passes_the_spec_check_and_rolls_out_with_its_shift(env_id):
+    parallel = mcgd_envs.make_parallel(env_id, info_format="flat")
+    env = torchrl_envs.PettingZooWrapper(parallel, seed=0)
+    check_env_specs(env, seed=0)
+
+    rollout = env.rollout(ROLLOUT_STEPS)
+
+    # MPE episodes end after 25 steps, an Ant may fall over: a shorter rollout ends an episode
+    assert rollout.batch_size[0] == ROLLOUT_STEPS or rollout["next", "done"][-1].all()
+    assert not rollout["next", "done"][:-1].any()
+    (group,) = env.group_map
+    info = rollout[group, "info"]  # (steps, agents) per key
+    name_index = info["shift/name_index"]
+    assert (name_index == SHIFT_NAMES.index(_shift_name(env_id))).all()
+    dropped = info["shift/dropout_agent_index"]
+    if _shift_name(env_id) == "dropout":
+        assert ((dropped >= 0) & (dropped < len(parallel.possible_agents))).all()
+    else:
+        assert (dropped == -1).all()
+    for key in ("speed", "power"):
+        if f"attributes/{key}" in info.keys():
+            assert info[f"attributes/{key}"].shape[-1] == len(parallel.possible_agents)
+
+
+def test_rollout_infos_are_the_envs_flat_infos():
+    parallel = mcgd_envs.make_parallel("mcgd/Spread-Dropout-v0", info_format="flat")
+    env = torchrl_envs.PettingZooWrapper(parallel)
+    reset = env.reset(seed=5)
+    _, infos = mcgd_envs.make_parallel("mcgd/Spread-Dropout-v0", info_format="flat").reset(seed=5)
+    info = reset["agent", "info"]
+    for index, agent in enumerate(parallel.possible_agents):
+        for key, value in infos[agent].items():
+            np.testing.assert_allclose(info[key][index].numpy(), value, rtol=1e-6)
+
+
+@pytest.mark.parametrize("env_id", ["mcgd/Tag-Dropout-v0", "mcgd/Ant-4x2-AttributeShift-v0"])
+def test_the_aec_face_passes_the_spec_check(env_id):
+    aec = mcgd_envs.make_aec(env_id, info_format="flat")
+    env = torchrl_envs.PettingZooWrapper(aec, use_mask=True, seed=0)
+    check_env_specs(env, seed=0)
+    rollout = env.rollout(5)
+    assert len(env.group_map) == len(aec.possible_agents)  # TorchRL: a group per AEC agent
+    for group in env.group_map:
+        name_index = rollout[group, "info", "shift/name_index"]
+        assert (name_index == SHIFT_NAMES.index(_shift_name(env_id))).all()
