@@ -11,6 +11,7 @@ only when every episode is in, so an interrupted run leaves no file that looks c
 from __future__ import annotations
 
 import math
+import shlex
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -154,6 +155,16 @@ def shift_arrays(
     return arrays
 
 
+def generate_command(
+    env_id: str, quality: str, episodes: int, seed: int, out: Path, shift: str | None = None
+) -> str:
+    """The ``mcgd data generate`` command that writes the same file as :func:`generate` with
+    these arguments (and the default ``num_envs``), the output by its file name."""
+    shifted = [] if shift is None else ["--shift", shift]
+    arguments = ["--quality", quality, "--episodes", str(episodes), "--seed", str(seed)]
+    return shlex.join(["mcgd", "data", "generate", env_id, *arguments, *shifted, "-o", out.name])
+
+
 def generate(
     env_id: str,
     quality: str,
@@ -164,10 +175,13 @@ def generate(
     num_envs: int = 256,
     progress: bool = True,
     overwrite: bool = False,
+    created_by: str | None = None,
 ) -> Path:
     """Writes ``episodes`` episodes of ``quality`` in ``env_id`` (optionally shifted) to ``out``.
 
-    Medium-replay splits the episodes evenly over its snapshots, in training order.
+    Medium-replay splits the episodes evenly over its snapshots, in training order. The file
+    records ``created_by`` as the command that made it (default: this process's command line;
+    :func:`generate_command` gives the ``mcgd data generate`` line of the same file).
     """
     if episodes < 1:
         raise ValueError(f"--episodes must be at least 1, got {episodes}.")
@@ -194,6 +208,7 @@ def generate(
         attribute_shapes={name: value.shape[1:] for name, value in probe.attributes.items()},
         ref_returns=references,
         overwrite=overwrite,
+        created_by=created_by,
     )
     per_source = math.ceil(episodes / len(sources))
     envs: dict[int, object] = {}

@@ -39,13 +39,15 @@ def run_path(plan: TaskPlan, method: str, seed: int, root: Path) -> Path:
 def make_dataset(plan: TaskPlan, root: Path, progress: bool = False) -> Path:
     """``plan``'s dataset under ``root``, generated unless it is there (files are written
     atomically, so a file there is complete)."""
-    from data_tools.generate import generate
+    from data_tools.generate import generate, generate_command
 
     path = dataset_path(plan, root)
     if path.exists():
         return path
     path.parent.mkdir(parents=True, exist_ok=True)
-    return generate(plan.env_id, plan.quality, plan.dataset_episodes, 0, path, progress=progress)
+    arguments = (plan.env_id, plan.quality, plan.dataset_episodes, 0, path)
+    command = generate_command(*arguments)
+    return generate(*arguments, progress=progress, created_by=command)
 
 
 def train(

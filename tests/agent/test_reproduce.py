@@ -186,3 +186,26 @@ def test_a_sweep_trains_its_variants_scores_only_its_worlds_and_logs_curves(tmp_
     report = format_report(results, "mcgd reproduce --suite sweep.json")
     assert "| method | none |" in report and "attribute" not in report
     assert "mcgd-q0: mcgd with `q_weight` 0.0, `hidden_dim` 32" in report
+
+
+def test_a_suites_dataset_records_the_command_that_regenerates_it(tiny_results, tmp_path):
+    import shlex
+
+    import data_tools
+    from mcgd_agent.commands.cli import main
+
+    out, _ = tiny_results
+    made = data_tools.load(out / "spread" / "expert.h5")
+    command = made.metadata.created_by
+    assert (
+        command
+        == "mcgd data generate mcgd/Spread-v0 --quality expert --episodes 8 --seed 0 -o expert.h5"
+    )
+    arguments = shlex.split(command)[1:]
+    arguments[arguments.index("-o") + 1] = str(tmp_path / "expert.h5")
+    assert main([*arguments, "--quiet"]) == 0
+    again = data_tools.load(tmp_path / "expert.h5")
+    for name in ("observations", "actions", "rewards"):
+        np.testing.assert_array_equal(
+            np.asarray(getattr(again, name)), np.asarray(getattr(made, name))
+        )
