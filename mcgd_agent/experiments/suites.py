@@ -178,6 +178,12 @@ def load_suite(path: Path) -> Suite:
         plans.append(TaskPlan(**task))
     if not plans:
         raise ValueError(f"suite file '{path}': tasks is empty; give at least one task.")
+    env_ids = [plan.env_id for plan in plans]
+    if len(set(env_ids)) < len(env_ids):
+        raise ValueError(
+            f"suite file '{path}': tasks {env_ids} name an environment twice; its runs would "
+            "share folders. Put the second one in a suite file of its own."
+        )
     return Suite(
         values["name"],
         tuple(plans),

@@ -152,6 +152,7 @@ _SWEEP = {
         ({**_SWEEP, "shifts": ["none", "rain"]}, r"shifts \['none', 'rain'\] must be distinct"),
         ({**_SWEEP, "methods": ["bc", "bc"]}, r"name a method twice"),
         ({**_SWEEP, "variants": {}}, r"methods \['m'\] are neither algorithms nor variants"),
+        ({**_SWEEP, "tasks": _SWEEP["tasks"] * 2}, r"name an environment twice"),
     ],
 )
 def test_a_bad_suite_file_is_one_line_naming_the_field(tmp_path, capsys, suite, message):
