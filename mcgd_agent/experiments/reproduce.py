@@ -37,7 +37,14 @@ from mcgd_agent.experiments.report import (
     failure_text,
     format_report,
 )
-from mcgd_agent.experiments.suite_jobs import dataset_path, evaluate, make_dataset, train
+from mcgd_agent.experiments.suite_jobs import (
+    EVAL_NAME,
+    dataset_path,
+    evaluate,
+    make_dataset,
+    run_path,
+    train,
+)
 from mcgd_agent.experiments.suites import SUITES, Suite, load_suite
 from mcgd_envs.package_version import package_version
 
@@ -119,7 +126,9 @@ def run_suite(
 def _run_here(
     suite: Suite, out: Path, progress: bool, device: str
 ) -> dict[tuple[str, str], dict[int, dict]]:
-    """Every job of ``suite`` one after the other in this process, in ``out`` itself."""
+    """Every job of ``suite`` one after the other in this process, in ``out`` itself; a run
+    whose evaluation is there is not trained again (its checkpoint may be gone: a suite folder
+    kept in git holds only configs, logs and evaluations)."""
     for plan in suite.tasks:
         make_dataset(plan, out, progress)
     jobs = [
@@ -132,7 +141,8 @@ def _run_here(
     bar = tqdm(jobs, desc=f"reproduce {suite.name}", unit="run", disable=not progress)
     for plan, method, seed in bar:
         bar.set_postfix_str(f"{plan.slug} {method} seed {seed}")
-        train(plan, method, seed, out, suite.variant(method), device)
+        if not (run_path(plan, method, seed, out) / EVAL_NAME).exists():
+            train(plan, method, seed, out, suite.variant(method), device)
         scores = evaluations.setdefault((plan.env_id, method), {})
         scores[seed] = evaluate(plan, method, seed, out, device, suite.shifts)
     return evaluations

@@ -44,6 +44,19 @@ def test_a_rerun_reuses_the_finished_datasets_runs_and_evaluations(tiny_results)
     assert {path: path.stat().st_mtime_ns for path in stamps} == stamps
 
 
+def test_a_folder_of_evaluations_alone_resumes_without_training_again(tiny_results, tmp_path):
+    import shutil
+
+    out, results = tiny_results
+    kept = tmp_path / "kept"
+    shutil.copytree(out, kept, ignore=shutil.ignore_patterns("*.h5", "*.pt", "*.sha256.json"))
+    stamps = {path: path.stat().st_mtime_ns for path in kept.rglob("*") if path.is_file()}
+    again = run_suite(TINY, kept, progress=False)
+    assert again["tasks"] == results["tasks"]
+    assert not list(kept.rglob("*.pt"))
+    assert {path: path.stat().st_mtime_ns for path in stamps} == stamps
+
+
 def test_the_report_has_a_table_per_task_and_the_comparison(tiny_results):
     _, results = tiny_results
     report = format_report(results, "mcgd reproduce --suite tiny")
