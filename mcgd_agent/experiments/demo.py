@@ -28,9 +28,9 @@ ENV_ID = "mcgd/Spread-v0"
 
 
 def demo_config(steps: int) -> MCGDConfig:
-    """MCGD for a run of only ``steps`` steps: larger learning rates than the paper's 2e-4, and
-    the EMA only from the end (so the policy is the trained network itself)."""
-    return MCGDConfig(denoiser_lr=1e-3, critic_lr=1e-3, ema_start=steps)
+    """MCGD for a run of only ``steps`` steps: the EMA only from the end (so the policy is the
+    trained network itself)."""
+    return MCGDConfig(ema_start=steps)
 
 
 class NoisyBehaviorPolicy(SeededPolicy):

@@ -1,5 +1,5 @@
-"""What ``mcgd reproduce`` runs: suites of tasks, methods and seeds, the config changes of
-short runs, and suite files (JSON) that name config variants of a method, as a sweep does."""
+"""What ``mcgd reproduce`` runs: suites of tasks, methods and seeds, and suite files (JSON) that
+name config variants of a method, as a sweep does."""
 
 from __future__ import annotations
 
@@ -76,11 +76,9 @@ class Suite:
     shifts: tuple[str, ...] = SHIFTS
 
     def variant(self, method: str) -> Variant:
-        """How ``method`` trains: its variant, or the algorithm of that name with
-        :data:`SHORT_RUN_CONFIGS`."""
-        if method in self.variants:
-            return self.variants[method]
-        return Variant(method, SHORT_RUN_CONFIGS.get(method, {}))
+        """How ``method`` trains: its variant, or the algorithm of that name with its
+        defaults."""
+        return self.variants.get(method, Variant(method))
 
 
 METHODS = ("mcgd", "diffusion-ql", "omar", "matd3bc", "bc")
@@ -123,13 +121,6 @@ SUITES = {
 """The quick suite finishes within an hour on 2 cores; the standard one is the paper's Table 2
 (its MPE tasks on expert data, HalfCheetah 2x3 on good data); the full one covers the six
 tasks."""
-
-SHORT_RUN_CONFIGS: dict[str, dict[str, Any]] = {
-    "mcgd": {"denoiser_lr": 1e-3, "critic_lr": 1e-3},
-}
-"""Config fields changed from the defaults for runs of thousands rather than 10^5 steps (the
-paper's 2e-4 learning rate needs far more steps than a suite can afford on a CPU)."""
-
 
 def load_suite(path: Path) -> Suite:
     """The suite a JSON file describes: ``{"name", "methods", "seeds", "tasks": [{"env_id",

@@ -73,10 +73,13 @@ class MCGDConfig:
     --acting``); ``node_update`` is also the TD targets' update, so a changed one acts
     differently from how the critics were trained."""
 
-    diffusion_steps: int = 50
-    """K, the number of noising iterations (the paper uses 50-200)."""
-    noise_schedule: str = "linear"
-    """Betas of both processes: 'linear' (DDPM's, rescaled for K) or 'cosine'."""
+    diffusion_steps: int = 5
+    """K, the number of noising iterations. 5 (Diffusion-QL's), below the paper's 50-200: on
+    Spread expert data at 2,000 steps K = 5 scored 533 against 518 for K = 50 (2 seeds,
+    docs/agent.md section 13), and acting runs 10x fewer denoiser calls."""
+    noise_schedule: str = "cosine"
+    """Betas of both processes: 'cosine' (any K) or 'linear' (DDPM's, rescaled for K; its last
+    beta is 20 / K, so it needs K > 20)."""
     num_neighbours: int = 1
     """k of the k-NN coordination graph (clipped to n - 1; k = n - 1 makes it complete, so
     its edges carry no information)."""
@@ -100,12 +103,17 @@ class MCGDConfig:
     """Width of the two hidden layers of every per-agent Q network."""
     critic_own_observation: bool = True
     """Critics read the agent's own observation beside the neighbourhood mean o_bar_i."""
-    denoiser_lr: float = 2e-4
-    """Adam learning rate of the denoiser (the paper's 2e-4)."""
-    critic_lr: float = 3e-4
-    """Adam learning rate of the critics (Diffusion-QL's 3e-4)."""
-    q_weight: float = 1.0
-    """lambda, the weight of the normalised Q term in L_ad (the paper explores 0.1-20)."""
+    denoiser_lr: float = 1e-3
+    """Adam learning rate of the denoiser. 1e-3: in runs of thousands of steps 3e-4 learns far
+    more slowly (506 against 518 at 2,000 steps on Spread expert, 2 seeds; the paper's 2e-4 is
+    for runs of 10^5 steps and more)."""
+    critic_lr: float = 1e-3
+    """Adam learning rate of the critics (1e-3, with the denoiser's; see denoiser_lr)."""
+    q_weight: float = 0.1
+    """lambda, the weight of the normalised Q term in L_ad. 0.1, the low end of the paper's
+    0.1-20 ("small for expert data"): the term is normalised by |Q| while the x0 error it sits
+    beside is about 0.05, so lambda = 1 outweighs imitation; on Spread expert data at 2,000 steps
+    0.1 scored 534 against 518 for 1 (2 seeds)."""
     gamma: float = 0.99
     """Discount factor."""
     tau: float = 0.005
@@ -119,10 +127,11 @@ class MCGDConfig:
     reward_scale: float = 1.0
     """Factor applied to the dataset's rewards in the TD target."""
     target_sampling_steps: int = 5
-    """Strided reverse steps of the EMA denoiser that draw the TD targets' next actions."""
+    """Reverse steps of the EMA denoiser that draw the TD targets' next actions (strided when
+    below K)."""
     target_num_candidates: int = 1
     """N for the TD targets' next actions (1: a uniform start action, no critic scoring)."""
-    sampling_steps: int = 50
+    sampling_steps: int = 5
     """Reverse steps when acting, m <= K (strided when m < K)."""
     node_update: str = "replace"
     """Node update between reverse steps: 'replace' (Algorithm 1), 'ddpm' or 'ddim'."""

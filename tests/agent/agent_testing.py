@@ -24,6 +24,10 @@ torch.set_num_threads(1)  # tiny networks: one thread is fastest, and two stall 
 
 TINY = MCGDConfig(
     diffusion_steps=25,
+    noise_schedule="linear",
+    denoiser_lr=2e-4,
+    critic_lr=3e-4,
+    q_weight=1.0,
     hidden_dim=32,
     num_heads=2,
     critic_hidden_dim=32,
@@ -32,7 +36,8 @@ TINY = MCGDConfig(
     num_candidates=8,
     ema_start=0,
 )
-"""A config small enough to train a few steps in well under a second."""
+"""A config small enough to train a few steps in well under a second (its schedule, learning
+rates and Q weight are the defaults the recorded fingerprints and measured tests were made with)."""
 
 TINY_TRAIN = TrainConfig(steps=10, batch_size=16, eval_every=0, checkpoint_every=1_000, log_every=5)
 """A loop of a few steps, no evaluation."""

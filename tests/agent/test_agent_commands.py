@@ -78,6 +78,7 @@ def test_train_help_names_the_algorithms_of_each_option_and_their_defaults():
     from mcgd_agent.commands.train_eval import _algorithm_default_notes
 
     notes = _algorithm_default_notes()
-    assert notes["diffusion_steps"] == "default: 50 (mcgd), 5 (diffusion-ql)"
+    assert notes["q_weight"] == "default: 0.1 (mcgd), 1.0 (diffusion-ql)"
+    assert notes["diffusion_steps"] == "mcgd, diffusion-ql; default: 5"
     assert notes["cql_alpha"] == "omar; default: 1.0"
     assert notes["gamma"] == "mcgd, matd3bc, omar, diffusion-ql; default: 0.99"

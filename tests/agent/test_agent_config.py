@@ -21,7 +21,7 @@ from mcgd_agent.training.config import TrainConfig, flat_config, split_config
             "chains must be 'shared' with candidate_selection 'final'",
         ),
         ({"shrinkage": 0.0}, r"shrinkage must be in \(0, 1\]"),
-        ({"diffusion_steps": 30}, "sampling_steps must be in 1..diffusion_steps"),
+        ({"diffusion_steps": 3}, "sampling_steps must be in 1..diffusion_steps"),
         ({"target_num_candidates": 0}, "target_num_candidates must be at least 1"),
     ],
 )
