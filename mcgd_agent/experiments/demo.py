@@ -6,6 +6,9 @@
    attribute-shifted and dropout worlds (same seeds for all);
 4. print the table, save it as a bar plot, and save a picture of MCGD's episodes under the
    three shifts.
+
+A demo's budget is short for MCGD, which learns more slowly than BC: where MCGD scores below BC
+in the standard world the demo says so beside the table (:func:`budget_note`).
 """
 
 from __future__ import annotations
@@ -25,6 +28,9 @@ from mcgd_envs.score_plot import plot_shift_scores
 from mcgd_envs.trajectory_plot import plot_shift_trajectories
 
 ENV_ID = "mcgd/Spread-v0"
+FULL_BUDGET = 2_000
+"""Training steps at which MCGD reached the data's return on Spread expert data in the defaults
+sweep (``docs/sweeps/mcgd-defaults-2.json``, docs/agent.md section 13)."""
 
 
 def demo_config(steps: int) -> MCGDConfig:
@@ -83,9 +89,22 @@ def run_demo(out: Path, episodes: int, steps: int, eval_episodes: int, seed: int
         ENV_ID, mcgd.act_batch, seed, out / "mcgd-shifts.png", policy_name="MCGD"
     )
     table = format_table(ENV_ID, results)
+    note = budget_note(results[f"MCGD ({steps} steps)"], results[f"BC ({steps} steps)"], steps)
     return (
         f"{table}\n\nmean team return ± std over seeds {list(seeds)}, "
-        f"{eval_episodes} episodes each; plot: {scores}; MCGD's episodes: {picture}"
+        f"{eval_episodes} episodes each; plot: {scores}; MCGD's episodes: {picture}" + note
+    )
+
+
+def budget_note(mcgd: dict[str, Any], bc: dict[str, Any], steps: int) -> str:
+    """The sentence that says a standard-world score of MCGD below BC's is the demo's short
+    budget (empty where MCGD is not below, or the budget is not short)."""
+    if mcgd["none"]["mean"] >= bc["none"]["mean"] or steps >= FULL_BUDGET:
+        return ""
+    return (
+        f"\nMCGD trails BC here because {steps} steps are too few for it, not because of the "
+        f"shifts: on Spread expert data it needs about {FULL_BUDGET:,} steps to reach the data's "
+        f"return (docs/agent.md, section 13); 'mcgd demo --steps {FULL_BUDGET}' shows it."
     )
 
 
@@ -104,7 +123,7 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     )
     demo.add_argument("--episodes", type=positive_int, default=400, help="episodes in the dataset")
     demo.add_argument(
-        "--steps", type=positive_int, default=1000, help="training steps of MCGD and of BC"
+        "--steps", type=positive_int, default=500, help="training steps of MCGD and of BC"
     )
     demo.add_argument(
         "--eval-episodes", type=positive_int, default=20, help="episodes per seed and shift"
