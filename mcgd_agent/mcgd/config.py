@@ -75,8 +75,8 @@ class MCGDConfig:
 
     diffusion_steps: int = 5
     """K, the number of noising iterations. 5 (Diffusion-QL's), below the paper's 50-200: on
-    Spread expert data at 2,000 steps K = 5 scored 533 against 518 for K = 50 (2 seeds,
-    docs/agent.md section 13), and acting runs 10x fewer denoiser calls."""
+    Spread expert data at 2,000 steps K = 5 scored 548 against 532 for K = 50 (2 seeds, the
+    standard world; docs/agent.md section 13), and acting runs 10x fewer denoiser calls."""
     noise_schedule: str = "cosine"
     """Betas of both processes: 'cosine' (any K) or 'linear' (DDPM's, rescaled for K; its last
     beta is 20 / K, so it needs K > 20)."""
@@ -105,7 +105,7 @@ class MCGDConfig:
     """Critics read the agent's own observation beside the neighbourhood mean o_bar_i."""
     denoiser_lr: float = 1e-3
     """Adam learning rate of the denoiser. 1e-3: in runs of thousands of steps 3e-4 learns far
-    more slowly (506 against 518 at 2,000 steps on Spread expert, 2 seeds; the paper's 2e-4 is
+    more slowly (514 against 532 at 2,000 steps on Spread expert, 2 seeds; the paper's 2e-4 is
     for runs of 10^5 steps and more)."""
     critic_lr: float = 1e-3
     """Adam learning rate of the critics (1e-3, with the denoiser's; see denoiser_lr)."""
@@ -113,7 +113,7 @@ class MCGDConfig:
     """lambda, the weight of the normalised Q term in L_ad. 0.1, the low end of the paper's
     0.1-20 ("small for expert data"): the term is normalised by |Q| while the x0 error it sits
     beside is about 0.05, so lambda = 1 outweighs imitation; on Spread expert data at 2,000 steps
-    0.1 scored 534 against 518 for 1 (2 seeds)."""
+    0.1 scored 551 against 532 for 1 (2 seeds; 557 with K = 5)."""
     gamma: float = 0.99
     """Discount factor."""
     tau: float = 0.005
