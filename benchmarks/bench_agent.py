@@ -7,10 +7,10 @@ Spread-sized (18 per agent, 2-D actions). Every number is the median of ``--repe
 other processes on the machine shift them, so compare numbers from one run.
 
 - training: ``MCGDLearner.update`` on batches of 256 transitions of 3 agents;
-- decisions: ``MCGDPolicy.act`` at K = 50 for 3-64 agents, on 1 and on 64 environments at once
-  (the per-environment latency is the batch's time over 64), with the chains of Algorithm 1
-  (``per_agent``: one chain per agent) and one chain per environment (``shared``), and with all
-  50 reverse steps and a strided 10.
+- decisions: ``MCGDPolicy.act`` for 3-64 agents, on 1 and on 64 environments at once (the
+  per-environment latency is the batch's time over 64): at the default K with the chains of
+  Algorithm 1 (``per_agent``: one chain per agent) and one chain per environment (``shared``),
+  and shared chains at K = 50 with all 50 reverse steps and a strided 10.
 """
 
 from __future__ import annotations
@@ -78,10 +78,18 @@ def median_seconds(run: Callable[[], object], repeats: int) -> float:
 
 
 def decision_latency(
-    num_agents: int, batch: int, chains: str, sampling_steps: int, repeats: int
+    num_agents: int, batch: int, chains: str, steps: tuple[int, int], repeats: int
 ) -> float:
-    """Median seconds of one ``act`` call on ``batch`` environments of ``num_agents`` agents."""
-    config = dataclasses.replace(MCGDConfig(), chains=chains, sampling_steps=sampling_steps)
+    """Median seconds of one ``act`` call on ``batch`` environments of ``num_agents`` agents,
+    ``steps = (K, m)``: the diffusion steps and the reverse steps of acting."""
+    diffusion_steps, sampling_steps = steps
+    config = dataclasses.replace(
+        MCGDConfig(),
+        chains=chains,
+        diffusion_steps=diffusion_steps,
+        sampling_steps=sampling_steps,
+        target_sampling_steps=min(5, diffusion_steps),
+    )
     policy = make_learner(num_agents, config).make_policy(seed=0)
     observations = np.random.default_rng(0).normal(size=(batch, num_agents, OBS_DIM))
     observations = observations.astype(np.float32)
@@ -106,19 +114,25 @@ def main() -> None:
     print_table(["training", "batch", "steps/s"], [["MCGDLearner.update", 256, rate]])
     print()
     rows = []
-    for chains, sampling_steps in (("per_agent", 50), ("shared", 50), ("shared", 10)):
+    default_steps = (MCGDConfig().diffusion_steps,) * 2
+    for chains, steps in (
+        ("per_agent", default_steps),
+        ("shared", default_steps),
+        ("shared", (50, 50)),
+        ("shared", (50, 10)),
+    ):
         for num_agents in args.agents:
-            row: list[object] = [chains, sampling_steps, num_agents]
+            row: list[object] = [chains, *steps, num_agents]
             for batch in (1, 64):
                 nodes = batch * num_agents * (num_agents if chains == "per_agent" else 1)
                 if nodes > MAX_NODES:
                     row.append("skipped")
                     continue
-                seconds = decision_latency(num_agents, batch, chains, sampling_steps, args.repeats)
+                seconds = decision_latency(num_agents, batch, chains, steps, args.repeats)
                 row.append(1e3 * seconds / batch)
             rows.append(row)
             print(*row, flush=True)
-    header = ["chains", "reverse steps", "agents", "ms / decision (B=1)", "ms / env (B=64)"]
+    header = ["chains", "K", "reverse steps", "agents", "ms / decision (B=1)", "ms / env (B=64)"]
     print_table(header, rows)
 
 
