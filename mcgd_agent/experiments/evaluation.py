@@ -47,13 +47,14 @@ def evaluate_policy(
         device: where a run directory's agent acts (``"cpu"``, ``"cuda"``, ``"auto"``);
             other specs ignore it.
         acting: fields of how a run directory's agent acts, replacing its config's (MCGD's
-            sampler, Diffusion-QL's ``action_samples``).
+            sampler, Diffusion-QL's ``action_samples``); recorded as the metadata's
+            ``"acting"``.
 
     Raises:
         FileNotFoundError, ValueError: see :func:`resolve_agent_policy`, and bad arguments.
     """
     policy, env = resolve_agent_policy(spec, env_id, device, acting)
-    return evaluate_under_shifts(
+    results = evaluate_under_shifts(
         env.env_id,
         policy,
         shifts,
@@ -65,6 +66,9 @@ def evaluate_policy(
         progress=progress,
         shift_options=shift_options,
     )
+    if acting:
+        results["metadata"]["acting"] = dict(acting)
+    return results
 
 
 def resolve_agent_policy(

@@ -234,6 +234,12 @@ def test_acting_changes_an_mcgd_runs_sampler_and_refuses_other_fields(run_dir, c
     assert (policy.settings.node_update, policy.settings.selection) == ("ddpm", "final")
     assert load_policy(run_dir).settings.selection == "start"
     arguments = ["eval", "--policy", str(run_dir), "--episodes", "1", "--seeds", "0"]
+    out = run_dir.parent / "acting.json"
+    acting = '{"node_update": "ddim", "num_candidates": 3}'
+    assert main([*arguments, "--shift", "none", "--acting", acting, "--json", str(out)]) == 0
+    capsys.readouterr()
+    metadata = json.loads(out.read_text())["metadata"]
+    assert metadata["acting"] == {"node_update": "ddim", "num_candidates": 3}
     for acting, message in [
         ('{"q_weight": 0}', "['q_weight'] do not change how a 'mcgd' run acts"),
         ('{"num_candidates": "many"}', "--acting: num_candidates must be an int"),
