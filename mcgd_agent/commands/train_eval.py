@@ -18,6 +18,7 @@ import json
 import os
 import re
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -286,27 +287,39 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 def shift_options_json(text: str) -> dict[str, dict[str, Any]]:
     """``--shift-options``: a JSON object of shift name -> object of that shift's options."""
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise argparse.ArgumentTypeError(f"--shift-options is not JSON ({error}).") from None
-    if not isinstance(value, dict) or not all(isinstance(v, dict) for v in value.values()):
-        raise argparse.ArgumentTypeError(
-            "--shift-options must be a JSON object of shift -> object of options, e.g. "
-            '\'{"dropout": {"unit": "agent"}}\'.'
-        )
-    return value
+    return _json_object(
+        text,
+        "--shift-options",
+        "shift -> object of options",
+        '{"dropout": {"unit": "agent"}}',
+        lambda value: all(isinstance(options, dict) for options in value.values()),
+    )
 
 
 def acting_json(text: str) -> dict[str, Any]:
     """``--acting``: a JSON object of config field -> value."""
+    return _json_object(text, "--acting", "field -> value", '{"num_candidates": 10}')
+
+
+def _json_object(
+    text: str,
+    option: str,
+    entries: str,
+    example: str,
+    entries_valid: Callable[[dict], bool] = lambda value: True,
+) -> dict[str, Any]:
+    """The JSON object ``text`` of ``option``, whose entries are ``entries`` as in ``example``.
+
+    Raises:
+        argparse.ArgumentTypeError: not JSON, not an object, or ``entries_valid`` refuses it.
+    """
     try:
         value = json.loads(text)
     except json.JSONDecodeError as error:
-        raise argparse.ArgumentTypeError(f"--acting is not JSON ({error}).") from None
-    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(f"{option} is not JSON ({error}).") from None
+    if not isinstance(value, dict) or not entries_valid(value):
         raise argparse.ArgumentTypeError(
-            "--acting must be a JSON object of field -> value, e.g. '{\"num_candidates\": 10}'."
+            f"{option} must be a JSON object of {entries}, e.g. '{example}'."
         )
     return value
 

@@ -161,7 +161,7 @@ def config_line(results: Mapping[str, Any]) -> str:
     changes = []
     for method, variant in results.get("configs", {}).items():
         fields = ", ".join(f"`{name}` {value}" for name, value in variant["config"].items())
-        algo = "" if variant["algo"] == method else f"{variant['algo']}"
+        algo = "" if variant["algo"] == method else variant["algo"]
         if algo or fields:
             changes.append(f"{method}: " + " with ".join(part for part in (algo, fields) if part))
     if not changes:

@@ -122,6 +122,7 @@ SUITES = {
 (its MPE tasks on expert data, HalfCheetah 2x3 on good data); the full one covers the six
 tasks."""
 
+
 def load_suite(path: Path) -> Suite:
     """The suite a JSON file describes: ``{"name", "methods", "seeds", "tasks": [{"env_id",
     "quality", "dataset_episodes", "train_steps", "eval_episodes", "eval_every"?}, ...],
