@@ -99,6 +99,10 @@ class MCGDConfig:
     """Attention heads per layer (must divide hidden_dim)."""
     agent_ids: bool = True
     """Give the denoiser a learned embedding of each agent's index (agents play fixed roles)."""
+    detached_edge_head: bool = True
+    """The edge head reads the graph transformer's node features detached, so L_ce trains the
+    edge head alone: when L_ce trained the shared layers too, the action error stalled
+    (docs/agent.md section 1)."""
     critic_hidden_dim: int = 256
     """Width of the two hidden layers of every per-agent Q network."""
     critic_own_observation: bool = True

@@ -44,6 +44,7 @@ def build_networks(
         agent_ids=config.agent_ids,
         bounded_actions=not config.discrete_actions,
         normalizer=copy.deepcopy(normalizer),
+        detached_edge_head=config.detached_edge_head,
     )
     critics = AgentCritics(
         num_agents=task.num_agents,

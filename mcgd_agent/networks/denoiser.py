@@ -165,6 +165,8 @@ class GraphDenoiser(nn.Module):
         bounded_actions: ``tanh`` on the predicted actions (continuous actions in ``[-1, 1]``);
             off for one-hot discrete actions.
         normalizer: observation standardisation; identity if ``None``.
+        detached_edge_head: the edge head reads the node features detached, so ``L_ce``
+            trains the edge head alone; off lets ``L_ce`` train the shared layers too.
     """
 
     def __init__(
@@ -178,9 +180,11 @@ class GraphDenoiser(nn.Module):
         agent_ids: bool = True,
         bounded_actions: bool = True,
         normalizer: ObservationNormalizer | None = None,
+        detached_edge_head: bool = True,
     ) -> None:
         super().__init__()
         self.num_agents = num_agents
+        self.detached_edge_head = detached_edge_head
         self.num_heads = num_heads
         self.action_dim = act_dim
         self.bounded_actions = bounded_actions
@@ -261,6 +265,7 @@ class GraphDenoiser(nn.Module):
             self_attention=self_attention,
             neighbour_attention=self.neighbour_bias.view(-1, 1, 1),
             bounded_actions=self.bounded_actions,
+            detached_edge_head=self.detached_edge_head,
         )
 
     def _check_agent_count(self, num_agents: int) -> None:
@@ -300,6 +305,7 @@ class DenoiserWeights(NamedTuple):
             elsewhere.
         neighbour_attention: float ``(heads, 1, 1)``, each head's neighbour bias.
         bounded_actions: ``tanh`` on the actions.
+        detached_edge_head: the edge head reads the node features detached.
     """
 
     action_input: Affine
@@ -311,6 +317,7 @@ class DenoiserWeights(NamedTuple):
     self_attention: torch.Tensor
     neighbour_attention: torch.Tensor
     bounded_actions: bool
+    detached_edge_head: bool
 
     def __call__(
         self,
@@ -345,7 +352,8 @@ class DenoiserWeights(NamedTuple):
         actions = self.action_head(nodes)
         if self.bounded_actions:
             actions = torch.tanh(actions)
-        return self._edge_logits(nodes.detach(), adjacency, observations), actions
+        edge_nodes = nodes.detach() if self.detached_edge_head else nodes
+        return self._edge_logits(edge_nodes, adjacency, observations), actions
 
     def _edge_logits(
         self, nodes: torch.Tensor, adjacency: torch.Tensor, observations: ObservationEncoding

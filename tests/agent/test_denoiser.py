@@ -99,17 +99,34 @@ def test_a_wrong_number_of_agents_is_refused():
         predict(net, *make_inputs(2, 4))
 
 
-def test_the_edge_loss_trains_only_the_edge_head():
+EDGE_HEAD = {"edge_query", "edge_key", "edge_input_weight", "edge_distance_log_scale"}
+ACTION_HEAD = {"action_head"}
+
+
+def parameters_the_edge_loss_reaches(detached_edge_head: bool) -> set[str]:
     torch.manual_seed(0)
-    net = GraphDenoiser(num_agents=4, obs_dim=6, act_dim=3, hidden_dim=16)
+    net = GraphDenoiser(
+        num_agents=4, obs_dim=6, act_dim=3, hidden_dim=16, detached_edge_head=detached_edge_head
+    )
     logits, _ = predict(net, *make_inputs(3, 4))
     targets = torch.zeros(3, 4, 4)
     targets[:, torch.arange(4), (torch.arange(4) + 1) % 4] = 1.0
     edge_cross_entropy(logits, targets).backward()
-    edge_head = {"edge_query", "edge_key", "edge_input_weight", "edge_distance_log_scale"}
-    for name, parameter in net.named_parameters():
-        reached = parameter.grad is not None and parameter.grad.abs().max() > 0
-        assert reached == (name.split(".")[0] in edge_head), name
+    return {
+        name.split(".")[0]
+        for name, parameter in net.named_parameters()
+        if parameter.grad is not None and parameter.grad.abs().max() > 0
+    }
+
+
+def test_the_edge_loss_trains_only_the_edge_head():
+    assert parameters_the_edge_loss_reaches(detached_edge_head=True) == EDGE_HEAD
+
+
+def test_an_attached_edge_head_lets_the_edge_loss_train_the_shared_layers():
+    reached = parameters_the_edge_loss_reaches(detached_edge_head=False)
+    assert {"layers", "observation_encoder", "input", "output_norm"} <= reached
+    assert EDGE_HEAD <= reached and not reached & ACTION_HEAD
 
 
 def test_edge_logits_favour_nearer_agents_through_the_distance_weight():

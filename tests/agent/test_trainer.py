@@ -9,6 +9,7 @@ import torch
 
 from mcgd_agent import MCGDPolicy
 from mcgd_agent.base.checkpoint import load_checkpoint
+from mcgd_agent.training.algorithms import algorithm
 from mcgd_agent.training.trainer import Trainer
 
 from .agent_testing import TINY, TINY_TRAIN, write_scripted_spread
@@ -26,6 +27,18 @@ def other_dataset(tmp_path_factory):
 
 def parameters(module):
     return torch.cat([p.detach().flatten() for p in module.parameters()])
+
+
+def tensors(value):
+    """Every tensor in a nested state (dicts, lists, tuples), in a fixed order."""
+    if isinstance(value, torch.Tensor):
+        yield value
+    elif isinstance(value, dict):
+        for key in sorted(value, key=str):
+            yield from tensors(value[key])
+    elif isinstance(value, (list, tuple)):
+        for item in value:
+            yield from tensors(item)
 
 
 def progress(run_dir, kind):
@@ -131,3 +144,18 @@ def test_an_unknown_evaluation_env_fails_before_training(tmp_path):
     with pytest.raises(ValueError, match="Unknown environment id 'mcgd/Nowhere-v0'"):
         Trainer(path, tmp_path / "run", "mcgd", config, TINY)
     assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("algo", ["mcgd", "diffusion-ql", "omar", "matd3bc", "bc"])
+def test_evaluating_during_training_leaves_the_training_unchanged(dataset, tmp_path, algo):
+    algo_config = TINY if algo == "mcgd" else algorithm(algo).config_class()
+    learners = []
+    for eval_every in (0, 2):
+        config = dataclasses.replace(TINY_TRAIN, steps=4, eval_every=eval_every, eval_episodes=2)
+        trainer = Trainer(dataset, tmp_path / str(eval_every), algo, config, algo_config)
+        trainer.train(progress=False)
+        learners.append(trainer.learner.state_dict())
+    assert len(progress(tmp_path / "2", "eval")) == 2
+    without, with_evaluations = (list(tensors(state)) for state in learners)
+    assert len(without) == len(with_evaluations) > 10
+    assert all(torch.equal(a, b) for a, b in zip(without, with_evaluations))
