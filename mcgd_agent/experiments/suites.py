@@ -96,10 +96,10 @@ SUITES = {
     "standard": Suite(
         "standard",
         (
-            TaskPlan("mcgd/Spread-v0", "expert", 4000, 10_000, 50),
-            TaskPlan("mcgd/Tag-v0", "expert", 4000, 10_000, 50),
-            TaskPlan("mcgd/World-v0", "expert", 4000, 10_000, 50),
-            TaskPlan("mcgd/HalfCheetah-2x3-v0", "good", 100, 10_000, 10),
+            TaskPlan("mcgd/Spread-v0", "expert", 4000, 10_000, 50, eval_every=1000),
+            TaskPlan("mcgd/Tag-v0", "expert", 4000, 10_000, 50, eval_every=1000),
+            TaskPlan("mcgd/World-v0", "expert", 4000, 10_000, 50, eval_every=1000),
+            TaskPlan("mcgd/HalfCheetah-2x3-v0", "good", 100, 10_000, 10, eval_every=1000),
         ),
         METHODS,
         (0, 1, 2),
@@ -119,8 +119,8 @@ SUITES = {
     ),
 }
 """The quick suite finishes within an hour on 2 cores; the standard one is the paper's Table 2
-(its MPE tasks on expert data, HalfCheetah 2x3 on good data); the full one covers the six
-tasks."""
+(its MPE tasks on expert data, HalfCheetah 2x3 on good data), and every run logs its learning
+curve (an evaluation every 1,000 steps); the full one covers the six tasks."""
 
 
 def load_suite(path: Path) -> Suite:
