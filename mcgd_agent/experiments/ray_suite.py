@@ -3,10 +3,13 @@ one thread), chained by object references: a training run waits for its dataset,
 evaluation for its run. Ray schedules them on the local cores (``workers``) or on a cluster
 (``address``, from ``ray start --head`` and ``ray start --address ...`` on the other machines).
 
-The tasks are the portable jobs of :mod:`mcgd_agent.experiments.suite_jobs`: each takes the
+The workers of a Ray started here share the driver's file system, so they run the local jobs
+of :mod:`mcgd_agent.experiments.suite_jobs` in ``--out`` itself: a training run checkpoints
+there as it goes (``TaskPlan.checkpoint_every``), and a suite stopped in the middle of a run
+resumes it from its last checkpoint. On a cluster they run the portable jobs: each takes the
 files it needs as bytes and returns the files it made, which the driver writes under ``--out``
 as each task finishes, so nothing depends on the workers sharing the driver's file system and
-an interrupted suite keeps everything finished. A worker process that dies in the middle of a
+an interrupted suite keeps every finished task. A worker process that dies in the middle of a
 task (killed, out of memory) is retried (``MAX_RETRIES``); a task that raises is reported, its
 dependants fail with it, and the others finish.
 """
@@ -22,6 +25,9 @@ from tqdm import tqdm
 from mcgd_agent.experiments.suite_jobs import (
     EVAL_NAME,
     dataset_path,
+    local_dataset,
+    local_evaluate,
+    local_train,
     portable_dataset,
     portable_evaluate,
     portable_train,
@@ -71,51 +77,86 @@ def run_on_ray(
     else:
         ray.init(address=address, logging_level="ERROR")
     try:
-        return _run(ray, suite, out, progress, device, gpus_per_run)
+        evaluations = _finished(suite, out)
+        # Workers started here run in folders of their own: they get out as an absolute path.
+        pending = _submit(ray, suite, out.resolve(), address is None, device, gpus_per_run)
+        return evaluations, _collect(ray, pending, evaluations, out, progress, suite.name)
     finally:
         ray.shutdown()
 
 
-def _run(
-    ray: Any, suite: Suite, out: Path, progress: bool, device: str, gpus_per_run: float
-) -> tuple[Evaluations, list[dict]]:
+Pending = dict[Any, tuple[str, TaskPlan, str | None, int | None]]
+"""A submitted task's reference -> ``(job, plan, method, seed)``."""
+
+
+def _submit(
+    ray: Any, suite: Suite, out: Path, here: bool, device: str, gpus_per_run: float
+) -> Pending:
+    """Submits every dataset and run not finished under ``out``: to workers working in
+    ``out`` itself (``here``: a Ray started on this machine) or exchanging files with the
+    driver (a cluster)."""
     job = ray.remote(num_cpus=1, max_retries=MAX_RETRIES)(_on_one_thread)
     run_job = job.options(num_gpus=gpus_per_run)
-    evaluations: Evaluations = {}
-    pending: dict[Any, tuple[str, TaskPlan, str | None, int | None]] = {}
+    pending: Pending = {}
     datasets = {}
     for plan in suite.tasks:
         path = dataset_path(plan, out)
         if path.exists():
-            datasets[plan] = ray.put(read_files(out, [path]))
+            datasets[plan] = out if here else ray.put(read_files(out, [path]))
         else:
-            datasets[plan] = job.remote(portable_dataset, plan)
-            pending[datasets[plan]] = ("dataset", plan, None, None)
+            made = (
+                job.remote(local_dataset, plan, out) if here else job.remote(portable_dataset, plan)
+            )
+            datasets[plan] = made
+            pending[made] = ("dataset", plan, None, None)
+    for plan, method, seed in _unfinished(suite, out):
+        variant, dataset = suite.variant(method), datasets[plan]
+        if here:
+            trained = run_job.remote(local_train, plan, method, seed, dataset, variant, device)
+            scored = run_job.remote(
+                local_evaluate, plan, method, seed, trained, device, suite.shifts
+            )
+        else:
+            run_dir = run_path(plan, method, seed, out)
+            run = read_files(out, [run_dir]) if run_dir.is_dir() else {}
+            trained = run_job.remote(
+                portable_train, plan, method, seed, variant, dataset, run, device
+            )
+            scored = run_job.remote(
+                portable_evaluate, plan, method, seed, trained, device, suite.shifts
+            )
+        pending[trained] = ("train", plan, method, seed)
+        pending[scored] = ("evaluate", plan, method, seed)
+    return pending
+
+
+def _finished(suite: Suite, out: Path) -> Evaluations:
+    """The evaluations already under ``out``, with an empty entry for every method."""
+    evaluations: Evaluations = {}
     for plan in suite.tasks:
         for method in suite.methods:
+            scores = evaluations.setdefault((plan.env_id, method), {})
             for seed in suite.seeds:
-                run_dir = run_path(plan, method, seed, out)
-                scores = evaluations.setdefault((plan.env_id, method), {})
-                if (run_dir / EVAL_NAME).exists():
-                    scores[seed] = _json(read_files(out, [run_dir / EVAL_NAME]))
-                    continue
-                run = read_files(out, [run_dir]) if run_dir.is_dir() else {}
-                dataset = datasets[plan]
-                variant = suite.variant(method)
-                trained = run_job.remote(
-                    portable_train, plan, method, seed, variant, dataset, run, device
-                )
-                scored = run_job.remote(
-                    portable_evaluate, plan, method, seed, trained, device, suite.shifts
-                )
-                pending[trained] = ("train", plan, method, seed)
-                pending[scored] = ("evaluate", plan, method, seed)
-    return evaluations, _collect(ray, pending, evaluations, out, progress, suite.name)
+                path = run_path(plan, method, seed, out) / EVAL_NAME
+                if path.exists():
+                    scores[seed] = _json(read_files(out, [path]))
+    return evaluations
+
+
+def _unfinished(suite: Suite, out: Path) -> list[tuple[TaskPlan, str, int]]:
+    """``(plan, method, seed)`` of every run without its evaluation under ``out``."""
+    return [
+        (plan, method, seed)
+        for plan in suite.tasks
+        for method in suite.methods
+        for seed in suite.seeds
+        if not (run_path(plan, method, seed, out) / EVAL_NAME).exists()
+    ]
 
 
 def _collect(
     ray: Any,
-    pending: dict[Any, tuple[str, TaskPlan, str | None, int | None]],
+    pending: Pending,
     evaluations: Evaluations,
     out: Path,
     progress: bool,
@@ -132,13 +173,14 @@ def _collect(
                 f"{plan.slug} {kind} {method or ''} {seed if seed is not None else ''}"
             )
             try:
-                files = ray.get(ref)
+                result = ray.get(ref)
             except ray.exceptions.RayError as error:
                 errors.append(_failure(kind, plan, method, seed, error, out))
             else:
-                write_files(out, files)
+                if not isinstance(result, Path):  # a local job's result is its folder, out
+                    write_files(out, result)
                 if kind == "evaluate":
-                    evaluations[(plan.env_id, method)][seed] = _json(files)
+                    evaluations[(plan.env_id, method)][seed] = _json(result)
             bar.update()
     finally:
         bar.close()

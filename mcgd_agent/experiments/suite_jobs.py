@@ -1,10 +1,11 @@
 """The three jobs of a suite, each on a folder laid out like ``--out``: generating a task's
 dataset, training one method with one seed, and scoring the trained run under the shifts.
 
-A job run in this process works in ``--out`` itself. A job run elsewhere (a Ray worker, on this
-machine or another) takes the files it needs as bytes, works in a temporary folder of its own
-and returns the files it made, so the driver writes every artefact under ``--out`` whether or
-not the workers share its file system (:mod:`mcgd_agent.experiments.ray_suite`).
+A job run in this process, or by a worker of a Ray started here (``local_*``), works in
+``--out`` itself, so a run stopped in the middle keeps its last checkpoint there. A job run on a
+cluster (``portable_*``) takes the files it needs as bytes, works in a temporary folder of its
+own and returns the files it made, so the driver writes every artefact under ``--out`` whether
+or not the workers share its file system (:mod:`mcgd_agent.experiments.ray_suite`).
 
 ``Files`` map a path relative to the folder (``"spread/expert.h5"``) to the file's bytes.
 """
@@ -65,13 +66,14 @@ def train(
     dataset, run_dir = dataset_path(plan, root), run_path(plan, method, seed, root)
     if (run_dir / CHECKPOINT_NAME).exists():
         trainer = Trainer.resume(dataset, run_dir, device=device)
+        print(f"resumed from the checkpoint of step {trainer.step}")
     else:
         train_config = TrainConfig(
             steps=plan.train_steps,
             seed=seed,
             eval_every=plan.eval_every,
             eval_episodes=plan.eval_episodes,
-            checkpoint_every=plan.train_steps,
+            checkpoint_every=min(plan.checkpoint_every, plan.train_steps),
         )
         algo_config = algorithm(variant.algo).config_class(**variant.config)
         trainer = Trainer(dataset, run_dir, variant.algo, train_config, algo_config, device=device)
@@ -134,13 +136,44 @@ def write_files(root: Path, files: Mapping[str, bytes]) -> None:
         write_atomically(path, lambda temporary, content=content: temporary.write_bytes(content))
 
 
+def local_dataset(plan: TaskPlan, root: Path) -> Path:
+    """:func:`make_dataset` in ``root`` itself, logged; returns ``root``, which the task's runs
+    take as theirs, so Ray starts them once the dataset is there."""
+    with _logged(root, plan.slug, "dataset"):
+        make_dataset(plan, root)
+    return root
+
+
+def local_train(
+    plan: TaskPlan, method: str, seed: int, root: Path, variant: Variant, device: str = "cpu"
+) -> Path:
+    """:func:`train` in ``root`` itself, logged; returns ``root`` for the run's evaluation."""
+    folder = run_path(plan, method, seed, root).relative_to(root).as_posix()
+    with _logged(root, folder, "train"):
+        train(plan, method, seed, root, variant, device)
+    return root
+
+
+def local_evaluate(
+    plan: TaskPlan,
+    method: str,
+    seed: int,
+    root: Path,
+    device: str = "cpu",
+    shifts: tuple[str, ...] = SHIFTS,
+) -> Files:
+    """:func:`evaluate` in ``root`` itself, logged; ``shift-eval.json`` as ``Files``."""
+    run_dir = run_path(plan, method, seed, root)
+    with _logged(root, run_dir.relative_to(root).as_posix(), "evaluate"):
+        evaluate(plan, method, seed, root, device, shifts)
+    return read_files(root, [run_dir / EVAL_NAME])
+
+
 def portable_dataset(plan: TaskPlan) -> Files:
-    """:func:`make_dataset` in a temporary folder; its file and log."""
+    """:func:`local_dataset` in a temporary folder; its file and log."""
     with tempfile.TemporaryDirectory() as folder:
-        root = Path(folder)
-        with _logged(root, plan.slug, "dataset"):
-            path = make_dataset(plan, root)
-        return read_files(root, [path, root / plan.slug / "dataset.log"])
+        root = local_dataset(plan, Path(folder))
+        return read_files(root, [dataset_path(plan, root), root / plan.slug / "dataset.log"])
 
 
 def portable_train(
@@ -152,16 +185,13 @@ def portable_train(
     run: Files,
     device: str = "cpu",
 ) -> Files:
-    """:func:`train` in a temporary folder holding ``dataset`` and the run so far (``run``,
-    maybe empty); the run directory's files, its log included."""
+    """:func:`local_train` in a temporary folder holding ``dataset`` and the run so far
+    (``run``, maybe empty); the run directory's files, its log included."""
     with tempfile.TemporaryDirectory() as folder:
         root = Path(folder)
         write_files(root, {**dataset, **run})
-        run_dir = run_path(plan, method, seed, root)
-        run_dir.mkdir(parents=True, exist_ok=True)
-        with _logged(root, run_dir.relative_to(root).as_posix(), "train"):
-            train(plan, method, seed, root, variant, device)
-        return read_files(root, [run_dir])
+        local_train(plan, method, seed, root, variant, device)
+        return read_files(root, [run_path(plan, method, seed, root)])
 
 
 def portable_evaluate(
@@ -172,14 +202,14 @@ def portable_evaluate(
     device: str = "cpu",
     shifts: tuple[str, ...] = SHIFTS,
 ) -> Files:
-    """:func:`evaluate` in a temporary folder holding the run; ``shift-eval.json`` and log."""
+    """:func:`local_evaluate` in a temporary folder holding the run; ``shift-eval.json`` and
+    log."""
     with tempfile.TemporaryDirectory() as folder:
         root = Path(folder)
         write_files(root, run)
-        run_dir = run_path(plan, method, seed, root)
-        with _logged(root, run_dir.relative_to(root).as_posix(), "evaluate"):
-            evaluate(plan, method, seed, root, device, shifts)
-        return read_files(root, [run_dir / EVAL_NAME, run_dir / "evaluate.log"])
+        files = local_evaluate(plan, method, seed, root, device, shifts)
+        log = run_path(plan, method, seed, root) / "evaluate.log"
+        return {**files, **read_files(root, [log])}
 
 
 @contextlib.contextmanager

@@ -25,6 +25,8 @@ class TaskPlan:
         eval_episodes: evaluation episodes per seed and shift.
         eval_every: steps between the standard-world evaluations a run logs in its
             ``progress.jsonl`` (its learning curve, ``mcgd plot curves``); 0: none.
+        checkpoint_every: steps between a run's checkpoints; a suite stopped in the middle of
+            a run that trains in ``--out`` resumes it from the last one.
     """
 
     env_id: str
@@ -33,6 +35,7 @@ class TaskPlan:
     train_steps: int
     eval_episodes: int
     eval_every: int = 0
+    checkpoint_every: int = 1000
 
     @property
     def slug(self) -> str:
@@ -125,7 +128,8 @@ curve (an evaluation every 1,000 steps); the full one covers the six tasks."""
 
 def load_suite(path: Path) -> Suite:
     """The suite a JSON file describes: ``{"name", "methods", "seeds", "tasks": [{"env_id",
-    "quality", "dataset_episodes", "train_steps", "eval_episodes", "eval_every"?}, ...],
+    "quality", "dataset_episodes", "train_steps", "eval_episodes", "eval_every"?,
+    "checkpoint_every"?}, ...],
     "variants"?: {name: {"algo", "config"}}, "shifts"?: [...]}`` (``?``: optional).
 
     Raises:
@@ -159,7 +163,7 @@ def load_suite(path: Path) -> Suite:
     plans = []
     for index, task in enumerate(values["tasks"]):
         where = f"tasks[{index}]"
-        _check_fields(path, where, task, _PLAN_TYPES, optional={"eval_every": int})
+        _check_fields(path, where, task, _PLAN_TYPES, optional=_OPTIONAL_PLAN_TYPES)
         if task["env_id"] not in registered_ids():
             raise ValueError(f"suite file '{path}': {where}.env_id {task['env_id']!r} is unknown.")
         for name in ("dataset_episodes", "train_steps", "eval_episodes"):
@@ -167,6 +171,8 @@ def load_suite(path: Path) -> Suite:
                 raise ValueError(f"suite file '{path}': {where}.{name} must be at least 1.")
         if task.get("eval_every", 0) < 0:
             raise ValueError(f"suite file '{path}': {where}.eval_every must be 0 or more.")
+        if task.get("checkpoint_every", 1) < 1:
+            raise ValueError(f"suite file '{path}': {where}.checkpoint_every must be at least 1.")
         plans.append(TaskPlan(**task))
     if not plans:
         raise ValueError(f"suite file '{path}': tasks is empty; give at least one task.")
@@ -227,10 +233,11 @@ def _check_methods(path: Path, methods: list, variants: Mapping[str, Variant]) -
         raise ValueError(f"suite file '{path}': methods {methods} name a method twice.")
 
 
+_OPTIONAL_PLAN_TYPES = {"eval_every": int, "checkpoint_every": int}
 _PLAN_TYPES = {
     plan_field.name: plan_field.type
     for plan_field in dataclasses.fields(TaskPlan)
-    if plan_field.name != "eval_every"
+    if plan_field.name not in _OPTIONAL_PLAN_TYPES
 }
 _TYPES = {"str": str, "int": int, "list": list, "dict": dict}
 

@@ -1,6 +1,7 @@
 """``mcgd reproduce`` on Ray: the same numbers with 1 worker, 2 workers or a two-node cluster,
-artefacts written by the driver, a failing task reported while the others finish, a killed
-worker retried, and one line where Ray is missing."""
+artefacts under ``--out``, a run stopped in the middle resumed from its checkpoint, a failing
+task reported while the others finish, a killed worker retried, and one line where Ray is
+missing."""
 
 from __future__ import annotations
 
@@ -73,7 +74,7 @@ def test_a_failing_task_is_reported_and_the_others_finish(tmp_path, capsys):
 def test_a_killed_worker_is_retried_and_the_numbers_hold(in_process, tmp_path):
     out, command = tmp_path / "out", two_worker_command(tmp_path)
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    killed = _kill_a_busy_worker(deadline=time.monotonic() + 120)
+    killed = _kill_a_busy_worker(process.pid, deadline=time.monotonic() + 120)
     _, stderr = process.communicate(timeout=300)
     assert killed and process.returncode == 0, stderr.decode()[-2000:]
     assert json.loads((out / "results.json").read_text())["tasks"] == in_process
@@ -153,6 +154,10 @@ _SWEEP = {
         ({**_SWEEP, "methods": ["bc", "bc"]}, r"name a method twice"),
         ({**_SWEEP, "variants": {}}, r"methods \['m'\] are neither algorithms nor variants"),
         ({**_SWEEP, "tasks": _SWEEP["tasks"] * 2}, r"name an environment twice"),
+        (
+            {**_SWEEP, "tasks": [{**_SWEEP["tasks"][0], "checkpoint_every": 0}]},
+            r"tasks\[0\]\.checkpoint_every must be at least 1",
+        ),
     ],
 )
 def test_a_bad_suite_file_is_one_line_naming_the_field(tmp_path, capsys, suite, message):
@@ -176,16 +181,17 @@ def two_worker_command(folder: Path) -> list[str]:
     return [sys.executable, "-m", "mcgd_agent.commands.cli", "reproduce", *arguments]
 
 
-def _kill_a_busy_worker(deadline: float) -> bool:
-    """SIGKILLs the first Ray worker process found running a suite job (its title is
-    ``ray::_on_one_thread``); ``False`` if none appeared before ``deadline``."""
+def _kill_a_busy_worker(driver: int, deadline: float) -> bool:
+    """SIGKILLs the first worker process of the Ray that ``driver`` started found running a
+    suite job (its title is ``ray::_on_one_thread``); ``False`` if none appeared before
+    ``deadline``. Another Ray's workers on this machine are left alone."""
     while time.monotonic() < deadline:
         for proc in Path("/proc").iterdir():
             try:
                 title = (proc / "cmdline").read_bytes().split(b"\0")[0]
             except OSError:
                 continue
-            if title.startswith(b"ray::_on_one_thread"):
+            if title.startswith(b"ray::_on_one_thread") and driver in _ancestors(proc.name):
                 try:
                     os.kill(int(proc.name), signal.SIGKILL)
                 except ProcessLookupError:  # it finished meanwhile
@@ -193,3 +199,43 @@ def _kill_a_busy_worker(deadline: float) -> bool:
                 return True
         time.sleep(0.05)
     return False
+
+
+@pytest.mark.slow
+def test_a_run_stopped_in_the_middle_resumes_from_its_last_checkpoint(tmp_path):
+    from mcgd_agent.base.checkpoint import load_checkpoint
+
+    plan = {**_SWEEP["tasks"][0], "train_steps": 3000, "checkpoint_every": 100}
+    suite = {**_SWEEP, "name": "long", "methods": ["bc"], "shifts": ["none"], "tasks": [plan]}
+    (tmp_path / "suite.json").write_text(json.dumps(suite))
+    out, run = tmp_path / "out", tmp_path / "out" / "spread" / "bc-seed0"
+    command = [sys.executable, "-m", "mcgd_agent.commands.cli", "reproduce", "--no-progress"]
+    command += ["--suite", str(tmp_path / "suite.json"), "--out", str(out), "--workers", "2"]
+    command += ["--report", str(tmp_path / "r.md")]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 180
+    while not (run / "checkpoint.pt").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, stderr.decode()[-2000:]
+    stopped_at = load_checkpoint(run)["step"]
+    assert 100 <= stopped_at < 3000 and stopped_at % 100 == 0
+    assert not (run / "shift-eval.json").exists()
+    rerun = subprocess.run(command, capture_output=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stderr.decode()[-2000:]
+    assert f"resumed from the checkpoint of step {stopped_at}" in (run / "train.log").read_text()
+    assert load_checkpoint(run)["step"] == 3000 and (run / "shift-eval.json").exists()
+
+
+def _ancestors(pid: str) -> set[int]:
+    """The process ids above ``pid`` (its parent, the parent's parent, ...)."""
+    found = set()
+    while pid not in ("0", "1"):
+        try:
+            stat = (Path("/proc") / pid / "stat").read_text()
+        except OSError:
+            break
+        pid = stat.rsplit(")", 1)[1].split()[1]
+        found.add(int(pid))
+    return found
