@@ -115,13 +115,26 @@ def _improvement(
     return {"value": value, "ci95": [low, high], "tasks": len(pairs)}
 
 
+def _training_time(results: Mapping[str, Any]) -> str:
+    """`` (this call; the runs trained for ...)``: their training time summed over every call
+    of the command that trained them, where the results hold it."""
+    train_seconds = results.get("train_seconds", 0.0)
+    if not train_seconds:
+        return ""
+    return (
+        f" (this call; the runs trained for {train_seconds / 3600:.1f} CPU-hours in all, "
+        "summed over every call that trained them)"
+    )
+
+
 def format_report(results: Mapping[str, Any], command: str) -> str:
     """The Markdown report of :func:`run_suite`'s ``results``, made by ``command``."""
     lines = [
         "# Results",
         "",
         f"Made by `{command}` with {PACKAGE} {results['package_version']} on {results['date']}, "
-        f"{results['cpu_count']} CPU cores, in {results['seconds'] / 60:.0f} minutes. Each cell is "
+        f"{results['cpu_count']} CPU cores, {results['workers']} workers, in "
+        f"{results['seconds'] / 60:.0f} minutes{_training_time(results)}. Each cell is "
         f"the mean ± std over training seeds {results['seeds']} of the mean team return of the "
         "evaluation episodes (evaluation seed = training seed), then the seeds' interquartile "
         "mean (IQM) with its 95 % stratified-bootstrap interval [low, high]; the normalised "

@@ -66,7 +66,9 @@ def run_suite(
 
     Returns:
         ``{"suite", "shifts", "configs" (each method's algorithm and changed config fields),
-        "seeds", "package_version", "date", "cpu_count", "workers", "seconds",
+        "seeds", "package_version", "date", "cpu_count", "workers", "seconds" (this call),
+        "train_seconds" (the runs' training time, summed over runs and over every call that
+        trained them),
         "tasks": {env_id: {"plan", "dataset", "reference_returns", "methods": {method: {shift:
         summary}}}}, "errors": [...], "aggregates": {...}}``, each summary the
         :func:`mcgd_envs.evaluation.summarize` of the per-seed scores in seed order (plus
@@ -116,6 +118,7 @@ def run_suite(
         "cpu_count": os.cpu_count(),
         "workers": "cluster" if address is not None else workers,
         "seconds": time.perf_counter() - started,
+        "train_seconds": _train_seconds(suite, out),
         "tasks": tasks,
         "errors": errors,
     }
@@ -246,3 +249,17 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(handler=_reproduce, suite_name="quick")
+
+
+def _train_seconds(suite: Suite, out: Path) -> float:
+    """The training time of the suite's runs under ``out``, from each run's ``timing.json``."""
+    from mcgd_agent.training.trainer import TIMING_NAME
+
+    total = 0.0
+    for plan in suite.tasks:
+        for method in suite.methods:
+            for seed in suite.seeds:
+                path = run_path(plan, method, seed, out) / TIMING_NAME
+                if path.is_file():
+                    total += json.loads(path.read_text())["train_seconds"]
+    return total

@@ -26,6 +26,7 @@ import json
 import os
 import signal
 import threading
+import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -50,6 +51,9 @@ EVAL_SEED_OFFSET = 1_000_000
 
 PROGRESS_NAME = "progress.jsonl"
 CONFIG_NAME = "config.json"
+TIMING_NAME = "timing.json"
+"""``{"train_seconds": S}``: the wall time the run has trained up to its checkpoint, summed
+over every resume (rewritten with each checkpoint)."""
 
 
 class LossWindow:
@@ -128,6 +132,7 @@ class Trainer:
         self._device_arrays = self._arrays_on_device()
         self.rng = np.random.default_rng(train_config.seed)
         self.step = 0
+        self.train_seconds = 0.0
         self.window = LossWindow()
         self.last_evaluation: dict[str, Any] | None = None
         self._eval_env = self._make_eval_env() if train_config.eval_every else None
@@ -170,6 +175,7 @@ class Trainer:
         trainer.learner.load_state_dict(checkpoint["learner"])
         trainer.rng.bit_generator.state = checkpoint["batch_rng"]
         trainer.step = int(checkpoint["step"])
+        trainer.train_seconds = float(checkpoint.get("train_seconds", 0.0))
         trainer.window = LossWindow(**checkpoint["loss_window"])
         trainer._truncate_progress()
         return trainer
@@ -195,6 +201,7 @@ class Trainer:
             desc=f"{self.algo} {self.task.env_id}",
             unit="step",
         )
+        started, seconds_before = time.perf_counter(), self.train_seconds
         with _StopRequest() as stop:
             while self.step < config.steps and not stop.requested:
                 losses = self.learner.update(self._batch())
@@ -207,9 +214,11 @@ class Trainer:
                     evaluation = self.evaluate()
                     bar.set_postfix(eval_return=f"{evaluation['return_mean']:.1f}")
                 if self.step % config.checkpoint_every == 0:
+                    self.train_seconds = seconds_before + time.perf_counter() - started
                     self.save_checkpoint()
                 bar.update(1)
         bar.close()
+        self.train_seconds = seconds_before + time.perf_counter() - started
         self.save_checkpoint()
         return not stop.requested
 
@@ -239,8 +248,11 @@ class Trainer:
         )
 
     def save_checkpoint(self) -> Path:
-        """Writes the resumable state to ``run_dir/checkpoint.pt``."""
+        """Writes the resumable state to ``run_dir/checkpoint.pt`` and the training time so far
+        to ``run_dir/timing.json``."""
         self.run_dir.mkdir(parents=True, exist_ok=True)
+        timing = json.dumps({"train_seconds": round(self.train_seconds, 3)}) + "\n"
+        write_atomically(self.run_dir / TIMING_NAME, lambda temporary: temporary.write_text(timing))
         return save_checkpoint(
             self.run_dir,
             {
@@ -250,6 +262,7 @@ class Trainer:
                 "task": self.task.to_dict(),
                 "dataset": {"path": str(self.dataset_path), "sha256": self.fingerprint},
                 "step": self.step,
+                "train_seconds": self.train_seconds,
                 "learner": self.learner.state_dict(),
                 "batch_rng": self.rng.bit_generator.state,
                 "loss_window": self.window.state(),

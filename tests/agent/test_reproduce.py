@@ -57,6 +57,18 @@ def test_a_folder_of_evaluations_alone_resumes_without_training_again(tiny_resul
     assert {path: path.stat().st_mtime_ns for path in stamps} == stamps
 
 
+def test_the_training_time_is_summed_from_every_runs_timing_even_when_reused(tiny_results):
+    out, results = tiny_results
+    timings = [json.loads(path.read_text())["train_seconds"] for path in out.rglob("timing.json")]
+    assert len(timings) == 4 and all(seconds > 0 for seconds in timings)
+    assert results["train_seconds"] == pytest.approx(sum(timings))
+    again = run_suite(TINY, out, progress=False)
+    assert again["train_seconds"] == pytest.approx(sum(timings))
+    assert again["seconds"] < results["seconds"]
+    hours = f"the runs trained for {sum(timings) / 3600:.1f} CPU-hours in all"
+    assert hours in format_report(again, "mcgd reproduce --suite tiny")
+
+
 def test_the_report_has_a_table_per_task_and_the_comparison(tiny_results):
     _, results = tiny_results
     report = format_report(results, "mcgd reproduce --suite tiny")

@@ -159,3 +159,19 @@ def test_evaluating_during_training_leaves_the_training_unchanged(dataset, tmp_p
     without, with_evaluations = (list(tensors(state)) for state in learners)
     assert len(without) == len(with_evaluations) > 10
     assert all(torch.equal(a, b) for a, b in zip(without, with_evaluations))
+
+
+def test_timing_sums_the_training_time_of_every_resume(dataset, tmp_path, monkeypatch):
+    from mcgd_agent.training import trainer as trainer_module
+
+    clock = iter(range(1000))
+    monkeypatch.setattr(trainer_module.time, "perf_counter", lambda: float(next(clock)))
+    Trainer(dataset, tmp_path, "mcgd", dataclasses.replace(TINY_TRAIN, steps=3), TINY).train(
+        progress=False
+    )
+    assert json.loads((tmp_path / "timing.json").read_text()) == {"train_seconds": 1.0}
+    resumed = Trainer.resume(dataset, tmp_path, steps=6)
+    assert resumed.train_seconds == 1.0
+    resumed.train(progress=False)
+    assert json.loads((tmp_path / "timing.json").read_text()) == {"train_seconds": 2.0}
+    assert load_checkpoint(tmp_path)["train_seconds"] == 2.0
