@@ -3,9 +3,9 @@ fingerprints.
 
 A run directory holds ``config.json`` (the flat config and the algorithm), ``checkpoint.pt``
 (everything to resume and to act: see :func:`checkpoint_payload` in
-:mod:`mcgd_agent.training.trainer`),
-``checkpoint.pt.sha256.json`` (the SHA-256 of ``checkpoint.pt``, see :mod:`data_tools.digests`),
-``progress.jsonl`` and ``timing.json`` (the training time so far). Every reader of a checkpoint (``mcgd eval``, ``mcgd train --resume``,
+:mod:`mcgd_agent.training.trainer`), ``checkpoint.pt.sha256.json`` (the SHA-256 of
+``checkpoint.pt``, see :mod:`data_tools.digests`), ``progress.jsonl`` and ``timing.json`` (the
+training time so far). Every reader of a checkpoint (``mcgd eval``, ``mcgd train --resume``,
 the policies) goes through :func:`load_checkpoint`, which refuses a file that does not match its
 recorded SHA-256; a checkpoint written before digests were recorded has no sidecar and loads
 unchecked. The checkpoint names the dataset by the SHA-256 of its file, so a resume on another
