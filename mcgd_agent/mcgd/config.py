@@ -82,7 +82,8 @@ class MCGDConfig:
     beta is 20 / K, so it needs K > 20)."""
     num_neighbours: int = 1
     """k of the k-NN coordination graph (clipped to n - 1; k = n - 1 makes it complete, so
-    its edges carry no information)."""
+    its edges carry no information). 1, the sparsest graph; on Spread expert data the complete
+    graph scored the same (557.5 against 557.0, 2 seeds; docs/agent.md section 13)."""
     shrinkage: float = 0.5
     """rho: the share of the node-noise variance that stays isotropic (0 < rho <= 1)."""
     isotropic: bool = False
@@ -123,7 +124,9 @@ class MCGDConfig:
     tau: float = 0.005
     """Polyak rate of the target critics."""
     ema_decay: float = 0.995
-    """Decay of the exponential moving average of the denoiser (the acting network)."""
+    """Decay of the exponential moving average of the denoiser (the acting network).
+    Diffusion-QL's 0.995: on Spread expert data at 2,000 steps it scored 557.0 against 550.9
+    without an average (0; 2 seeds, docs/agent.md section 13)."""
     ema_start: int = 1_000
     """Steps during which the EMA denoiser is a plain copy (Diffusion-QL's step_start_ema)."""
     grad_clip: float = 10.0
