@@ -79,8 +79,8 @@ def run_on_ray(
     try:
         evaluations = _finished(suite, out)
         # Workers started here run in folders of their own: they get out as an absolute path.
-        pending = _submit(ray, suite, out.resolve(), address is None, device, gpus_per_run)
-        return evaluations, _collect(ray, pending, evaluations, out, progress, suite.name)
+        submitter = _Submitter(ray, suite, out.resolve(), address is None, device, gpus_per_run)
+        return evaluations, _collect(ray, submitter, evaluations, out, progress, suite.name)
     finally:
         ray.shutdown()
 
@@ -89,45 +89,78 @@ Pending = dict[Any, tuple[str, TaskPlan, str | None, int | None]]
 """A submitted task's reference -> ``(job, plan, method, seed)``."""
 
 
-def _submit(
-    ray: Any, suite: Suite, out: Path, here: bool, device: str, gpus_per_run: float
-) -> Pending:
-    """Submits every dataset and run not finished under ``out``: to workers working in
-    ``out`` itself (``here``: a Ray started on this machine) or exchanging files with the
-    driver (a cluster)."""
-    job = ray.remote(num_cpus=1, max_retries=MAX_RETRIES)(_on_one_thread)
-    run_job = job.options(num_gpus=gpus_per_run)
-    pending: Pending = {}
-    datasets = {}
-    for plan in suite.tasks:
-        path = dataset_path(plan, out)
-        if path.exists():
-            datasets[plan] = out if here else ray.put(read_files(out, [path]))
-        else:
-            made = (
-                job.remote(local_dataset, plan, out) if here else job.remote(portable_dataset, plan)
+class _Submitter:
+    """Submits a suite's datasets at once and its runs a few at a time: a run's training when a
+    CPU is free for it, its evaluation with it. Ray starts the ready tasks in the order they
+    became ready, so a finished run's evaluation starts before the next run's training and every
+    finished run is kept under ``--out`` as it ends.
+
+    Args:
+        here: the workers work in ``out`` itself (a Ray started on this machine); otherwise
+            they exchange files with the driver (a cluster).
+    """
+
+    def __init__(
+        self, ray: Any, suite: Suite, out: Path, here: bool, device: str, gpus_per_run: float
+    ) -> None:
+        self.job = ray.remote(num_cpus=1, max_retries=MAX_RETRIES)(_on_one_thread)
+        self.run_job = self.job.options(num_gpus=gpus_per_run)
+        self.ray, self.suite, self.out, self.here, self.device = ray, suite, out, here, device
+        self.runs = _unfinished(suite, out)
+        self.capacity = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        self.datasets: dict[TaskPlan, Any] = {}
+
+    @property
+    def tasks(self) -> int:
+        """The datasets to make plus two tasks (training, evaluation) per run to do."""
+        missing = [plan for plan in self.suite.tasks if not dataset_path(plan, self.out).exists()]
+        return len(missing) + 2 * len(self.runs)
+
+    def submit_datasets(self) -> Pending:
+        """Submits every dataset missing under ``out``."""
+        pending: Pending = {}
+        for plan in self.suite.tasks:
+            path = dataset_path(plan, self.out)
+            if path.exists():
+                self.datasets[plan] = (
+                    self.out if self.here else self.ray.put(read_files(self.out, [path]))
+                )
+            else:
+                arguments = (
+                    (local_dataset, plan, self.out) if self.here else (portable_dataset, plan)
+                )
+                self.datasets[plan] = self.job.remote(*arguments)
+                pending[self.datasets[plan]] = ("dataset", plan, None, None)
+        return pending
+
+    def submit_runs(self, training: int) -> Pending:
+        """Submits runs (training and evaluation) until ``capacity`` are training, counting
+        the ``training`` ones already submitted."""
+        pending: Pending = {}
+        while self.runs and training < self.capacity:
+            plan, method, seed = self.runs.pop(0)
+            trained, scored = self._submit_run(plan, method, seed)
+            pending[trained] = ("train", plan, method, seed)
+            pending[scored] = ("evaluate", plan, method, seed)
+            training += 1
+        return pending
+
+    def _submit_run(self, plan: TaskPlan, method: str, seed: int) -> tuple[Any, Any]:
+        variant, dataset, device = self.suite.variant(method), self.datasets[plan], self.device
+        shifts = self.suite.shifts
+        if self.here:
+            trained = self.run_job.remote(local_train, plan, method, seed, dataset, variant, device)
+            return trained, self.run_job.remote(
+                local_evaluate, plan, method, seed, trained, device, shifts
             )
-            datasets[plan] = made
-            pending[made] = ("dataset", plan, None, None)
-    for plan, method, seed in _unfinished(suite, out):
-        variant, dataset = suite.variant(method), datasets[plan]
-        if here:
-            trained = run_job.remote(local_train, plan, method, seed, dataset, variant, device)
-            scored = run_job.remote(
-                local_evaluate, plan, method, seed, trained, device, suite.shifts
-            )
-        else:
-            run_dir = run_path(plan, method, seed, out)
-            run = read_files(out, [run_dir]) if run_dir.is_dir() else {}
-            trained = run_job.remote(
-                portable_train, plan, method, seed, variant, dataset, run, device
-            )
-            scored = run_job.remote(
-                portable_evaluate, plan, method, seed, trained, device, suite.shifts
-            )
-        pending[trained] = ("train", plan, method, seed)
-        pending[scored] = ("evaluate", plan, method, seed)
-    return pending
+        run_dir = run_path(plan, method, seed, self.out)
+        run = read_files(self.out, [run_dir]) if run_dir.is_dir() else {}
+        trained = self.run_job.remote(
+            portable_train, plan, method, seed, variant, dataset, run, device
+        )
+        return trained, self.run_job.remote(
+            portable_evaluate, plan, method, seed, trained, device, shifts
+        )
 
 
 def _finished(suite: Suite, out: Path) -> Evaluations:
@@ -156,19 +189,27 @@ def _unfinished(suite: Suite, out: Path) -> list[tuple[TaskPlan, str, int]]:
 
 def _collect(
     ray: Any,
-    pending: Pending,
+    submitter: _Submitter,
     evaluations: Evaluations,
     out: Path,
     progress: bool,
     name: str,
 ) -> list[dict[str, Any]]:
-    """Writes each task's files under ``out`` as it finishes; returns the failures."""
-    errors, remaining = [], list(pending)
-    bar = tqdm(total=len(remaining), desc=f"reproduce {name}", unit="task", disable=not progress)
+    """Submits the suite's tasks, writes each task's files under ``out`` as it finishes and
+    submits the next run when a training ends; returns the failures."""
+    errors = []
+    bar = tqdm(total=submitter.tasks, desc=f"reproduce {name}", unit="task", disable=not progress)
+    pending = {**submitter.submit_datasets(), **submitter.submit_runs(training=0)}
+    remaining = list(pending)
     try:
         while remaining:
             (ref,), remaining = ray.wait(remaining, num_returns=1)
             kind, plan, method, seed = pending[ref]
+            if kind == "train":
+                training = sum(pending[other][0] == "train" for other in remaining)
+                more = submitter.submit_runs(training)
+                pending.update(more)
+                remaining += list(more)
             bar.set_postfix_str(
                 f"{plan.slug} {kind} {method or ''} {seed if seed is not None else ''}"
             )

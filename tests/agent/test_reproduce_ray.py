@@ -5,6 +5,7 @@ missing."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -239,3 +240,44 @@ def _ancestors(pid: str) -> set[int]:
         pid = stat.rsplit(")", 1)[1].split()[1]
         found.add(int(pid))
     return found
+
+
+class _FakeRay:
+    """Records what a :class:`_Submitter` submits, on a pretend cluster of ``cpus`` CPUs."""
+
+    def __init__(self, cpus: int) -> None:
+        self.cpus, self.submitted = cpus, []
+
+    def cluster_resources(self) -> dict:
+        return {"CPU": float(self.cpus)}
+
+    def remote(self, **_resources):
+        fake = self
+
+        class Job:
+            def options(self, **_more):
+                return self
+
+            def remote(self, function, *arguments):
+                fake.submitted.append((function.__name__, arguments[0], *arguments[1:3]))
+                return len(fake.submitted)
+
+        return lambda _function: Job()
+
+
+def test_a_run_is_submitted_only_when_a_cpu_is_free_for_its_training(tmp_path):
+    from mcgd_agent.experiments.ray_suite import _Submitter
+    from mcgd_agent.experiments.suite_jobs import dataset_path
+
+    suite = dataclasses.replace(TINY, seeds=(0, 1, 2))
+    dataset_path(suite.tasks[0], tmp_path).parent.mkdir(parents=True)
+    dataset_path(suite.tasks[0], tmp_path).write_bytes(b"")
+    fake = _FakeRay(cpus=2)
+    submitter = _Submitter(fake, suite, tmp_path, here=True, device="cpu", gpus_per_run=0.0)
+    assert submitter.tasks == 2 * len(suite.methods) * 3 and submitter.submit_datasets() == {}
+    first = submitter.submit_runs(training=0)
+    assert [job for job, *_ in first.values()] == ["train", "evaluate"] * 2
+    assert submitter.submit_runs(training=2) == {}
+    assert len(submitter.submit_runs(training=1)) == 2  # one training ended: one run more
+    names = [name for name, *_ in fake.submitted]
+    assert names == ["local_train", "local_evaluate"] * 3
