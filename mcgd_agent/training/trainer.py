@@ -52,8 +52,9 @@ EVAL_SEED_OFFSET = 1_000_000
 PROGRESS_NAME = "progress.jsonl"
 CONFIG_NAME = "config.json"
 TIMING_NAME = "timing.json"
-"""``{"train_seconds": S}``: the wall time the run has trained up to its checkpoint, summed
-over every resume (rewritten with each checkpoint)."""
+"""``{"train_seconds": S}``: the wall time the run has trained up to its checkpoint (its
+learning-curve evaluations included), summed over every resume (rewritten with each
+checkpoint)."""
 
 
 class LossWindow:
