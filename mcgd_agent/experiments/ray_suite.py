@@ -165,14 +165,11 @@ class _Submitter:
 
 def _finished(suite: Suite, out: Path) -> Evaluations:
     """The evaluations already under ``out``, with an empty entry for every method."""
-    evaluations: Evaluations = {}
-    for plan in suite.tasks:
-        for method in suite.methods:
-            scores = evaluations.setdefault((plan.env_id, method), {})
-            for seed in suite.seeds:
-                path = run_path(plan, method, seed, out) / EVAL_NAME
-                if path.exists():
-                    scores[seed] = _json(read_files(out, [path]))
+    evaluations: Evaluations = {(plan.env_id, method): {} for plan, method, _ in suite.runs()}
+    for plan, method, seed in suite.runs():
+        path = run_path(plan, method, seed, out) / EVAL_NAME
+        if path.exists():
+            evaluations[(plan.env_id, method)][seed] = _json(read_files(out, [path]))
     return evaluations
 
 
@@ -180,9 +177,7 @@ def _unfinished(suite: Suite, out: Path) -> list[tuple[TaskPlan, str, int]]:
     """``(plan, method, seed)`` of every run without its evaluation under ``out``."""
     return [
         (plan, method, seed)
-        for plan in suite.tasks
-        for method in suite.methods
-        for seed in suite.seeds
+        for plan, method, seed in suite.runs()
         if not (run_path(plan, method, seed, out) / EVAL_NAME).exists()
     ]
 
@@ -218,7 +213,7 @@ def _collect(
             except ray.exceptions.RayError as error:
                 errors.append(_failure(kind, plan, method, seed, error, out))
             else:
-                if not isinstance(result, Path):  # a local job's result is its folder, out
+                if not submitter.here:  # local jobs wrote their files under out themselves
                     write_files(out, result)
                 if kind == "evaluate":
                     evaluations[(plan.env_id, method)][seed] = _json(result)

@@ -134,14 +134,8 @@ def _run_here(
     kept in git holds only configs, logs and evaluations)."""
     for plan in suite.tasks:
         make_dataset(plan, out, progress)
-    jobs = [
-        (plan, method, seed)
-        for plan in suite.tasks
-        for method in suite.methods
-        for seed in suite.seeds
-    ]
     evaluations: dict[tuple[str, str], dict[int, dict]] = {}
-    bar = tqdm(jobs, desc=f"reproduce {suite.name}", unit="run", disable=not progress)
+    bar = tqdm(suite.runs(), desc=f"reproduce {suite.name}", unit="run", disable=not progress)
     for plan, method, seed in bar:
         bar.set_postfix_str(f"{plan.slug} {method} seed {seed}")
         if not (run_path(plan, method, seed, out) / EVAL_NAME).exists():
@@ -255,11 +249,6 @@ def _train_seconds(suite: Suite, out: Path) -> float:
     """The training time of the suite's runs under ``out``, from each run's ``timing.json``."""
     from mcgd_agent.training.trainer import TIMING_NAME
 
-    total = 0.0
-    for plan in suite.tasks:
-        for method in suite.methods:
-            for seed in suite.seeds:
-                path = run_path(plan, method, seed, out) / TIMING_NAME
-                if path.is_file():
-                    total += json.loads(path.read_text())["train_seconds"]
-    return total
+    paths = [run_path(plan, method, seed, out) / TIMING_NAME for plan, method, seed in suite.runs()]
+    seconds = [json.loads(path.read_text())["train_seconds"] for path in paths if path.is_file()]
+    return float(sum(seconds))

@@ -83,6 +83,15 @@ class Suite:
         defaults."""
         return self.variants.get(method, Variant(method))
 
+    def runs(self) -> list[tuple[TaskPlan, str, int]]:
+        """``(plan, method, seed)`` of every run, task by task, method by method."""
+        return [
+            (plan, method, seed)
+            for plan in self.tasks
+            for method in self.methods
+            for seed in self.seeds
+        ]
+
 
 METHODS = ("mcgd", "diffusion-ql", "omar", "matd3bc", "bc")
 
