@@ -11,8 +11,10 @@ A field shares its name with another algorithm's field only where it means the s
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import ClassVar
+from types import MappingProxyType
+from typing import Any, ClassVar
 
 from data_tools.config_checks import check_ranges, require, require_choice
 from mcgd_agent.diffusion.schedule import NOISE_SCHEDULES
@@ -114,6 +116,24 @@ class OMARConfig(ActorCriticConfig):
             f"in 2..cem_samples ({self.cem_samples}) to refit a std",
         )
         require(self.cem_sigma > 0, "cem_sigma", self.cem_sigma, "positive")
+
+
+OMAR_MPE_SETTINGS: Mapping[str, Any] = MappingProxyType(
+    {
+        "actor_hidden_dim": 64,
+        "critic_hidden_dim": 64,
+        "actor_lr": 0.01,
+        "critic_lr": 0.01,
+        "gamma": 0.95,
+        "tau": 0.01,
+        "grad_clip": 0.5,
+        "imitation_weight": 1.0,
+    }
+)
+"""OMAR's defaults on the particle environments (``ling-pan/OMAR``, ``main.py`` and
+``algorithms/maddpg.py``): 64-wide networks, learning rate 0.01, gamma 0.95, tau 0.01, gradient
+norm clipped at 0.5 and pure imitation of the searched action. :class:`OMARConfig`'s own defaults
+are OMAR's MaMuJoCo block (256 wide, 3e-4, gamma 0.99, tau 0.005)."""
 
 
 @dataclass(frozen=True)

@@ -178,12 +178,36 @@ def config_line(results: Mapping[str, Any]) -> str:
         if algo or fields:
             changes.append(f"{method}: " + " with ".join(part for part in (algo, fields) if part))
     if not changes:
-        return "Every method runs with its default config (`mcgd train --help`)."
+        return "Every method runs with its default config (`mcgd train --help`)." + _family_note(
+            results
+        )
     return (
         "Every method runs with its default config (`mcgd train --help`), except "
         + "; ".join(changes)
         + "."
+        + _family_note(results)
     )
+
+
+def _family_note(results: Mapping[str, Any]) -> str:
+    """`` On the mpe tasks omar's defaults are ...``: the defaults an algorithm of the suite
+    takes on a family of the suite's environments
+    (:attr:`mcgd_agent.training.algorithms.Algorithm.family_defaults`), a sentence each."""
+    from mcgd_agent.training.algorithms import ALGORITHMS
+    from mcgd_envs.registry import spec
+
+    families = {spec(env_id).family for env_id in results["tasks"]}
+    algos = dict.fromkeys(variant["algo"] for variant in results.get("configs", {}).values())
+    notes = []
+    for algo in algos:
+        for family, defaults in ALGORITHMS[algo].family_defaults.items():
+            if family in families:
+                fields = ", ".join(f"`{name}` {value}" for name, value in defaults.items())
+                notes.append(
+                    f" On the {family} tasks {algo}'s defaults are its authors' for that "
+                    f"family: {fields}."
+                )
+    return "".join(notes)
 
 
 def failure_lines(errors: Sequence[Mapping[str, Any]]) -> list[str]:

@@ -13,6 +13,7 @@ or not the workers share its file system (:mod:`mcgd_agent.experiments.ray_suite
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 import json
 import tempfile
@@ -54,10 +55,11 @@ def make_dataset(plan: TaskPlan, root: Path, progress: bool = False) -> Path:
 def train(
     plan: TaskPlan, method: str, seed: int, root: Path, variant: Variant, device: str = "cpu"
 ) -> Path:
-    """Trains ``method`` (``variant``'s algorithm and config) with ``seed`` on ``plan``'s
-    dataset under ``root`` up to the plan's steps on ``device``
-    (:func:`mcgd_agent.base.device.resolve_device`), resuming a run that is there; returns the
-    run directory."""
+    """Trains ``method`` with ``seed`` on ``plan``'s dataset under ``root`` up to the plan's
+    steps on ``device`` (:func:`mcgd_agent.base.device.resolve_device`), resuming a run that is
+    there; returns the run directory. The config is ``variant``'s algorithm's default for the
+    task (:meth:`~mcgd_agent.training.algorithms.Algorithm.default_config`) with ``variant``'s
+    fields."""
     from mcgd_agent.base.checkpoint import CHECKPOINT_NAME
     from mcgd_agent.training.algorithms import algorithm
     from mcgd_agent.training.config import TrainConfig
@@ -75,7 +77,8 @@ def train(
             eval_episodes=plan.eval_episodes,
             checkpoint_every=min(plan.checkpoint_every, plan.train_steps),
         )
-        algo_config = algorithm(variant.algo).config_class(**variant.config)
+        base_config = algorithm(variant.algo).default_config(plan.env_id)
+        algo_config = dataclasses.replace(base_config, **variant.config)
         trainer = Trainer(dataset, run_dir, variant.algo, train_config, algo_config, device=device)
     if trainer.step < plan.train_steps and not trainer.train(progress=False):
         raise KeyboardInterrupt

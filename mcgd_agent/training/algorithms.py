@@ -3,7 +3,9 @@
 An algorithm is three small pieces, so another one (a baseline) is one entry here and its own
 module:
 
-- a frozen config dataclass, one docstring per field (its fields become ``mcgd train`` options);
+- a frozen config dataclass, one docstring per field (its fields become ``mcgd train`` options),
+  and, where the algorithm's authors set it up differently per environment family, the fields
+  that differ (``family_defaults``: OMAR's particle-environment settings);
 - a learner: ``Learner(config, task, observation_mean, observation_std, seed, device="cpu")``
   with ``batch_keys`` (the dataset keys an update reads), ``check_dataset(config, dataset)``
   (a classmethod raising ``ValueError`` for data it cannot learn from),
@@ -21,10 +23,16 @@ from __future__ import annotations
 import importlib
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
-from mcgd_agent.baselines.config import BCConfig, DiffusionQLConfig, MATD3BCConfig, OMARConfig
+from mcgd_agent.baselines.config import (
+    OMAR_MPE_SETTINGS,
+    BCConfig,
+    DiffusionQLConfig,
+    MATD3BCConfig,
+    OMARConfig,
+)
 from mcgd_agent.mcgd.config import MCGDConfig
 
 
@@ -39,6 +47,21 @@ class Algorithm:
     config_class: type
     learner: str
     policy: str
+    family_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    """``{env family: {config field: value}}``: defaults that replace the class's on the
+    environments of that family (``"mpe"``, ``"mamujoco"``:
+    :attr:`mcgd_envs.registry.EnvSpec.family`)."""
+
+    def default_config(self, env_id: str) -> Any:
+        """The config this algorithm trains with on ``env_id`` when no field is set: the
+        class's defaults, then the family's.
+
+        Raises:
+            mcgd_envs.UnknownEnvironmentError: ``env_id`` is not registered.
+        """
+        from mcgd_envs.registry import spec
+
+        return self.config_class(**self.family_defaults.get(spec(env_id).family, {}))
 
     @property
     def learner_class(self) -> type:
@@ -60,7 +83,12 @@ ALGORITHMS: dict[str, Algorithm] = {
     ),
     "bc": Algorithm(BCConfig, f"{_BASELINES}.bc:BCLearner", _ACTOR_POLICY),
     "matd3bc": Algorithm(MATD3BCConfig, f"{_BASELINES}.matd3bc:MATD3BCLearner", _ACTOR_POLICY),
-    "omar": Algorithm(OMARConfig, f"{_BASELINES}.omar:OMARLearner", _ACTOR_POLICY),
+    "omar": Algorithm(
+        OMARConfig,
+        f"{_BASELINES}.omar:OMARLearner",
+        _ACTOR_POLICY,
+        family_defaults={"mpe": OMAR_MPE_SETTINGS},
+    ),
     "diffusion-ql": Algorithm(
         DiffusionQLConfig,
         f"{_BASELINES}.diffusion_ql:DiffusionQLLearner",

@@ -81,4 +81,7 @@ def test_train_help_names_the_algorithms_of_each_option_and_their_defaults():
     assert notes["q_weight"] == "default: 0.1 (mcgd), 1.0 (diffusion-ql)"
     assert notes["diffusion_steps"] == "mcgd, diffusion-ql; default: 5"
     assert notes["cql_alpha"] == "omar; default: 1.0"
-    assert notes["gamma"] == "mcgd, matd3bc, omar, diffusion-ql; default: 0.99"
+    assert notes["gamma"] == (
+        "mcgd, matd3bc, omar, diffusion-ql; default: 0.99; omar on mpe tasks: 0.95"
+    )
+    assert notes["actor_lr"] == "bc, matd3bc, omar; default: 0.0003; omar on mpe tasks: 0.01"

@@ -234,3 +234,25 @@ def test_a_suites_dataset_records_the_command_that_regenerates_it(tiny_results, 
         np.testing.assert_array_equal(
             np.asarray(getattr(again, name)), np.asarray(getattr(made, name))
         )
+
+
+def test_a_suites_omar_on_particle_tasks_starts_from_its_authors_settings_and_says_so(tmp_path):
+    from mcgd_agent.experiments.suites import Suite, TaskPlan, Variant
+
+    plan = TaskPlan("mcgd/Spread-v0", "expert", dataset_episodes=4, train_steps=2, eval_episodes=1)
+    suite = Suite(
+        "omar-tiny",
+        (plan,),
+        methods=("mcgd", "omar-narrow"),
+        seeds=(0,),
+        variants={"omar-narrow": Variant("omar", {"critic_hidden_dim": 16})},
+        shifts=("none",),
+    )
+    results = run_suite(suite, tmp_path, progress=False)
+    config = json.loads((tmp_path / "spread" / "omar-narrow-seed0" / "config.json").read_text())
+    assert (config["actor_hidden_dim"], config["actor_lr"], config["gamma"]) == (64, 0.01, 0.95)
+    assert config["critic_hidden_dim"] == 16
+    report = format_report(results, "mcgd reproduce --suite omar.json")
+    assert "omar-narrow: omar with `critic_hidden_dim` 16" in report
+    assert "On the mpe tasks omar's defaults are its authors' for that family: " in report
+    assert "`actor_lr` 0.01" in report

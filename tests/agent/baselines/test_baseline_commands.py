@@ -76,3 +76,19 @@ def test_an_unusable_option_value_is_one_error_line(dataset, tmp_path, capsys):
     assert error == (
         "mcgd train: error: cem_elites must be in 2..cem_samples (10) to refit a std, got 1."
     )
+
+
+def test_omar_on_particle_data_trains_with_its_authors_settings_unless_an_option_says_otherwise(
+    dataset, tmp_path
+):
+    from mcgd_agent.baselines.config import OMAR_MPE_SETTINGS
+
+    train = ["train", "--dataset", str(dataset), "--algo", "omar", "--steps", "1", "--no-progress"]
+    assert main([*train, "--out", str(tmp_path / "defaults"), "--batch-size", "16"]) == 0
+    stored = load_checkpoint(tmp_path / "defaults")["algo_config"]
+    assert {name: stored[name] for name in OMAR_MPE_SETTINGS} == dict(OMAR_MPE_SETTINGS)
+    options = ["--batch-size", "16", "--actor-lr", "0.002", "--critic-hidden-dim", "32"]
+    assert main([*train, "--out", str(tmp_path / "changed"), *options]) == 0
+    stored = load_checkpoint(tmp_path / "changed")["algo_config"]
+    assert (stored["actor_lr"], stored["critic_hidden_dim"]) == (0.002, 32)
+    assert (stored["critic_lr"], stored["actor_hidden_dim"], stored["gamma"]) == (0.01, 64, 0.95)

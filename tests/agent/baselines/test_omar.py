@@ -77,3 +77,16 @@ def test_the_actors_imitate_the_searched_action_when_it_beats_their_own():
     batch = random_batch(learner.task, 32, seed=0)
     losses = learner.update(batch)
     assert losses["actor_loss"] == losses["imitation_loss"] > 0
+
+
+def test_omar_takes_its_authors_particle_settings_on_mpe_tasks_and_its_own_elsewhere():
+    from mcgd_agent.baselines.config import OMAR_MPE_SETTINGS, BCConfig, OMARConfig
+    from mcgd_agent.training.algorithms import algorithm
+
+    for env_id in ("mcgd/Spread-v0", "mcgd/Tag-Dropout-v0", "mcgd/World-AttributeShift-v0"):
+        config = algorithm("omar").default_config(env_id)
+        assert config == dataclasses.replace(OMARConfig(), **OMAR_MPE_SETTINGS)
+        assert (config.critic_hidden_dim, config.critic_lr, config.gamma) == (64, 0.01, 0.95)
+    assert algorithm("omar").default_config("mcgd/HalfCheetah-2x3-v0") == OMARConfig()
+    assert OMARConfig().critic_hidden_dim == 256
+    assert algorithm("bc").default_config("mcgd/Spread-v0") == BCConfig()
