@@ -133,7 +133,7 @@ def format_report(results: Mapping[str, Any], command: str) -> str:
         "# Results",
         "",
         f"Made by `{command}` with {PACKAGE} {results['package_version']} on {results['date']}, "
-        f"{results['cpu_count']} CPU cores, {results['workers']} workers, in "
+        f"{results['cpu_count']} CPU cores, {_count(results['workers'], 'worker')}, in "
         f"{results['seconds'] / 60:.0f} minutes{_training_time(results)}. Each cell is "
         f"the mean ± std over training seeds {results['seeds']} of the mean team return of the "
         "evaluation episodes (evaluation seed = training seed), then the seeds' interquartile "
@@ -299,6 +299,11 @@ def _verdict(ours: Mapping[str, Any], theirs: Mapping[str, Any]) -> str:
     if ours["ci95"][1] < theirs["ci95"][0]:
         return BEHIND
     return NO_DIFFERENCE
+
+
+def _count(number: int, noun: str) -> str:
+    """``"1 worker"``, ``"2 workers"``."""
+    return f"{number} {noun}" if number == 1 else f"{number} {noun}s"
 
 
 def _relative(ours: float, theirs: float) -> str:

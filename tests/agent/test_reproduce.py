@@ -73,6 +73,9 @@ def test_the_report_has_a_table_per_task_and_the_comparison(tiny_results):
     _, results = tiny_results
     report = format_report(results, "mcgd reproduce --suite tiny")
     assert "`mcgd reproduce --suite tiny`" in report
+    assert f"{results['cpu_count']} CPU cores, 1 worker, in " in report
+    two_workers = format_report({**results, "workers": 2}, "mcgd reproduce --suite tiny")
+    assert f"{results['cpu_count']} CPU cores, 2 workers, in " in two_workers
     assert "| mcgd | " in report and "| bc | " in report
     assert report.count("- mcgd/Spread-v0, ") == len(SHIFTS)
     assert "| MCGD over | none | attribute | dropout |" in report
