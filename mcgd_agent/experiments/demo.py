@@ -67,7 +67,8 @@ def run_demo(out: Path, episodes: int, steps: int, eval_episodes: int, seed: int
     out.mkdir(parents=True, exist_ok=True)
     dataset = generate(ENV_ID, "expert", episodes, seed, out / "spread-expert.h5", overwrite=True)
     train_config = TrainConfig(steps=steps, seed=seed, eval_every=0, checkpoint_every=steps)
-    for algo, config in (("mcgd", demo_config(steps)), ("bc", algorithm("bc").config_class())):
+    bc_config = algorithm("bc").default_config(ENV_ID)
+    for algo, config in (("mcgd", demo_config(steps)), ("bc", bc_config)):
         run_dir = out / f"{algo}-run"
         Trainer(dataset, run_dir, algo, train_config, config).train(progress=True)
     expert = BehaviorPolicy.shipped(ENV_ID, "expert", noise_std=ROLLOUT_NOISE["mpe"])
