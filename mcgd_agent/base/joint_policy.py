@@ -2,7 +2,9 @@
 :mod:`mcgd_envs.policies` (batched arrays or one environment's dict, a seeded random stream that
 ``reset`` restarts), the device it acts on, and reading a run directory's checkpoint.
 
-A subclass only turns observations into actions (:meth:`JointPolicy.joint_actions`).
+A subclass turns observations into actions (:meth:`JointPolicy.joint_actions`) and builds itself
+from a run's config, task and learner state (:meth:`JointPolicy.from_run`), which
+:meth:`JointPolicy.load` reads from a run directory.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from __future__ import annotations
 import os
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -31,12 +33,42 @@ class JointPolicy(ABC):
             and the actions come back as NumPy arrays); the random stream lives there too.
     """
 
+    RUN_CONFIGS: ClassVar[Mapping[str, type]] = {}
+    """The algorithms whose runs :meth:`load` reads: name -> config class."""
+
     def __init__(self, task: EnvInfo, seed: int = 0, device: Device = "cpu") -> None:
         self.task = task
         self.seed = int(seed)
         self.device = resolve_device(device)
         self.generator = torch.Generator(device=self.device)
         self.reset()
+
+    @classmethod
+    def load(
+        cls,
+        directory: str | os.PathLike,
+        seed: int = 0,
+        device: Device = "cpu",
+        acting: Mapping[str, Any] | None = None,
+    ) -> JointPolicy:
+        """The policy of a run directory's checkpoint, on ``device``.
+
+        ``acting`` replaces fields of how the agent acts (see :func:`load_run`).
+
+        Raises:
+            FileNotFoundError: no run directory or checkpoint there.
+            ValueError: the run is not one of :attr:`RUN_CONFIGS`' algorithms.
+        """
+        config, task, state = load_run(directory, cls.RUN_CONFIGS, acting)
+        return cls.from_run(config, task, state, resolve_device(device), seed)
+
+    @classmethod
+    @abstractmethod
+    def from_run(
+        cls, config: Any, task: EnvInfo, state: Mapping[str, Any], device: torch.device, seed: int
+    ) -> JointPolicy:
+        """The policy of a run's algorithm ``config``, ``task`` and learner ``state`` (its
+        checkpoint's ``learner``), its networks frozen on ``device``."""
 
     @abstractmethod
     def joint_actions(self, observations: torch.Tensor) -> torch.Tensor:

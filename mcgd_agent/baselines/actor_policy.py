@@ -9,14 +9,13 @@ nothing else (the actors draw no noise).
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping
 from typing import Any
 
 import torch
 
-from mcgd_agent.base.device import Device, module_device, resolve_device
-from mcgd_agent.base.joint_policy import JointPolicy, load_run
+from mcgd_agent.base.device import module_device
+from mcgd_agent.base.joint_policy import JointPolicy
 from mcgd_agent.baselines.config import BCConfig, MATD3BCConfig, OMARConfig
 from mcgd_agent.baselines.networks import AgentActors
 from mcgd_envs.policies import EnvInfo
@@ -41,27 +40,16 @@ class ActorPolicy(JointPolicy):
         super().__init__(task, seed, device=module_device(actors))
         self.actors = actors
 
+    RUN_CONFIGS = ACTOR_ALGORITHMS
+
     @classmethod
-    def load(
-        cls,
-        directory: str | os.PathLike,
-        seed: int = 0,
-        device: Device = "cpu",
-        acting: Mapping[str, Any] | None = None,
+    def from_run(
+        cls, config: Any, task: EnvInfo, state: Mapping[str, Any], device: torch.device, seed: int
     ) -> ActorPolicy:
-        """The actors of a run directory's checkpoint, on ``device``.
-
-        ``acting`` replaces fields of how the agent acts (see
-        :func:`~mcgd_agent.base.joint_policy.load_run`).
-
-        Raises:
-            FileNotFoundError: no run directory or checkpoint there.
-            ValueError: the run is not one of :data:`ACTOR_ALGORITHMS`.
-        """
-        config, task, state = load_run(directory, ACTOR_ALGORITHMS, acting)
+        """The run's ``actors`` (see :meth:`JointPolicy.from_run`)."""
         actors = AgentActors(task.num_agents, task.obs_dim, task.act_dim, config.actor_hidden_dim)
         actors.load_state_dict(state["actors"])
-        return cls(task, actors.requires_grad_(False).to(resolve_device(device)), seed=seed)
+        return cls(task, actors.requires_grad_(False).to(device), seed=seed)
 
     def joint_actions(self, observations: torch.Tensor) -> torch.Tensor:
         """``pi_i(o_i)``: ``(B, N, obs_dim) -> (B, N, act_dim)``."""

@@ -13,14 +13,13 @@ critics (Diffusion-QL's ``sample_action``).
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping
 from typing import Any
 
 import torch
 
-from mcgd_agent.base.device import Device, module_device, resolve_device
-from mcgd_agent.base.joint_policy import JointPolicy, load_run
+from mcgd_agent.base.device import module_device
+from mcgd_agent.base.joint_policy import JointPolicy
 from mcgd_agent.baselines.config import DiffusionQLConfig
 from mcgd_agent.baselines.networks import AgentDenoisers, DecentralisedCritics
 from mcgd_agent.diffusion.node_diffusion import NodeDiffusion
@@ -112,31 +111,23 @@ class DiffusionQLPolicy(JointPolicy):
         self.critics = critics
         self.nodes = action_diffusion(config)
 
+    RUN_CONFIGS = {"diffusion-ql": DiffusionQLConfig}
+
     @classmethod
-    def load(
+    def from_run(
         cls,
-        directory: str | os.PathLike,
-        seed: int = 0,
-        device: Device = "cpu",
-        acting: Mapping[str, Any] | None = None,
+        config: DiffusionQLConfig,
+        task: EnvInfo,
+        state: Mapping[str, Any],
+        device: torch.device,
+        seed: int,
     ) -> DiffusionQLPolicy:
-        """The policy of a run directory's checkpoint (EMA denoisers and target critics), on
-        ``device``.
-
-        ``acting`` replaces fields of how the agent acts (see
-        :func:`~mcgd_agent.base.joint_policy.load_run`).
-
-        Raises:
-            FileNotFoundError: no run directory or checkpoint there.
-            ValueError: the run is not a Diffusion-QL one.
-        """
-        config, task, state = load_run(directory, {"diffusion-ql": DiffusionQLConfig}, acting)
+        """The run's EMA denoisers and target critics (see :meth:`JointPolicy.from_run`)."""
         denoisers, critics = build_networks(
             config, task, ObservationNormalizer.identity(task.obs_dim)
         )
         denoisers.load_state_dict(state["ema_denoisers"])
         critics.load_state_dict(state["target_critics"])
-        device = resolve_device(device)
         denoisers.requires_grad_(False).to(device)
         critics.requires_grad_(False).to(device)
         return cls(config, task, denoisers, critics, seed)

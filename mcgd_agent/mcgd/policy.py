@@ -13,14 +13,13 @@ critics and the denoiser's attention all need the neighbours' observations (see 
 from __future__ import annotations
 
 import copy
-import os
 from collections.abc import Mapping
 from typing import Any
 
 import torch
 
-from mcgd_agent.base.device import Device, module_device, resolve_device
-from mcgd_agent.base.joint_policy import JointPolicy, load_run
+from mcgd_agent.base.device import module_device
+from mcgd_agent.base.joint_policy import JointPolicy
 from mcgd_agent.mcgd.config import MCGDConfig
 from mcgd_agent.mcgd.processes import GraphDiffusion
 from mcgd_agent.mcgd.sampler import sample_actions
@@ -85,29 +84,22 @@ class MCGDPolicy(JointPolicy):
         self.settings = config.sampler_settings()
         super().__init__(task, seed, device=module_device(denoiser))
 
+    RUN_CONFIGS = {"mcgd": MCGDConfig}
+
     @classmethod
-    def load(
+    def from_run(
         cls,
-        directory: str | os.PathLike,
-        seed: int = 0,
-        device: Device = "cpu",
-        acting: Mapping[str, Any] | None = None,
+        config: MCGDConfig,
+        task: EnvInfo,
+        state: Mapping[str, Any],
+        device: torch.device,
+        seed: int,
     ) -> MCGDPolicy:
-        """The policy of a run directory's checkpoint (EMA denoiser and critics), on ``device``.
-
-        ``acting`` replaces fields of how the agent acts (see
-        :func:`~mcgd_agent.base.joint_policy.load_run`).
-
-        Raises:
-            FileNotFoundError: no run directory or checkpoint there.
-            ValueError: the checkpoint is not an MCGD one.
-        """
-        config, task, learner = load_run(directory, {"mcgd": MCGDConfig}, acting)
+        """The run's EMA denoiser and critics (see :meth:`JointPolicy.from_run`)."""
         normalizer = ObservationNormalizer.identity(task.obs_dim)
         denoiser, critics = build_networks(config, task, normalizer)
-        denoiser.load_state_dict(learner["ema_denoiser"])
-        critics.load_state_dict(learner["critics"])
-        device = resolve_device(device)
+        denoiser.load_state_dict(state["ema_denoiser"])
+        critics.load_state_dict(state["critics"])
         denoiser.requires_grad_(False).to(device)
         critics.requires_grad_(False).to(device)
         return cls(config, task, denoiser, critics, seed=seed)
