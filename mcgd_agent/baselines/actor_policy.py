@@ -36,11 +36,11 @@ class ActorPolicy(JointPolicy):
     The policy acts on the device of ``actors``.
     """
 
+    RUN_CONFIGS = ACTOR_ALGORITHMS
+
     def __init__(self, task: EnvInfo, actors: AgentActors, seed: int = 0) -> None:
         super().__init__(task, seed, device=module_device(actors))
         self.actors = actors
-
-    RUN_CONFIGS = ACTOR_ALGORITHMS
 
     @classmethod
     def from_run(

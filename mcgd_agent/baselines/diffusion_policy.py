@@ -97,6 +97,8 @@ class DiffusionQLPolicy(JointPolicy):
     The policy acts on the device of ``denoisers``.
     """
 
+    RUN_CONFIGS = {"diffusion-ql": DiffusionQLConfig}
+
     def __init__(
         self,
         config: DiffusionQLConfig,
@@ -110,8 +112,6 @@ class DiffusionQLPolicy(JointPolicy):
         self.denoisers = denoisers
         self.critics = critics
         self.nodes = action_diffusion(config)
-
-    RUN_CONFIGS = {"diffusion-ql": DiffusionQLConfig}
 
     @classmethod
     def from_run(

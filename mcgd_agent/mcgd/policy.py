@@ -69,6 +69,8 @@ class MCGDPolicy(JointPolicy):
     The policy acts on the device of ``denoiser``.
     """
 
+    RUN_CONFIGS = {"mcgd": MCGDConfig}
+
     def __init__(
         self,
         config: MCGDConfig,
@@ -83,8 +85,6 @@ class MCGDPolicy(JointPolicy):
         self.processes = GraphDiffusion.from_config(config)
         self.settings = config.sampler_settings()
         super().__init__(task, seed, device=module_device(denoiser))
-
-    RUN_CONFIGS = {"mcgd": MCGDConfig}
 
     @classmethod
     def from_run(
