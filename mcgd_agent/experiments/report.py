@@ -177,14 +177,9 @@ def config_line(results: Mapping[str, Any]) -> str:
         algo = "" if variant["algo"] == method else variant["algo"]
         if algo or fields:
             changes.append(f"{method}: " + " with ".join(part for part in (algo, fields) if part))
-    if not changes:
-        return "Every method runs with its default config (`mcgd train --help`)." + _family_note(
-            results
-        )
+    exceptions = f", except {'; '.join(changes)}" if changes else ""
     return (
-        "Every method runs with its default config (`mcgd train --help`), except "
-        + "; ".join(changes)
-        + "."
+        f"Every method runs with its default config (`mcgd train --help`){exceptions}."
         + _family_note(results)
     )
 
