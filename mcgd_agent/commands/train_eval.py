@@ -210,7 +210,7 @@ def _dataset_env_id(path: str) -> str:
     import data_tools
 
     with data_tools.load(path, in_memory=False) as dataset:
-        return dataset.metadata.env_id
+        return dataset.env_id
 
 
 def _requested_configs(
