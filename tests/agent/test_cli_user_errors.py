@@ -285,10 +285,12 @@ def test_ctrl_c_in_a_command_is_one_line_and_exit_130(monkeypatch, capsys):
 
 
 def interrupted(
-    arguments: list[str], cwd: Path, after: float, until: Callable[[], bool] = lambda: True
+    arguments: list[str], cwd: Path, after: float, until: Callable[[int], bool]
 ) -> tuple[int, str]:
     """Runs ``mcgd arguments`` in ``cwd``, sends SIGINT once ``after`` seconds have passed and
-    ``until()`` holds, and returns the exit code and stderr."""
+    ``until(pid)`` holds, and returns the exit code and stderr. Waiting on ``until`` rather than
+    on time alone keeps the signal out of the interpreter's own start-up, which no program can
+    catch, on a loaded machine."""
     process = subprocess.Popen(
         [sys.executable, "-m", "mcgd_agent.commands.cli", *arguments],
         cwd=cwd,
@@ -298,7 +300,7 @@ def interrupted(
     )
     time.sleep(after)
     deadline = time.perf_counter() + 60
-    while not until() and time.perf_counter() < deadline:
+    while process.poll() is None and not until(process.pid) and time.perf_counter() < deadline:
         time.sleep(0.1)
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=60)
@@ -308,14 +310,21 @@ def interrupted(
 def test_ctrl_c_while_generate_writes_leaves_no_partial_file(tmp_path):
     arguments = ["data", "generate", "mcgd/Spread-v0", "--quality", "expert"]
     arguments += ["--episodes", "1000000", "-o", "big.h5", "--quiet"]
-    code, err = interrupted(arguments, tmp_path, 0.5, until=lambda: any(tmp_path.iterdir()))
+    code, err = interrupted(arguments, tmp_path, 0.5, until=lambda pid: any(tmp_path.iterdir()))
     assert (code, err) == (130, "mcgd data: interrupted; finished files are kept.\n")
     assert list(tmp_path.iterdir()) == []
 
 
+def is_loading_torch(pid: int) -> bool:
+    """Whether process ``pid`` has begun to load torch's library: ``mcgd`` is then inside its
+    command, importing what training needs."""
+    return "libtorch" in Path(f"/proc/{pid}/maps").read_text()
+
+
+@pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs Linux's /proc")
 def test_ctrl_c_during_the_start_of_train_is_one_line(dataset, tmp_path):
     arguments = ["train", "--dataset", str(dataset), "--out", "run", "--no-progress"]
-    code, err = interrupted(arguments, tmp_path, 1.0)
+    code, err = interrupted(arguments, tmp_path, 0.0, until=is_loading_torch)
     assert code == 130
     assert len(err.strip().splitlines()) == 1 and "interrupted" in err
     assert not (tmp_path / "run" / "checkpoint.pt").exists()
