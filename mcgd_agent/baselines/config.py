@@ -90,6 +90,12 @@ class OMARConfig(ActorCriticConfig):
     """Weight of the conservative (CQL) penalty in the critic loss."""
     cql_samples: int = 10
     """Uniform random actions per agent and transition in the penalty's logsumexp."""
+    cql_policy_samples: int = 0
+    """Actions drawn around the actor's own action at o and at o' (this many each) that join
+    the penalty's samples, which then form CQL's importance-sampled logsumexp. OMAR's code
+    uses 10 on MaMuJoCo; 0 keeps the penalty on uniform actions alone."""
+    cql_policy_noise: float = 0.2
+    """Std of the Gaussian noise around the actor's actions in the penalty (OMAR's 0.2)."""
     imitation_weight: float = 0.9
     """OMAR's coefficient: the actor loss is w MSE(pi(o), a_best) - (1 - w) Q1(o, pi(o))."""
     cem_iterations: int = 3
@@ -105,6 +111,10 @@ class OMARConfig(ActorCriticConfig):
         super().__post_init__()
         require(self.cql_alpha >= 0, "cql_alpha", self.cql_alpha, "0 or more")
         require(self.cql_samples >= 1, "cql_samples", self.cql_samples, "at least 1")
+        require(
+            self.cql_policy_samples >= 0, "cql_policy_samples", self.cql_policy_samples, "0 or more"
+        )
+        require(self.cql_policy_noise > 0, "cql_policy_noise", self.cql_policy_noise, "positive")
         require(
             0 <= self.imitation_weight <= 1, "imitation_weight", self.imitation_weight, "in [0, 1]"
         )

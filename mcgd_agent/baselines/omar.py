@@ -7,7 +7,9 @@ Agent ``i``'s actor and twin critics read its own observation (decentralised, as
 1. **Critics.** The TD loss of both heads, with the target actors' next actions
    ``a'_i = pi'_i(o'_i)`` and ``y_i = r_i + gamma (1 - terminated) min(Q1'_i, Q2'_i)(o'_i, a'_i)``,
    plus ``cql_alpha`` times the conservative penalty :func:`conservative_penalty` over
-   ``cql_samples`` uniform random actions.
+   ``cql_samples`` uniform random actions; with ``cql_policy_samples`` > 0 also over actions
+   drawn around the actor's own (:func:`actions_around`), as CQL's importance-sampled
+   :func:`importance_sampled_penalty` (OMAR's MaMuJoCo penalty).
 2. **Actors.** :func:`cem_search` looks for ``argmax_a Q1_i(o_i, a)``: ``cem_iterations`` rounds of
    ``cem_samples`` Gaussian draws (mean 0, std ``cem_sigma`` at first, clipped to ``[-1, 1]``),
    the ``cem_elites`` best refitting the Gaussian and staying candidates. ``a_best`` is the better
@@ -18,6 +20,7 @@ Agent ``i``'s actor and twin critics read its own observation (decentralised, as
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 
 import torch
@@ -48,6 +51,48 @@ def conservative_penalty(data_q: torch.Tensor, sampled_q: torch.Tensor) -> torch
     """
     candidates = torch.cat([data_q.unsqueeze(1), sampled_q], dim=1)
     return torch.logsumexp(candidates, dim=1) - data_q
+
+
+def importance_sampled_penalty(
+    data_q: torch.Tensor, sampled_q: torch.Tensor, log_density: torch.Tensor
+) -> torch.Tensor:
+    """CQL's penalty with its importance weights: ``logsumexp_s (Q(o, a_s) - log p(a_s)) -
+    Q(o, a_data)`` per head, agent and transition, ``p`` the density each sample was drawn from
+    (Kumar et al. 2020, as OMAR's MaMuJoCo code). Unlike :func:`conservative_penalty` it can be
+    negative.
+
+    Args:
+        data_q: float ``(2, B, n)``, both heads' values of the dataset's actions.
+        sampled_q: float ``(2, S, B, n)``, their values of ``S`` sampled actions.
+        log_density: float ``(S, B, n)``, each sample's log density.
+
+    Returns:
+        float ``(2, B, n)``.
+    """
+    return torch.logsumexp(sampled_q - log_density, dim=1) - data_q
+
+
+def actions_around(
+    centres: torch.Tensor, samples: int, noise_std: float, generator: torch.Generator | None = None
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """``samples`` actions per agent and transition around ``centres``: ``centres + N(0,
+    noise_std^2)`` clipped to ``[-1, 1]``, and the log density of their noise (the clipping is
+    not accounted for, as in OMAR and CQL).
+
+    Args:
+        centres: float ``(B, n, d)``.
+        samples: ``S``.
+        noise_std: the noise's std.
+        generator: the noise's random stream.
+
+    Returns:
+        Actions float ``(S, B, n, d)`` in ``[-1, 1]`` and log densities float ``(S, B, n)``.
+    """
+    noise = noise_std * torch.randn(
+        (samples, *centres.shape), generator=generator, device=centres.device
+    )
+    log_density = torch.distributions.Normal(0.0, noise_std).log_prob(noise).sum(dim=-1)
+    return (centres + noise).clamp(-1.0, 1.0), log_density
 
 
 def sampled_values(
@@ -142,8 +187,12 @@ class OMARLearner(ActorCriticLearner):
         uniform = torch.rand(
             (config.cql_samples, *actions.shape), generator=self.generator, device=self.device
         )
-        sampled_q = sampled_values(self.critics, inputs, 2 * uniform - 1)
-        penalty = conservative_penalty(q_values, sampled_q).mean(dim=(1, 2)).sum()
+        if config.cql_policy_samples == 0:
+            sampled_q = sampled_values(self.critics, inputs, 2 * uniform - 1)
+            penalty = conservative_penalty(q_values, sampled_q)
+        else:
+            penalty = self._importance_sampled_penalty(batch, inputs, q_values, 2 * uniform - 1)
+        penalty = penalty.mean(dim=(1, 2)).sum()
         loss = td_loss + config.cql_alpha * penalty
         gradient_step(self.critic_optimizer, loss, self.critics, config.grad_clip)
         return {
@@ -151,6 +200,31 @@ class OMARLearner(ActorCriticLearner):
             "cql_penalty": penalty.item(),
             "q_mean": q_values.mean().item(),
         }
+
+    def _importance_sampled_penalty(
+        self,
+        batch: Mapping[str, torch.Tensor],
+        inputs: torch.Tensor,
+        data_q: torch.Tensor,
+        uniform_actions: torch.Tensor,
+    ) -> torch.Tensor:
+        """:func:`importance_sampled_penalty` ``(2, B, n)`` over ``uniform_actions (S, B, n, d)``
+        and ``cql_policy_samples`` actions around the actors' at ``o`` and at ``o'`` each, all
+        scored at ``o``."""
+        config = self.config
+        with torch.no_grad():
+            centres = [self.actors(batch["observations"]), self.actors(batch["next_observations"])]
+        draws = [
+            actions_around(c, config.cql_policy_samples, config.cql_policy_noise, self.generator)
+            for c in centres
+        ]
+        uniform_log_density = uniform_actions.new_full(
+            uniform_actions.shape[:-1], -uniform_actions.shape[-1] * math.log(2.0)
+        )
+        actions = torch.cat([uniform_actions, *(sampled for sampled, _ in draws)])
+        log_density = torch.cat([uniform_log_density, *(density for _, density in draws)])
+        sampled_q = sampled_values(self.critics, inputs, actions)
+        return importance_sampled_penalty(data_q, sampled_q, log_density)
 
     def _update_actors(self, observations: torch.Tensor, inputs: torch.Tensor) -> dict[str, float]:
         config = self.config

@@ -1,8 +1,16 @@
 import dataclasses
+import math
 
+import pytest
 import torch
 
-from mcgd_agent.baselines.omar import cem_search, conservative_penalty
+from mcgd_agent.baselines.config import OMARConfig
+from mcgd_agent.baselines.omar import (
+    actions_around,
+    cem_search,
+    conservative_penalty,
+    importance_sampled_penalty,
+)
 
 from ..agent_testing import random_batch
 from .baseline_testing import TINY_CONFIGS, make_learner
@@ -24,6 +32,56 @@ def test_the_penalty_is_never_negative_and_grows_with_the_value_of_sampled_actio
     overvalued = conservative_penalty(data_q, sampled_q + 3.0)
     assert bool((overvalued > penalty).all())
     assert overvalued.mean() > penalty.mean() + 1.5
+
+
+def test_the_importance_sampled_penalty_weighs_each_sample_by_its_density():
+    data_q = torch.full((2, 5, 3), 0.25)
+    sampled_q = torch.ones(2, 4, 5, 3)
+    log_density = torch.full((4, 5, 3), math.log(0.5))
+    penalty = importance_sampled_penalty(data_q, sampled_q, log_density)
+    # logsumexp of four samples worth 1 at density 1/2: log(4 * e / 0.5) = log 8 + 1.
+    assert torch.allclose(penalty, torch.full((2, 5, 3), math.log(8.0) + 1.0 - 0.25))
+    rarer = log_density.clone()
+    rarer[0] = math.log(0.01)  # a sample from a sparser density stands for more actions
+    assert bool((importance_sampled_penalty(data_q, sampled_q, rarer) > penalty + 2.5).all())
+
+
+def test_actions_around_a_centre_carry_their_noise_density_and_are_clipped():
+    stream = torch.Generator().manual_seed(0)
+    centres = torch.zeros(1000, 1, 2)
+    actions, log_density = actions_around(centres, 3, 0.2, stream)
+    assert actions.shape == (3, 1000, 1, 2) and log_density.shape == (3, 1000, 1)
+    assert abs(actions.mean().item()) < 0.01 and abs(actions.std().item() - 0.2) < 0.01
+    # 0.2-std noise around 0 never reaches the bounds, so the action is the noise itself.
+    normal_log_pdf = -(actions**2) / (2 * 0.2**2) - math.log(0.2 * math.sqrt(2 * math.pi))
+    assert torch.allclose(log_density, normal_log_pdf.sum(dim=-1), atol=1e-5)
+    near_bound, _ = actions_around(torch.full((1000, 1, 2), 0.95), 3, 0.2, stream)
+    assert bool((near_bound <= 1).all()) and (near_bound == 1.0).float().mean() > 0.3
+
+
+def test_samples_around_the_actors_make_the_critics_value_their_actions_below_the_data():
+    gaps = {}
+    for policy_samples in (0, 10):
+        learner = make_learner(
+            "omar", cql_alpha=5.0, cql_policy_samples=policy_samples, imitation_weight=0.5
+        )
+        batch = random_batch(learner.task, 64, seed=0)
+        for _ in range(80):
+            learner.update(batch)
+        inputs = learner.critics.inputs(batch["observations"])
+        with torch.no_grad():
+            data_q = learner.critics(inputs, batch["actions"]).mean()
+            policy_q = learner.critics(inputs, learner.actors(batch["observations"])).mean()
+        gaps[policy_samples] = (data_q - policy_q).item()
+    assert gaps[10] > 0.15 and gaps[10] > 3 * gaps[0]
+
+
+@pytest.mark.parametrize(
+    ("field", "value"), [("cql_policy_samples", -1), ("cql_policy_noise", 0.0)]
+)
+def test_a_bad_policy_sample_setting_is_named(field, value):
+    with pytest.raises(ValueError, match=field):
+        OMARConfig(**{field: value})
 
 
 def test_conservative_training_values_random_actions_below_the_data():
