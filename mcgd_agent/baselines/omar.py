@@ -40,7 +40,8 @@ def conservative_penalty(data_q: torch.Tensor, sampled_q: torch.Tensor) -> torch
 
     The soft maximum runs over the sampled actions and the dataset's action itself, so the
     penalty is at least 0, and it grows as the critic values the sampled actions above the
-    data. (Uniform samples have a constant density, which changes no gradient and is left out.)
+    data. (The uniform samples' log density, which OMAR subtracts, is the same for all of them
+    and is left out, so the dataset's action weighs as one of them.)
 
     Args:
         data_q: float ``(2, B, n)``, both heads' values of the dataset's actions.
