@@ -188,11 +188,12 @@ class OMARLearner(ActorCriticLearner):
         uniform = torch.rand(
             (config.cql_samples, *actions.shape), generator=self.generator, device=self.device
         )
+        uniform_actions = 2 * uniform - 1
         if config.cql_policy_samples == 0:
-            sampled_q = sampled_values(self.critics, inputs, 2 * uniform - 1)
+            sampled_q = sampled_values(self.critics, inputs, uniform_actions)
             penalty = conservative_penalty(q_values, sampled_q)
         else:
-            penalty = self._importance_sampled_penalty(batch, inputs, q_values, 2 * uniform - 1)
+            penalty = self._importance_sampled_penalty(batch, inputs, q_values, uniform_actions)
         penalty = penalty.mean(dim=(1, 2)).sum()
         loss = td_loss + config.cql_alpha * penalty
         gradient_step(self.critic_optimizer, loss, self.critics, config.grad_clip)
