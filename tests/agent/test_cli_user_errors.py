@@ -317,8 +317,11 @@ def test_ctrl_c_while_generate_writes_leaves_no_partial_file(tmp_path):
 
 def is_loading_torch(pid: int) -> bool:
     """Whether process ``pid`` has begun to load torch's library: ``mcgd`` is then inside its
-    command, importing what training needs."""
-    return "libtorch" in Path(f"/proc/{pid}/maps").read_text()
+    command, importing what training needs. A process that has just exited has not."""
+    try:
+        return "libtorch" in Path(f"/proc/{pid}/maps").read_text()
+    except FileNotFoundError:
+        return False
 
 
 @pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs Linux's /proc")
