@@ -1,12 +1,19 @@
-"""MCGD agent speed: training steps per second, and the latency of one joint decision.
+"""Agent speed: the training step of every algorithm against an earlier revision's, and the
+latency of one MCGD joint decision.
 
 Run ``python -m benchmarks.bench_agent`` from the repository root (``--help`` for options).
-Networks are untrained (speed does not depend on the weights) with the default
-:class:`MCGDConfig`; observations are
-Spread-sized (18 per agent, 2-D actions). Every number is the median of ``--repeats`` runs;
-other processes on the machine shift them, so compare numbers from one run.
+Networks are untrained (speed does not depend on the weights) at each algorithm's defaults;
+observations are Spread-sized (18 per agent, 2-D actions). Every number is a median; other
+processes on the machine shift them, so compare numbers from one run.
 
-- training: ``MCGDLearner.update`` on batches of 256 transitions of 3 agents;
+- training (:mod:`benchmarks.training_step`, one CPU thread): for every algorithm, today's
+  ``update`` on batches of 256 transitions of 3 agents and the same update of the revision
+  ``--baseline`` (default :data:`BASELINE_REVISION`, the step before it was made lean),
+  each in its own process started in a folder holding that version's packages, the two taking
+  turns ``--rounds`` times. Reported: updates/s, FLOPs per update, the GFLOP/s reached
+  against a large matrix product on the same core in the same process, the torch operations
+  per update (``torch.profiler``, nested ones included) with the most frequent ones, and the
+  share of the profiled time spent in matrix products (what bounds the step from below);
 - decisions: ``MCGDPolicy.act`` for 3-64 agents, on 1 and on 64 environments at once (the
   per-environment latency is the batch's time over 64): at the default K with the chains of
   Algorithm 1 (``per_agent``: one chain per agent) and one chain per environment (``shared``),
@@ -24,7 +31,8 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-from benchmarks.timing import SMOKE_HELP, median_rate, print_table
+from benchmarks.step_comparison import BASELINE_REVISION, compare_training_steps
+from benchmarks.timing import SMOKE_HELP, print_table
 from mcgd_agent.mcgd.config import MCGDConfig
 from mcgd_agent.mcgd.learner import MCGDLearner
 from mcgd_envs.policies import EnvInfo
@@ -41,28 +49,6 @@ def make_learner(num_agents: int, config: MCGDConfig) -> MCGDLearner:
     agents = tuple(f"agent_{i}" for i in range(num_agents))
     task = EnvInfo("mcgd/Spread-v0", agents, OBS_DIM, ACT_DIM, len(agents) * OBS_DIM)
     return MCGDLearner(config, task, torch.zeros(OBS_DIM), torch.ones(OBS_DIM), seed=0)
-
-
-def training_rate(batch_size: int, steps: int, repeats: int) -> float:
-    """Median updates per second of the default config on random 3-agent batches."""
-    learner = make_learner(3, MCGDConfig())
-    stream = torch.Generator().manual_seed(0)
-    shape = (batch_size, 3)
-    batch = {
-        "observations": torch.randn(*shape, OBS_DIM, generator=stream),
-        "actions": torch.rand(*shape, ACT_DIM, generator=stream) * 2 - 1,
-        "rewards": torch.randn(*shape, generator=stream),
-        "next_observations": torch.randn(*shape, OBS_DIM, generator=stream),
-        "terminations": torch.zeros(batch_size),
-    }
-    learner.update(batch)
-
-    def run() -> int:
-        for _ in range(steps):
-            learner.update(batch)
-        return steps
-
-    return median_rate(run, repeats)
 
 
 def median_seconds(run: Callable[[], object], repeats: int) -> float:
@@ -100,19 +86,26 @@ def decision_latency(
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5, help="runs per number (median)")
-    parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (decisions)")
     parser.add_argument("--agents", type=int, nargs="+", default=[3, 8, 16, 32, 64])
     parser.add_argument("--train-steps", type=int, default=10, help="updates per timed run")
+    parser.add_argument("--rounds", type=int, default=3, help="processes per version (median)")
+    parser.add_argument(
+        "--baseline",
+        default=BASELINE_REVISION,
+        help="the git revision whose training step is timed beside today's ('none': skip it)",
+    )
+    parser.add_argument("--skip-decisions", action="store_true", help="time the training only")
     parser.add_argument("--smoke", action="store_true", help=SMOKE_HELP)
     args = parser.parse_args()
     if args.smoke:
-        args.repeats, args.agents, args.train_steps = 1, [3], 2
+        args.repeats, args.agents, args.train_steps, args.rounds = 1, [3], 1, 1
+    baseline = None if args.baseline == "none" else args.baseline
+    compare_training_steps(baseline, args.train_steps, args.repeats, args.rounds)
+    if args.skip_decisions:
+        return
     torch.set_num_threads(args.threads)
-
-    rate = training_rate(256, args.train_steps, args.repeats)
-    print(f"torch threads: {args.threads}, K = {MCGDConfig().diffusion_steps}\n")
-    print_table(["training", "batch", "steps/s"], [["MCGDLearner.update", 256, rate]])
-    print()
+    print(f"\ntorch threads: {args.threads}, K = {MCGDConfig().diffusion_steps}\n")
     rows = []
     default_steps = (MCGDConfig().diffusion_steps,) * 2
     for chains, steps in (

@@ -1,6 +1,9 @@
-"""What every learner (MCGD and the baselines) is made of besides its own losses: an optimiser
-step with gradient clipping, Polyak averaging, frozen critics for an actor's loss, Diffusion-QL's
-scale-free Q term, and the state a checkpoint holds.
+"""What every learner (MCGD and the baselines) is made of besides its own losses: an Adam
+optimiser with one kernel for all its parameters, an optimiser step with gradient clipping,
+Polyak averaging, frozen critics for an actor's loss, Diffusion-QL's scale-free Q term, and the
+state a checkpoint holds.
+
+None of them reads a tensor back to the host, so an update runs without waiting on its device.
 
 >>> q = torch.tensor([[[1.0, 2.0]], [[-2.0, 4.0]]])  # (2 heads, B = 1, n = 2)
 >>> float(normalised_q_loss(q, first_head=True)), float(normalised_q_loss(100 * q, True))
@@ -9,12 +12,28 @@ scale-free Q term, and the state a checkpoint holds.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from typing import Any
 
 import torch
 from torch import nn
+
+Losses = dict[str, torch.Tensor]
+"""What an update returns: each loss by name, a detached float ``()`` tensor on the learner's
+device, read back to the host only when it is logged (``float(loss)``)."""
+
+
+def adam(parameters: Iterable[nn.Parameter], lr: float) -> torch.optim.Adam:
+    """Adam over ``parameters``, every step one fused kernel for all of them where torch has
+    one for their device (torch >= 2.4 on the CPU), else the multi-tensor (``foreach``)
+    implementation: the same algorithm as the one-tensor-at-a-time loop, rounded differently
+    in the last bits."""
+    parameters = list(parameters)
+    try:
+        return torch.optim.Adam(parameters, lr=lr, fused=True)
+    except RuntimeError:  # no fused kernel for these parameters' device in this torch
+        return torch.optim.Adam(parameters, lr=lr, foreach=True)
 
 
 def gradient_step(
@@ -25,7 +44,7 @@ def gradient_step(
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
     if grad_clip > 0:
-        nn.utils.clip_grad_norm_(module.parameters(), grad_clip)
+        nn.utils.clip_grad_norm_(module.parameters(), grad_clip, foreach=True)
     optimizer.step()
 
 
@@ -35,8 +54,7 @@ def polyak_update(target: nn.Module, source: nn.Module, rate: float) -> None:
 
     ``rate = 1`` copies ``source``; the EMA of decay ``beta`` is ``rate = 1 - beta``.
     """
-    for target_tensor, source_tensor in zip(_float_tensors(target), _float_tensors(source)):
-        target_tensor.lerp_(source_tensor, rate)
+    torch._foreach_lerp_(_float_tensors(target), _float_tensors(source), rate)
 
 
 def _float_tensors(module: nn.Module) -> list[torch.Tensor]:
@@ -55,18 +73,29 @@ def frozen(module: nn.Module) -> Iterator[nn.Module]:
         module.requires_grad_(True)
 
 
-def normalised_q_loss(q_values: torch.Tensor, first_head: bool) -> torch.Tensor:
+def normalised_q_loss(q_values: torch.Tensor, first_head: bool | torch.Tensor) -> torch.Tensor:
     """Diffusion-QL's scale-free Q term: ``-Q_a.mean() / |Q_b|.mean()``, ``Q_b`` detached.
 
     Args:
         q_values: float ``(2, ...)``, both heads' values of the predicted actions.
-        first_head: ``a = 0, b = 1`` if true, else ``a = 1, b = 0``.
+        first_head: ``a = 0, b = 1`` if true, else ``a = 1, b = 0``; a bool tensor ``()``
+            chooses on the device, without reading it back to the host.
 
     Returns:
         A scalar tensor; multiplying every Q value by ``c > 0`` leaves it unchanged.
     """
-    ascent, scale = (q_values[0], q_values[1]) if first_head else (q_values[1], q_values[0])
-    return -ascent.mean() / scale.abs().mean().detach()
+    means = q_values.flatten(1).mean(dim=1)  # (2,)
+    scales = q_values.abs().flatten(1).mean(dim=1).detach()
+    if isinstance(first_head, torch.Tensor):
+        order = torch.where(first_head, 0, 1)
+        return -means[order] / scales[1 - order]
+    ascent, scale = (0, 1) if first_head else (1, 0)
+    return -means[ascent] / scales[scale]
+
+
+def coin(generator: torch.Generator) -> torch.Tensor:
+    """A fair coin on ``generator``'s device: bool ``()``, true with probability 1/2."""
+    return torch.rand((), generator=generator, device=generator.device) < 0.5
 
 
 def learner_state(learner: Any, names: Sequence[str]) -> dict[str, Any]:

@@ -11,7 +11,7 @@ from collections.abc import Mapping
 import torch
 import torch.nn.functional as F
 
-from mcgd_agent.base.learning import gradient_step
+from mcgd_agent.base.learning import Losses, adam, gradient_step
 from mcgd_agent.baselines.actor_policy import ActorPolicy
 from mcgd_agent.baselines.learner import BaselineLearner
 from mcgd_agent.baselines.networks import AgentActors
@@ -30,9 +30,9 @@ class BCLearner(BaselineLearner):
         self.actors = AgentActors(
             task.num_agents, task.obs_dim, task.act_dim, config.actor_hidden_dim, normalizer
         )
-        self.actor_optimizer = torch.optim.Adam(self.actors.parameters(), lr=config.actor_lr)
+        self.actor_optimizer = adam(self.actors.parameters(), config.actor_lr)
 
-    def update(self, batch: Mapping[str, torch.Tensor]) -> dict[str, float]:
+    def update(self, batch: Mapping[str, torch.Tensor]) -> Losses:
         """One regression step.
 
         Args:
@@ -44,7 +44,7 @@ class BCLearner(BaselineLearner):
         loss = F.mse_loss(self.actors(batch["observations"]), batch["actions"])
         gradient_step(self.actor_optimizer, loss, self.actors, grad_clip=0.0)
         self.updates += 1
-        return {"action_loss": loss.item()}
+        return {"action_loss": loss.detach()}
 
     def make_policy(self, seed: int) -> ActorPolicy:
         """The actors as a policy."""

@@ -25,7 +25,15 @@ from collections.abc import Mapping
 import torch
 import torch.nn.functional as F
 
-from mcgd_agent.base.learning import frozen, gradient_step, normalised_q_loss, polyak_update
+from mcgd_agent.base.learning import (
+    Losses,
+    adam,
+    coin,
+    frozen,
+    gradient_step,
+    normalised_q_loss,
+    polyak_update,
+)
 from mcgd_agent.baselines.config import DiffusionQLConfig
 from mcgd_agent.baselines.diffusion_policy import (
     DiffusionQLPolicy,
@@ -59,12 +67,10 @@ class DiffusionQLLearner(BaselineLearner):
         self.denoisers, self.critics = build_networks(config, self.task, normalizer)
         self.ema_denoisers = copy.deepcopy(self.denoisers).requires_grad_(False)
         self.target_critics = copy.deepcopy(self.critics).requires_grad_(False)
-        self.denoiser_optimizer = torch.optim.Adam(
-            self.denoisers.parameters(), lr=config.denoiser_lr
-        )
-        self.critic_optimizer = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr)
+        self.denoiser_optimizer = adam(self.denoisers.parameters(), config.denoiser_lr)
+        self.critic_optimizer = adam(self.critics.parameters(), config.critic_lr)
 
-    def update(self, batch: Mapping[str, torch.Tensor]) -> dict[str, float]:
+    def update(self, batch: Mapping[str, torch.Tensor]) -> Losses:
         """One critic step, one denoiser step, then the EMA and target updates.
 
         Args:
@@ -84,9 +90,7 @@ class DiffusionQLLearner(BaselineLearner):
         self.updates += 1
         return losses
 
-    def _update_critics(
-        self, batch: Mapping[str, torch.Tensor], inputs: torch.Tensor
-    ) -> dict[str, float]:
+    def _update_critics(self, batch: Mapping[str, torch.Tensor], inputs: torch.Tensor) -> Losses:
         config = self.config
         with torch.no_grad():
             next_actions = reverse_chain(
@@ -96,11 +100,11 @@ class DiffusionQLLearner(BaselineLearner):
             self.critics, self.target_critics, batch, inputs, next_actions, config.gamma
         )
         gradient_step(self.critic_optimizer, loss, self.critics, config.grad_clip)
-        return {"critic_loss": loss.item(), "q_mean": q_values.mean().item()}
+        return {"critic_loss": loss.detach(), "q_mean": q_values.mean().detach()}
 
     def _update_denoisers(
         self, observations: torch.Tensor, actions: torch.Tensor, inputs: torch.Tensor
-    ) -> dict[str, float]:
+    ) -> Losses:
         config, nodes = self.config, self.nodes
         steps = torch.randint(
             1,
@@ -112,12 +116,12 @@ class DiffusionQLLearner(BaselineLearner):
         noisy_actions = nodes.q_sample(actions, steps, isotropic_factor(actions), self.generator)
         action_loss = F.mse_loss(self.denoisers(noisy_actions, steps, observations), actions)
         sampled = reverse_chain(self.denoisers, nodes, observations, self.generator)
-        first_head = bool(torch.rand((), generator=self.generator, device=self.device) < 0.5)
+        first_head = coin(self.generator)
         with frozen(self.critics):
             q_loss = normalised_q_loss(self.critics(inputs, sampled), first_head)
         loss = action_loss + config.q_weight * q_loss
         gradient_step(self.denoiser_optimizer, loss, self.denoisers, config.grad_clip)
-        return {"action_loss": action_loss.item(), "q_loss": q_loss.item()}
+        return {"action_loss": action_loss.detach(), "q_loss": q_loss.detach()}
 
     def make_policy(self, seed: int) -> DiffusionQLPolicy:
         """The acting policy (EMA denoisers, target critics), sharing this learner's networks."""

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from mcgd_agent.base.device import Device, resolve_device
-from mcgd_agent.base.learning import learner_state, load_learner_state
+from mcgd_agent.base.learning import Losses, adam, learner_state, load_learner_state
 from mcgd_agent.baselines.actor_policy import ActorPolicy
 from mcgd_agent.baselines.networks import AgentActors, DecentralisedCritics
 from mcgd_agent.networks.critics import td_target
@@ -77,7 +77,7 @@ class BaselineLearner(ABC):
         the CPU (the networks of :attr:`state_names` then move to the device)."""
 
     @abstractmethod
-    def update(self, batch: Mapping[str, torch.Tensor]) -> dict[str, float]:
+    def update(self, batch: Mapping[str, torch.Tensor]) -> Losses:
         """One training step.
 
         Args:
@@ -166,8 +166,8 @@ class ActorCriticLearner(BaselineLearner):
         self.critics = DecentralisedCritics(*sizes, config.critic_hidden_dim, normalizer)
         self.target_actors = copy.deepcopy(self.actors).requires_grad_(False)
         self.target_critics = copy.deepcopy(self.critics).requires_grad_(False)
-        self.actor_optimizer = torch.optim.Adam(self.actors.parameters(), lr=config.actor_lr)
-        self.critic_optimizer = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr)
+        self.actor_optimizer = adam(self.actors.parameters(), config.actor_lr)
+        self.critic_optimizer = adam(self.critics.parameters(), config.critic_lr)
 
     def make_policy(self, seed: int) -> ActorPolicy:
         """The actors as a policy."""

@@ -19,7 +19,7 @@ from collections.abc import Mapping
 import torch
 import torch.nn.functional as F
 
-from mcgd_agent.base.learning import frozen, gradient_step, normalised_q_loss, polyak_update
+from mcgd_agent.base.learning import Losses, frozen, gradient_step, normalised_q_loss, polyak_update
 from mcgd_agent.baselines.config import MATD3BCConfig
 from mcgd_agent.baselines.learner import ActorCriticLearner, td_critic_loss
 from mcgd_agent.networks.normalization import ObservationNormalizer
@@ -53,19 +53,21 @@ class MATD3BCLearner(ActorCriticLearner):
     def build(self, normalizer: ObservationNormalizer) -> None:
         """The networks of :class:`ActorCriticLearner`; no actor step has run yet."""
         super().build(normalizer)
-        self.actor_losses: dict[str, float] = {}
+        self.actor_losses: Losses = {}
 
     def state_dict(self) -> dict:
         """The networks' state and the last actor step's losses (reported until the next)."""
-        return super().state_dict() | {"actor_losses": dict(self.actor_losses)}
+        losses = {name: float(value) for name, value in self.actor_losses.items()}
+        return super().state_dict() | {"actor_losses": losses}
 
     def load_state_dict(self, state: Mapping) -> None:
         """Restores what :meth:`state_dict` returned."""
         state = dict(state)
-        self.actor_losses = dict(state.pop("actor_losses"))
+        losses = state.pop("actor_losses").items()
+        self.actor_losses = {name: torch.tensor(float(value)) for name, value in losses}
         super().load_state_dict(state)
 
-    def update(self, batch: Mapping[str, torch.Tensor]) -> dict[str, float]:
+    def update(self, batch: Mapping[str, torch.Tensor]) -> Losses:
         """One critic step; every ``policy_delay`` updates an actor step and the target updates.
 
         Args:
@@ -84,7 +86,7 @@ class MATD3BCLearner(ActorCriticLearner):
         self.updates += 1
         return losses | self.actor_losses
 
-    def _update_critics(self, batch: Mapping[str, torch.Tensor]) -> dict[str, float]:
+    def _update_critics(self, batch: Mapping[str, torch.Tensor]) -> Losses:
         config = self.config
         with torch.no_grad():
             next_actions = self.target_actors(batch["next_observations"])
@@ -96,9 +98,9 @@ class MATD3BCLearner(ActorCriticLearner):
             self.critics, self.target_critics, batch, inputs, next_actions, config.gamma
         )
         gradient_step(self.critic_optimizer, loss, self.critics, grad_clip=0.0)
-        return {"critic_loss": loss.item(), "q_mean": q_values.mean().item()}
+        return {"critic_loss": loss.detach(), "q_mean": q_values.mean().detach()}
 
-    def _update_actors(self, observations: torch.Tensor, actions: torch.Tensor) -> dict[str, float]:
+    def _update_actors(self, observations: torch.Tensor, actions: torch.Tensor) -> Losses:
         policy_actions = self.actors(observations)
         with frozen(self.critics):
             q_values = self.critics.first_head(self.critics.inputs(observations), policy_actions)
@@ -106,4 +108,4 @@ class MATD3BCLearner(ActorCriticLearner):
             q_values, policy_actions, actions, self.config.td3_bc_alpha
         )
         gradient_step(self.actor_optimizer, loss, self.actors, grad_clip=0.0)
-        return {"actor_loss": loss.item(), "action_loss": action_loss.item()}
+        return {"actor_loss": loss.detach(), "action_loss": action_loss.detach()}

@@ -26,7 +26,7 @@ from collections.abc import Callable, Mapping
 import torch
 import torch.nn.functional as F
 
-from mcgd_agent.base.learning import frozen, gradient_step, polyak_update
+from mcgd_agent.base.learning import Losses, frozen, gradient_step, polyak_update
 from mcgd_agent.baselines.config import OMARConfig
 from mcgd_agent.baselines.learner import ActorCriticLearner, td_critic_loss
 from mcgd_agent.baselines.networks import DecentralisedCritics
@@ -158,7 +158,7 @@ class OMARLearner(ActorCriticLearner):
 
     config: OMARConfig
 
-    def update(self, batch: Mapping[str, torch.Tensor]) -> dict[str, float]:
+    def update(self, batch: Mapping[str, torch.Tensor]) -> Losses:
         """One critic step, one actor step, then the target updates.
 
         Args:
@@ -176,9 +176,7 @@ class OMARLearner(ActorCriticLearner):
         self.updates += 1
         return losses
 
-    def _update_critics(
-        self, batch: Mapping[str, torch.Tensor], inputs: torch.Tensor
-    ) -> dict[str, float]:
+    def _update_critics(self, batch: Mapping[str, torch.Tensor], inputs: torch.Tensor) -> Losses:
         config, actions = self.config, batch["actions"]
         with torch.no_grad():
             next_actions = self.target_actors(batch["next_observations"])
@@ -198,9 +196,9 @@ class OMARLearner(ActorCriticLearner):
         loss = td_loss + config.cql_alpha * penalty
         gradient_step(self.critic_optimizer, loss, self.critics, config.grad_clip)
         return {
-            "critic_loss": loss.item(),
-            "cql_penalty": penalty.item(),
-            "q_mean": q_values.mean().item(),
+            "critic_loss": loss.detach(),
+            "cql_penalty": penalty.detach(),
+            "q_mean": q_values.mean().detach(),
         }
 
     def _importance_sampled_penalty(
@@ -228,7 +226,7 @@ class OMARLearner(ActorCriticLearner):
         sampled_q = sampled_values(self.critics, inputs, actions)
         return importance_sampled_penalty(data_q, sampled_q, log_density)
 
-    def _update_actors(self, observations: torch.Tensor, inputs: torch.Tensor) -> dict[str, float]:
+    def _update_actors(self, observations: torch.Tensor, inputs: torch.Tensor) -> Losses:
         config = self.config
         policy_actions = self.actors(observations)
         with frozen(self.critics):
@@ -249,4 +247,4 @@ class OMARLearner(ActorCriticLearner):
         weight = config.imitation_weight
         loss = weight * imitation_loss - (1 - weight) * policy_q.mean()
         gradient_step(self.actor_optimizer, loss, self.actors, config.grad_clip)
-        return {"actor_loss": loss.item(), "imitation_loss": imitation_loss.item()}
+        return {"actor_loss": loss.detach(), "imitation_loss": imitation_loss.detach()}

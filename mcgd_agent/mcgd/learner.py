@@ -31,6 +31,9 @@ import torch.nn.functional as F
 
 from mcgd_agent.base.device import Device, resolve_device
 from mcgd_agent.base.learning import (
+    Losses,
+    adam,
+    coin,
     frozen,
     gradient_step,
     learner_state,
@@ -87,10 +90,8 @@ class MCGDLearner:
         self.denoiser, self.critics = denoiser.to(self.device), critics.to(self.device)
         self.ema_denoiser = copy.deepcopy(self.denoiser).requires_grad_(False)
         self.target_critics = copy.deepcopy(self.critics).requires_grad_(False)
-        self.denoiser_optimizer = torch.optim.Adam(
-            self.denoiser.parameters(), lr=config.denoiser_lr
-        )
-        self.critic_optimizer = torch.optim.Adam(self.critics.parameters(), lr=config.critic_lr)
+        self.denoiser_optimizer = adam(self.denoiser.parameters(), config.denoiser_lr)
+        self.critic_optimizer = adam(self.critics.parameters(), config.critic_lr)
         self.generator = torch.Generator(device=self.device).manual_seed(seed)
         self.target_settings = config.target_sampler_settings()
         self.updates = 0
@@ -116,7 +117,7 @@ class MCGDLearner:
                     "discrete_actions needs one-hot actions (or train without it)."
                 )
 
-    def update(self, batch: Mapping[str, torch.Tensor]) -> dict[str, float]:
+    def update(self, batch: Mapping[str, torch.Tensor]) -> Losses:
         """One critic step, one denoiser step, then the EMA and target updates.
 
         Args:
@@ -139,7 +140,7 @@ class MCGDLearner:
 
     def _update_critics(
         self, batch: Mapping[str, torch.Tensor], critic_inputs: torch.Tensor
-    ) -> dict[str, float]:
+    ) -> Losses:
         config = self.config
         with torch.no_grad():
             next_observations = batch["next_observations"]
@@ -160,14 +161,14 @@ class MCGDLearner:
         q_values = self.critics(critic_inputs, batch["actions"])
         loss = (q_values - target).square().mean(dim=(1, 2)).sum()
         gradient_step(self.critic_optimizer, loss, self.critics, config.grad_clip)
-        return {"critic_loss": loss.item(), "q_mean": q_values.mean().item()}
+        return {"critic_loss": loss.detach(), "q_mean": q_values.mean().detach()}
 
     def _update_denoiser(
         self,
         batch: Mapping[str, torch.Tensor],
         graph: CoordinationGraph,
         critic_inputs: torch.Tensor,
-    ) -> dict[str, float]:
+    ) -> Losses:
         config, processes, actions = self.config, self.processes, batch["actions"]
         batch_size = actions.shape[0]
         steps = torch.randint(
@@ -193,15 +194,15 @@ class MCGDLearner:
             else predicted.new_zeros(())
         )
         action_loss = F.mse_loss(predicted, actions)
-        first_head = bool(torch.rand((), generator=self.generator, device=self.device) < 0.5)
+        first_head = coin(self.generator)
         with frozen(self.critics):
             q_loss = normalised_q_loss(self.critics(critic_inputs.detach(), predicted), first_head)
         loss = edge_loss + action_loss + config.q_weight * q_loss
         gradient_step(self.denoiser_optimizer, loss, self.denoiser, config.grad_clip)
         return {
-            "edge_loss": edge_loss.item(),
-            "action_loss": action_loss.item(),
-            "q_loss": q_loss.item(),
+            "edge_loss": edge_loss.detach(),
+            "action_loss": action_loss.detach(),
+            "q_loss": q_loss.detach(),
         }
 
     def make_policy(self, seed: int):

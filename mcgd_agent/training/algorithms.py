@@ -9,7 +9,8 @@ module:
 - a learner: ``Learner(config, task, observation_mean, observation_std, seed, device="cpu")``
   with ``batch_keys`` (the dataset keys an update reads), ``check_dataset(config, dataset)``
   (a classmethod raising ``ValueError`` for data it cannot learn from),
-  ``update(batch) -> {loss name: float}`` (the batch on the learner's device),
+  ``update(batch) -> {loss name: 0-dim tensor}`` (the batch and the losses on the learner's
+  device: :data:`mcgd_agent.base.learning.Losses`),
   ``make_policy(seed)``, ``state_dict()`` and ``load_state_dict(state)``;
 - a policy: ``Policy.load(run_dir, seed, device="cpu")``, ``reset(seed=None)`` and
   ``act(observations (B, N, obs_dim), states=None) -> actions (B, N, act_dim)``.

@@ -58,27 +58,43 @@ checkpoint)."""
 
 
 class LossWindow:
-    """Running sums of the losses since the last log line."""
+    """The losses since the last log line.
+
+    An update's losses stay as it returned them (tensors on the learner's device) until the
+    window is flushed or saved; they are then read back to the host in one transfer, so the
+    training loop does not wait on the device at every step.
+    """
 
     def __init__(self, sums: Mapping[str, float] | None = None, count: int = 0) -> None:
         self.sums = dict(sums or {})
         self.count = int(count)
+        self._pending: list[Mapping[str, torch.Tensor | float]] = []
 
-    def add(self, losses: Mapping[str, float]) -> None:
-        """Adds one step's losses."""
-        for name, value in losses.items():
-            self.sums[name] = self.sums.get(name, 0.0) + float(value)
+    def add(self, losses: Mapping[str, torch.Tensor | float]) -> None:
+        """Adds one step's losses (0-dim tensors or floats)."""
+        self._pending.append(losses)
         self.count += 1
 
     def flush(self) -> dict[str, float]:
         """The means since the last flush, and a fresh window."""
+        self._settle()
         means = {name: total / max(self.count, 1) for name, total in self.sums.items()}
         self.sums, self.count = {}, 0
         return means
 
     def state(self) -> dict[str, Any]:
         """Plain values for a checkpoint."""
+        self._settle()
         return {"sums": dict(self.sums), "count": self.count}
+
+    def _settle(self) -> None:
+        """Adds the pending steps' losses to the sums, in step order, in float64."""
+        names = dict.fromkeys(name for losses in self._pending for name in losses)
+        for name in names:
+            values = [torch.as_tensor(losses[name]) for losses in self._pending if name in losses]
+            for value in torch.stack(values).double().cpu().tolist():
+                self.sums[name] = self.sums.get(name, 0.0) + value
+        self._pending = []
 
 
 class Trainer:
@@ -210,7 +226,7 @@ class Trainer:
                 self.window.add(losses)
                 if self.step % config.log_every == 0:
                     self._log({"kind": "train", **self.window.flush()})
-                    bar.set_postfix({name: f"{value:.3g}" for name, value in losses.items()})
+                    bar.set_postfix({name: f"{float(value):.3g}" for name, value in losses.items()})
                 if config.eval_every and self.step % config.eval_every == 0:
                     evaluation = self.evaluate()
                     bar.set_postfix(eval_return=f"{evaluation['return_mean']:.1f}")

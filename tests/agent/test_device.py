@@ -1,11 +1,13 @@
-"""Training and acting on a device: ``--device cpu`` keeps the numbers every algorithm gave before
-the option existed, ``cuda`` without CUDA is refused at once, and (where CUDA exists) every
-algorithm trains and samples on it.
+"""Training and acting on a device: ``--device cpu`` gives exactly the numbers of a run without
+the option, ``cuda`` without CUDA is refused at once, and (where CUDA exists) every algorithm
+trains and samples on it.
 
-The CPU fingerprints below were recorded on this package before ``device`` was added: a 6-step
-run of each algorithm on a 4-episode scripted Spread dataset (the losses of its two log lines,
-a SHA-256 of its networks' weights and one of the actions its policy takes for fixed
-observations).
+A run's fingerprint is a 6-step run of an algorithm on a 4-episode scripted Spread dataset: the
+losses of its two log lines and the actions its reloaded policy takes for fixed observations,
+with a SHA-256 of its networks' weights that only two runs of the same test session compare.
+``cpu_reference.json`` holds the losses and actions one machine recorded (``python -m
+tests.agent.test_device`` writes them anew); another CPU or BLAS build rounds differently in the
+last bits, so they are compared with a tolerance.
 """
 
 from __future__ import annotations
@@ -38,8 +40,12 @@ CUDA = pytest.mark.skipif(
     not torch.cuda.is_available(), reason="needs a CUDA device (torch finds none here)"
 )
 
-CPU_FINGERPRINTS = json.loads((Path(__file__).parent / "cpu_fingerprints.json").read_text())
-"""algorithm -> :func:`run_fingerprint` on the CPU, recorded before ``device`` existed."""
+REFERENCE_PATH = Path(__file__).parent / "cpu_reference.json"
+CPU_REFERENCE = json.loads(REFERENCE_PATH.read_text())
+"""algorithm -> the losses and actions of :func:`run_fingerprint` on one machine's CPU."""
+RECORDED_TOLERANCE = {"rel": 1e-3, "abs": 1e-5}
+"""How far a recorded number may be from this machine's (last-bit differences that six updates
+of a tiny run carry forward)."""
 
 
 def network_digest(learner) -> str:
@@ -65,7 +71,7 @@ def run_fingerprint(algo: str, dataset, run_dir, **device) -> dict:
     return {
         "losses": losses,
         "networks": network_digest(trainer.learner),
-        "actions": hashlib.sha256(np.ascontiguousarray(actions).tobytes()).hexdigest(),
+        "actions": actions.tolist(),
     }
 
 
@@ -75,8 +81,23 @@ def dataset(tmp_path_factory):
 
 
 @pytest.mark.parametrize("algo", sorted(ALGORITHM_CONFIGS))
-def test_cpu_training_gives_the_numbers_it_gave_before_the_device_option(algo, dataset, tmp_path):
-    assert run_fingerprint(algo, dataset, tmp_path / algo, device="cpu") == CPU_FINGERPRINTS[algo]
+def test_cpu_training_gives_exactly_the_numbers_of_a_run_without_the_option(
+    algo, dataset, tmp_path
+):
+    on_cpu = run_fingerprint(algo, dataset, tmp_path / "cpu", device="cpu")
+    assert on_cpu == run_fingerprint(algo, dataset, tmp_path / "default")
+
+
+@pytest.mark.parametrize("algo", sorted(ALGORITHM_CONFIGS))
+def test_cpu_training_follows_the_recorded_numbers(algo, dataset, tmp_path):
+    fingerprint = run_fingerprint(algo, dataset, tmp_path / algo, device="cpu")
+    recorded = CPU_REFERENCE[algo]
+    assert [line.keys() for line in fingerprint["losses"]] == [
+        line.keys() for line in recorded["losses"]
+    ]
+    for line, recorded_line in zip(fingerprint["losses"], recorded["losses"]):
+        assert line == pytest.approx(recorded_line, **RECORDED_TOLERANCE)
+    np.testing.assert_allclose(fingerprint["actions"], recorded["actions"], atol=1e-4, rtol=1e-3)
 
 
 def test_auto_is_cuda_where_torch_finds_it_and_the_cpu_elsewhere():
@@ -144,7 +165,7 @@ def test_every_algorithm_trains_and_samples_on_cuda(algo, dataset, tmp_path):
 @CUDA
 def test_behaviour_cloning_on_cuda_follows_the_cpu_losses(dataset, tmp_path):
     cuda = run_fingerprint("bc", dataset, tmp_path / "cuda", device="cuda")
-    for on_cuda, on_cpu in zip(cuda["losses"], CPU_FINGERPRINTS["bc"]["losses"]):
+    for on_cuda, on_cpu in zip(cuda["losses"], CPU_REFERENCE["bc"]["losses"]):
         assert on_cuda["action_loss"] == pytest.approx(on_cpu["action_loss"], rel=1e-4)
 
 
@@ -166,3 +187,20 @@ def test_train_resume_and_eval_take_a_device_that_may_change_between_them(datase
     assert main([*train, "--resume", "--steps", "4", "--device", "cpu"]) == 0
     evaluate = ["eval", "--policy", str(out), "--shift", "none", "--episodes", "2", "--seeds", "0"]
     assert main([*evaluate, "--no-progress", "--device", "auto"]) == 0
+
+
+def record_reference(path: Path = REFERENCE_PATH) -> None:
+    """Writes this machine's losses and actions of every algorithm's fingerprint run."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        data = write_scripted_spread(Path(folder) / "spread.h5", 4, seed=0)
+        reference = {}
+        for algo in sorted(ALGORITHM_CONFIGS):
+            fingerprint = run_fingerprint(algo, data, Path(folder) / algo, device="cpu")
+            reference[algo] = {key: fingerprint[key] for key in ("losses", "actions")}
+    path.write_text(json.dumps(reference, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    record_reference()

@@ -1,0 +1,170 @@
+"""What one training step of one algorithm costs, measured in this process on one CPU thread:
+updates per second, FLOPs per update, the GFLOP/s of a large matrix product on the same core,
+the torch operations an update dispatches and the share of its profiled time spent in matrix
+products.
+
+:mod:`benchmarks.bench_agent` runs this module once per algorithm and per version of the
+suite (today's tree and an earlier revision's, each process importing the packages of the
+folder it starts in), so it reads only what every version of the learner protocol offers:
+``algorithm(name).learner_class(config, task, mean, std, seed=0)`` and ``update(batch)``.
+
+``python -m benchmarks.training_step --algo mcgd`` prints one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import statistics
+import time
+from collections.abc import Callable, Mapping
+
+import torch
+from torch.profiler import profile
+from torch.utils.flop_counter import FlopCounterMode
+
+NUM_AGENTS, OBS_DIM, ACT_DIM, BATCH_SIZE = 3, 18, 2, 256
+"""A Spread-sized batch: 3 agents, 18 observation and 2 action entries each, 256 transitions."""
+ENV_ID = "mcgd/Spread-v0"
+MATRIX_SIZE = 1024
+"""The side of the square matrix product whose speed is the core's reference."""
+MATRIX_PRODUCTS = frozenset(
+    {"aten::mm", "aten::bmm", "aten::addmm", "aten::baddbmm", "aten::addbmm"}
+)
+"""The operations whose self time counts as matrix products (attention's are not among them)."""
+TOP_OPERATIONS = 5
+
+
+def make_learner(name: str):
+    """The learner of algorithm ``name`` at its defaults on a Spread-sized task, seed 0."""
+    from mcgd_agent.training.algorithms import algorithm
+    from mcgd_envs.policies import EnvInfo
+
+    agents = tuple(f"agent_{i}" for i in range(NUM_AGENTS))
+    task = EnvInfo(ENV_ID, agents, OBS_DIM, ACT_DIM, NUM_AGENTS * OBS_DIM)
+    entry = algorithm(name)
+    config = entry.default_config(ENV_ID)
+    return entry.learner_class(config, task, torch.zeros(OBS_DIM), torch.ones(OBS_DIM), seed=0)
+
+
+def random_batch(seed: int = 0) -> dict[str, torch.Tensor]:
+    """A batch of random transitions: ``observations`` and ``next_observations`` ``(B, n,
+    obs_dim)``, ``actions`` ``(B, n, d)`` in ``[-1, 1]``, ``rewards`` ``(B, n)``,
+    ``terminations`` ``(B,)``."""
+    stream = torch.Generator().manual_seed(seed)
+    shape = (BATCH_SIZE, NUM_AGENTS)
+    return {
+        "observations": torch.randn(*shape, OBS_DIM, generator=stream),
+        "actions": torch.rand(*shape, ACT_DIM, generator=stream) * 2 - 1,
+        "rewards": torch.randn(*shape, generator=stream),
+        "next_observations": torch.randn(*shape, OBS_DIM, generator=stream),
+        "terminations": torch.zeros(BATCH_SIZE),
+    }
+
+
+def matrix_product_speed(repeats: int = 5) -> float:
+    """Median GFLOP/s of a ``MATRIX_SIZE`` square float32 matrix product on this thread."""
+    left, right = torch.randn(MATRIX_SIZE, MATRIX_SIZE), torch.randn(MATRIX_SIZE, MATRIX_SIZE)
+    left @ right
+    products = 8
+    speeds = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(products):
+            left @ right
+        seconds = time.perf_counter() - start
+        speeds.append(2 * MATRIX_SIZE**3 * products / seconds / 1e9)
+    return statistics.median(speeds)
+
+
+def update_rate(update: Callable[[], object], steps: int, repeats: int) -> float:
+    """Median updates per second over ``repeats`` runs of ``steps`` updates (each run read
+    back to the host at its end, so queued device work is timed too)."""
+    rates = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(steps):
+            losses = update()
+        _read_back(losses)
+        rates.append(steps / (time.perf_counter() - start))
+    return statistics.median(rates)
+
+
+def flops_per_update(update: Callable[[], object]) -> int:
+    """The FLOPs of one update as :class:`torch.utils.flop_counter.FlopCounterMode` counts
+    them (matrix products and attention)."""
+    with FlopCounterMode(display=False) as counter:
+        update()
+    return counter.get_total_flops()
+
+
+def operation_profile(update: Callable[[], object], updates: int) -> dict[str, object]:
+    """What ``updates`` updates dispatch, per update: every ``aten::`` operation the profiler
+    records (nested ones included), the most frequent ones with their share, and the share
+    of the operations' self time spent in matrix products."""
+    with profile() as recorded:
+        for _ in range(updates):
+            update()
+    events = [event for event in recorded.events() if event.name.startswith("aten::")]
+    counts = collections.Counter(event.name for event in events)
+    self_time = sum(event.self_cpu_time_total for event in events)
+    product_time = sum(
+        event.self_cpu_time_total for event in events if event.name in MATRIX_PRODUCTS
+    )
+    return {
+        "operations": len(events) / updates,
+        "top_operations": [
+            [name.removeprefix("aten::"), count / len(events)]
+            for name, count in counts.most_common(TOP_OPERATIONS)
+        ],
+        "matrix_product_time_share": product_time / max(self_time, 1e-9),
+    }
+
+
+def measure(name: str, steps: int, repeats: int, profiled_updates: int) -> dict[str, object]:
+    """Every figure of the module docstring for algorithm ``name``, on one thread."""
+    import mcgd_agent
+
+    torch.set_num_threads(1)
+    learner = make_learner(name)
+    batch = random_batch()
+
+    def update() -> Mapping[str, object]:
+        return learner.update(batch)
+
+    for _ in range(3):  # warm-up: first-call allocations and the first actor step
+        update()
+    flops = flops_per_update(update)
+    rate = update_rate(update, steps, repeats)
+    return {
+        "algorithm": name,
+        "package": str(mcgd_agent.__file__),
+        "updates_per_second": rate,
+        "flops_per_update": flops,
+        "gflops_per_second": flops * rate / 1e9,
+        "matrix_product_gflops_per_second": matrix_product_speed(),
+        **operation_profile(update, profiled_updates),
+    }
+
+
+def _read_back(losses: object) -> None:
+    """Waits for ``losses`` (floats or tensors) to exist on the host."""
+    if isinstance(losses, Mapping):
+        [float(value) for value in losses.values()]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--algo", required=True, help="an algorithm name, e.g. mcgd")
+    parser.add_argument("--steps", type=int, default=10, help="updates per timed run")
+    parser.add_argument("--repeats", type=int, default=3, help="timed runs (median)")
+    parser.add_argument(
+        "--profiled-updates", type=int, default=2, help="updates the operation count spans"
+    )
+    args = parser.parse_args()
+    print(json.dumps(measure(args.algo, args.steps, args.repeats, args.profiled_updates)))
+
+
+if __name__ == "__main__":
+    main()
