@@ -25,7 +25,7 @@ BASELINE_REVISION = "afde0ca"
 ALGORITHMS = ("bc", "matd3bc", "omar", "diffusion-ql", "mcgd")
 PACKAGES = ("mcgd_envs", "data_tools", "mcgd_agent")
 REPOSITORY = Path(__file__).resolve().parents[1]
-SLOW_ALGORITHMS = {"diffusion-ql": 0.25, "mcgd": 0.25}
+SLOW_ALGORITHMS = {"diffusion-ql": 0.5, "mcgd": 0.5}
 """Algorithms whose timed runs hold this fraction of ``steps`` (at least 1): they are slower."""
 
 
@@ -61,6 +61,29 @@ def measure_in(tree: Path, algo: str, steps: int, repeats: int) -> dict:
     if not Path(result["package"]).is_relative_to(tree):
         raise RuntimeError(f"timing {algo} in '{tree}' imported '{result['package']}'")
     return result
+
+
+def stacking_ceilings(
+    seeds: int, steps: int, repeats: int, rounds: int, algorithms=ALGORITHMS
+) -> dict[str, float]:
+    """:func:`benchmarks.training_step.stacking_ceiling` of every algorithm today (median over
+    ``rounds`` processes), printed as a table."""
+    ceilings = {}
+    for algo in algorithms:
+        algo_steps = max(1, round(steps * SLOW_ALGORITHMS.get(algo, 1.0)))
+        command = [sys.executable, "-m", "benchmarks.training_step", "--algo", algo]
+        command += ["--steps", str(algo_steps), "--repeats", str(repeats)]
+        command += ["--stacking-ceiling", str(seeds)]
+        values = []
+        for _ in range(rounds):
+            done = subprocess.run(
+                command, cwd=REPOSITORY, capture_output=True, text=True, check=True
+            )
+            values.append(float(done.stdout.strip().splitlines()[-1]))
+        ceilings[algo] = statistics.median(values)
+    print(f"\nthe most {seeds} seeds in one update ({seeds} x 256 transitions) gain per seed:\n")
+    print_table(["algorithm", "per-seed speed-up"], [[a, f"{c:.2f}x"] for a, c in ceilings.items()])
+    return ceilings
 
 
 def median_result(results: Sequence[dict]) -> dict:

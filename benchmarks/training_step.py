@@ -48,18 +48,18 @@ def make_learner(name: str):
     return entry.learner_class(config, task, torch.zeros(OBS_DIM), torch.ones(OBS_DIM), seed=0)
 
 
-def random_batch(seed: int = 0) -> dict[str, torch.Tensor]:
+def random_batch(seed: int = 0, batch_size: int = BATCH_SIZE) -> dict[str, torch.Tensor]:
     """A batch of random transitions: ``observations`` and ``next_observations`` ``(B, n,
     obs_dim)``, ``actions`` ``(B, n, d)`` in ``[-1, 1]``, ``rewards`` ``(B, n)``,
     ``terminations`` ``(B,)``."""
     stream = torch.Generator().manual_seed(seed)
-    shape = (BATCH_SIZE, NUM_AGENTS)
+    shape = (batch_size, NUM_AGENTS)
     return {
         "observations": torch.randn(*shape, OBS_DIM, generator=stream),
         "actions": torch.rand(*shape, ACT_DIM, generator=stream) * 2 - 1,
         "rewards": torch.randn(*shape, generator=stream),
         "next_observations": torch.randn(*shape, OBS_DIM, generator=stream),
-        "terminations": torch.zeros(BATCH_SIZE),
+        "terminations": torch.zeros(batch_size),
     }
 
 
@@ -122,6 +122,21 @@ def operation_profile(update: Callable[[], object], updates: int) -> dict[str, o
     }
 
 
+def stacking_ceiling(name: str, seeds: int, steps: int, repeats: int) -> float:
+    """How much faster per seed one update on ``seeds`` batches' worth of transitions runs than
+    ``seeds`` updates on one batch each: what stacking ``seeds`` seeds into one set of tensors
+    can gain at most on this core, where the stack does the same operations on bigger
+    tensors (``> 1``: the step has per-operation overhead to share)."""
+    one, stacked = make_learner(name), make_learner(name)
+    one_batch, stacked_batch = random_batch(), random_batch(batch_size=seeds * BATCH_SIZE)
+    for _ in range(2):
+        one.update(one_batch)
+        stacked.update(stacked_batch)
+    one_rate = update_rate(lambda: one.update(one_batch), steps, repeats)
+    stacked_rate = update_rate(lambda: stacked.update(stacked_batch), steps, repeats)
+    return seeds * stacked_rate / one_rate
+
+
 def measure(name: str, steps: int, repeats: int, profiled_updates: int) -> dict[str, object]:
     """Every figure of the module docstring for algorithm ``name``, on one thread."""
     import mcgd_agent
@@ -162,7 +177,17 @@ def main() -> None:
     parser.add_argument(
         "--profiled-updates", type=int, default=2, help="updates the operation count spans"
     )
+    parser.add_argument(
+        "--stacking-ceiling",
+        type=int,
+        metavar="SEEDS",
+        help="measure stacking_ceiling for SEEDS seeds instead (prints a number)",
+    )
     args = parser.parse_args()
+    if args.stacking_ceiling:
+        torch.set_num_threads(1)
+        print(stacking_ceiling(args.algo, args.stacking_ceiling, args.steps, args.repeats))
+        return
     print(json.dumps(measure(args.algo, args.steps, args.repeats, args.profiled_updates)))
 
 
