@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +9,7 @@ import torch
 
 from data_tools.behavior.networks import Actors, actor_inputs
 from data_tools.digests import read_verified, sha256_hex, verified_bytes
+from data_tools.tensor_files import load_tensor_file
 from mcgd_envs.rollout import ActFunction
 
 DAMAGED_POLICY_FIX = (
@@ -70,7 +70,7 @@ class BehaviorPolicy:
             data = read_verified(path, DAMAGED_POLICY_FIX)
         else:
             data = verified_bytes(path, {sha256}, recorded_in, DAMAGED_POLICY_FIX)
-        snapshot = torch.load(io.BytesIO(data), weights_only=False, map_location="cpu")
+        snapshot = load_tensor_file(data, path)
         return cls(snapshot, noise_std, sha256_hex(data))
 
     @classmethod

@@ -17,7 +17,6 @@ reset with ``seed + step``.
 
 from __future__ import annotations
 
-import io
 import json
 from pathlib import Path
 
@@ -31,6 +30,7 @@ from data_tools.behavior.config import MATD3Config
 from data_tools.behavior.matd3 import MATD3
 from data_tools.behavior.replay import ReplayBuffer
 from data_tools.digests import read_verified, write_with_digest
+from data_tools.tensor_files import load_tensor_file
 from mcgd_envs.rollout import ActFunction, run_episodes
 
 EVAL_SEED_OFFSET = 1_000_000
@@ -72,7 +72,7 @@ class BehaviorTrainer:
         data = read_verified(
             self.run_dir / "checkpoint.pt", "restore it from a copy, or train into a new --out."
         )
-        saved = torch.load(io.BytesIO(data), weights_only=False)
+        saved = load_tensor_file(data, self.run_dir / "checkpoint.pt")
         differing = MATD3Config(**saved["config"]).fixed_fields_differing(self.config)
         if differing:
             raise ValueError(

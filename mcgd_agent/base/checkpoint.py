@@ -2,27 +2,26 @@
 fingerprints.
 
 A run directory holds ``config.json`` (the flat config and the algorithm), ``checkpoint.pt``
-(everything to resume and to act: see :func:`checkpoint_payload` in
-:mod:`mcgd_agent.training.trainer`), ``checkpoint.pt.sha256.json`` (the SHA-256 of
-``checkpoint.pt``, see :mod:`data_tools.digests`), ``progress.jsonl`` and ``timing.json`` (the
-training time so far). Every reader of a checkpoint (``mcgd eval``, ``mcgd train --resume``,
-the policies) goes through :func:`load_checkpoint`, which refuses a file that does not match its
-recorded SHA-256; a checkpoint written before digests were recorded has no sidecar and loads
-unchecked. The checkpoint names the dataset by the SHA-256 of its file, so a resume on another
-dataset is refused.
+(everything to resume and to act: see
+:meth:`mcgd_agent.training.trainer.Trainer.save_checkpoint`), ``checkpoint.pt.sha256.json``
+(the SHA-256 of ``checkpoint.pt``, see :mod:`data_tools.digests`), ``progress.jsonl`` and
+``timing.json`` (the training time so far). Every reader of a checkpoint (``mcgd eval``,
+``mcgd train --resume``, the policies) goes through :func:`load_checkpoint`, which reads only
+tensors and plain values (never pickled objects: :mod:`data_tools.tensor_files`) and refuses a
+file that does not match its recorded SHA-256; a checkpoint written before digests were
+recorded has no sidecar and loads unchecked. The checkpoint names the dataset by the SHA-256 of
+its file, so a resume on another dataset is refused.
 """
 
 from __future__ import annotations
 
-import io
 import os
 from pathlib import Path
 from typing import Any
 
-import torch
-
 from data_tools.atomic import torch_save_to
 from data_tools.digests import file_sha256, read_verified, write_with_digest
+from data_tools.tensor_files import load_tensor_file
 
 CHECKPOINT_NAME = "checkpoint.pt"
 CHECKPOINT_FORMAT = "mcgd-agent-checkpoint"
@@ -52,6 +51,8 @@ def load_checkpoint(directory: str | os.PathLike) -> dict[str, Any]:
     Raises:
         FileNotFoundError: the directory or its checkpoint does not exist.
         DigestMismatchError: the file does not match its recorded SHA-256 (a ``ValueError``).
+        UnsafeFileError: the file holds objects other than tensors and plain values (a
+            ``ValueError``; nothing of it runs, see :mod:`data_tools.tensor_files`).
         ValueError: the file is not an MCGD agent checkpoint of a supported version.
     """
     directory = Path(directory)
@@ -66,10 +67,7 @@ def load_checkpoint(directory: str | os.PathLike) -> dict[str, Any]:
             f"'mcgd train --dataset FILE --out {directory}'."
         )
     data = read_verified(path, "restore it from a copy, or train again into another --out.")
-    try:
-        payload = torch.load(io.BytesIO(data), map_location="cpu", weights_only=False)
-    except Exception as error:  # torch raises several types for unreadable files
-        raise ValueError(f"'{path}' is not a readable checkpoint ({error}).") from None
+    payload = load_tensor_file(data, path)
     if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"'{path}' is not an MCGD agent checkpoint.")
     if payload.get("version") != CHECKPOINT_VERSION:
