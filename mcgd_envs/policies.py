@@ -30,9 +30,11 @@ import dataclasses
 import importlib
 import inspect
 import os
+import sys
 import traceback
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from types import ModuleType
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -231,12 +233,36 @@ class RandomPolicy(SeededPolicy):
         return self.rng.uniform(-1, 1, (*np.shape(observations)[:2], self.act_dim))
 
 
+def import_user_module(name: str, folder: str | os.PathLike | None = None) -> ModuleType:
+    """The module ``name`` that a user named, found on ``sys.path`` or else in ``folder``
+    (default the working directory).
+
+    ``folder`` is searched after every installed location and only while this module is
+    imported, so a file there never replaces an installed module (a ``json.py`` or
+    ``pettingzoo.py`` beside the user's code stays unread) and no later import finds it.
+
+    Raises:
+        ImportError: neither place holds the module.
+    """
+    entry = os.fspath(folder if folder is not None else os.getcwd())
+    added = entry not in sys.path
+    if added:
+        sys.path.append(entry)
+    try:
+        return importlib.import_module(name)
+    finally:
+        if added:
+            sys.path.remove(entry)
+            importlib.invalidate_caches()
+
+
 def resolve_policy(spec: str, env: EnvInfo) -> Policy | BatchedPolicy:
     """The policy that ``spec`` names, built for ``env``.
 
     Args:
         spec: ``"random"`` (:class:`RandomPolicy`), or ``"module:factory"``: ``module`` is
-            imported and ``factory(env)`` (a function or a class) must return a policy.
+            imported (see :func:`import_user_module`) and ``factory(env)`` (a function or a
+            class) must return a policy.
         env: the environment the policy will act in, passed to the factory.
 
     Raises:
@@ -254,7 +280,7 @@ def resolve_policy(spec: str, env: EnvInfo) -> Policy | BatchedPolicy:
             "(e.g. 'my_policy:make_policy', where my_policy.py is importable)."
         )
     try:
-        module = call_policy(spec, "its module", importlib.import_module, module_name)
+        module = call_policy(spec, "its module", import_user_module, module_name)
     except PolicyCodeError as wrapped:
         error = wrapped.error
         if isinstance(error, SyntaxError):

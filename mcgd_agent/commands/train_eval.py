@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import os
 import re
 import sys
 from collections.abc import Callable
@@ -281,8 +280,6 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     device = resolve_device(args.device)
     torch.set_num_threads(args.torch_threads)
-    if os.getcwd() not in sys.path:  # 'module:factory' finds modules of the working directory
-        sys.path.insert(0, os.getcwd())
     results = evaluate_policy(
         args.policy,
         args.env,
