@@ -2,8 +2,10 @@
 naming the option or file, with exit code 2, found before any work starts (docs/errors.md);
 Ctrl-C is one line with exit code 130."""
 
+import contextlib
 import errno
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -19,6 +21,9 @@ from mcgd_agent.commands.cli import main
 
 from .agent_testing import write_scripted_spread
 
+SLOW_MACHINE_SECONDS = 180
+"""How long a signalled command may take to reach its state, and then to stop, on a slow and
+busy machine (it takes a few seconds on an idle one)."""
 SPREAD = ["--env", "mcgd/Spread-v0"]
 EVAL = ["eval", "--policy", "random", *SPREAD, "--episodes", "1", "--seeds", "0"]
 TINY_MCGD = [
@@ -290,21 +295,29 @@ def interrupted(
     """Runs ``mcgd arguments`` in ``cwd``, sends SIGINT once ``after`` seconds have passed and
     ``until(pid)`` holds, and returns the exit code and stderr. Waiting on ``until`` rather than
     on time alone keeps the signal out of the interpreter's own start-up, which no program can
-    catch, on a loaded machine."""
+    catch, on a loaded machine. The command runs in a session of its own, and whatever of it is
+    still running when this returns or fails (a timeout included) is killed."""
     process = subprocess.Popen(
         [sys.executable, "-m", "mcgd_agent.commands.cli", *arguments],
         cwd=cwd,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
+        start_new_session=True,
     )
-    time.sleep(after)
-    deadline = time.perf_counter() + 60
-    while process.poll() is None and not until(process.pid) and time.perf_counter() < deadline:
-        time.sleep(0.1)
-    process.send_signal(signal.SIGINT)
-    _, err = process.communicate(timeout=60)
-    return process.returncode, err
+    try:
+        time.sleep(after)
+        deadline = time.perf_counter() + SLOW_MACHINE_SECONDS
+        while process.poll() is None and not until(process.pid):
+            assert time.perf_counter() < deadline, f"mcgd {arguments[0]} never reached the state"
+            time.sleep(0.1)
+        process.send_signal(signal.SIGINT)
+        _, err = process.communicate(timeout=SLOW_MACHINE_SECONDS)
+        return process.returncode, err
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
 
 
 def test_ctrl_c_while_generate_writes_leaves_no_partial_file(tmp_path):
