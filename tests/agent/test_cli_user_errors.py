@@ -2,10 +2,8 @@
 naming the option or file, with exit code 2, found before any work starts (docs/errors.md);
 Ctrl-C is one line with exit code 130."""
 
-import contextlib
 import errno
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -19,6 +17,7 @@ from data_tools.atomic import NoSpaceError
 from mcgd_agent.commands import train_eval as agent_commands
 from mcgd_agent.commands.cli import main
 
+from ..processes import running
 from .agent_testing import write_scripted_spread
 
 SLOW_MACHINE_SECONDS = 180
@@ -297,15 +296,10 @@ def interrupted(
     on time alone keeps the signal out of the interpreter's own start-up, which no program can
     catch, on a loaded machine. The command runs in a session of its own, and whatever of it is
     still running when this returns or fails (a timeout included) is killed."""
-    process = subprocess.Popen(
-        [sys.executable, "-m", "mcgd_agent.commands.cli", *arguments],
-        cwd=cwd,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
-    try:
+    command = [sys.executable, "-m", "mcgd_agent.commands.cli", *arguments]
+    with running(
+        command, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+    ) as process:
         time.sleep(after)
         deadline = time.perf_counter() + SLOW_MACHINE_SECONDS
         while process.poll() is None and not until(process.pid):
@@ -314,10 +308,6 @@ def interrupted(
         process.send_signal(signal.SIGINT)
         _, err = process.communicate(timeout=SLOW_MACHINE_SECONDS)
         return process.returncode, err
-    finally:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(process.pid, signal.SIGKILL)
-        process.wait()
 
 
 def test_ctrl_c_while_generate_writes_leaves_no_partial_file(tmp_path):

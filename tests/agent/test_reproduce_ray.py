@@ -19,6 +19,7 @@ import pytest
 from mcgd_agent.commands.cli import main
 from mcgd_agent.experiments.reproduce import run_suite
 
+from ..processes import running
 from .agent_testing import TINY_SUITE as TINY
 
 ray = pytest.importorskip("ray", reason="the Ray pipeline needs the 'ray' extra")
@@ -74,9 +75,9 @@ def test_a_failing_task_is_reported_and_the_others_finish(tmp_path, capsys):
 @pytest.mark.slow
 def test_a_killed_worker_is_retried_and_the_numbers_hold(in_process, tmp_path):
     out, command = tmp_path / "out", two_worker_command(tmp_path)
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    killed = _kill_a_busy_worker(process.pid, deadline=time.monotonic() + 120)
-    _, stderr = process.communicate(timeout=300)
+    with running(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) as process:
+        killed = _kill_a_busy_worker(process.pid, deadline=time.monotonic() + 120)
+        _, stderr = process.communicate(timeout=300)
     assert killed and process.returncode == 0, stderr.decode()[-2000:]
     assert json.loads((out / "results.json").read_text())["tasks"] == in_process
 
@@ -84,12 +85,12 @@ def test_a_killed_worker_is_retried_and_the_numbers_hold(in_process, tmp_path):
 @pytest.mark.slow
 def test_ctrl_c_stops_the_workers_and_a_rerun_finishes_with_the_same_numbers(in_process, tmp_path):
     out, command = tmp_path / "out", two_worker_command(tmp_path)
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 120
-    while not (out / "spread" / "expert.h5").exists() and time.monotonic() < deadline:
-        time.sleep(0.1)
-    process.send_signal(signal.SIGINT)
-    _, stderr = process.communicate(timeout=120)
+    with running(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) as process:
+        deadline = time.monotonic() + 120
+        while not (out / "spread" / "expert.h5").exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        process.send_signal(signal.SIGINT)
+        _, stderr = process.communicate(timeout=120)
     assert process.returncode == 130
     assert stderr.decode().strip().splitlines() == [
         f"mcgd reproduce: interrupted; what finished is kept in '{out}'. Run the same "
@@ -213,12 +214,12 @@ def test_a_run_stopped_in_the_middle_resumes_from_its_last_checkpoint(tmp_path):
     command = [sys.executable, "-m", "mcgd_agent.commands.cli", "reproduce", "--no-progress"]
     command += ["--suite", str(tmp_path / "suite.json"), "--out", str(out), "--workers", "2"]
     command += ["--report", str(tmp_path / "r.md")]
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    deadline = time.monotonic() + 180
-    while not (run / "checkpoint.pt").exists() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    process.send_signal(signal.SIGINT)
-    _, stderr = process.communicate(timeout=120)
+    with running(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) as process:
+        deadline = time.monotonic() + 180
+        while not (run / "checkpoint.pt").exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        process.send_signal(signal.SIGINT)
+        _, stderr = process.communicate(timeout=120)
     assert process.returncode == 130, stderr.decode()[-2000:]
     stopped_at = load_checkpoint(run)["step"]
     assert 100 <= stopped_at < 3000 and stopped_at % 100 == 0
