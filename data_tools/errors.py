@@ -44,5 +44,10 @@ class EnvMismatchError(DatasetError):
     """The file holds data of another environment than the one expected."""
 
 
+class ExternalDataError(DatasetError):
+    """A member of the file is stored outside it: an external link, a virtual dataset or raw
+    external storage. The suite reads only what a file holds itself."""
+
+
 class SchemaError(DatasetError):
     """Wrong shapes or dtypes, inconsistent episode boundaries, or non-finite values."""

@@ -1,7 +1,11 @@
 """Opening dataset files for reading and for writing, and reading rows from chunked HDF5 arrays.
 
 Low-level HDF5 failures (a truncated file, random bytes, an unreadable chunk) surface as
-:class:`~data_tools.errors.CorruptDatasetError` naming the file.
+:class:`~data_tools.errors.CorruptDatasetError` naming the file. A file is read only if every
+member is stored inside it (:func:`check_self_contained`): HDF5 can make a member of one file
+read another file (external links, virtual datasets, external raw storage), which would let a
+dataset from someone else carry the bytes of any file on the reader's machine into an export,
+or read as zeros where its source is missing.
 
 A file being written (:class:`HDF5Output`) goes through a Python file object that hides a failed
 write (a full disk) from HDF5 and keeps it for the caller to raise: HDF5 2.0, after a failed
@@ -19,7 +23,7 @@ from collections.abc import Iterator
 import h5py
 import numpy as np
 
-from data_tools.errors import REGENERATE_HINT, CorruptDatasetError
+from data_tools.errors import REGENERATE_HINT, CorruptDatasetError, ExternalDataError
 
 _CONTIGUOUS_BLOCK_ROWS = 4096
 """Rows read at once from an unchunked array when gathering."""
@@ -35,7 +39,40 @@ def open_for_reading(path: str | os.PathLike) -> h5py.File:
     if not os.path.isfile(path):
         raise FileNotFoundError(f"No dataset file at '{os.fspath(path)}'; check the path.")
     with reading_errors_as_corrupt(path):
-        return h5py.File(path, "r")
+        file = h5py.File(path, "r")
+        try:
+            check_self_contained(file, path)
+        except BaseException:
+            file.close()
+            raise
+        return file
+
+
+def check_self_contained(file: h5py.File, path: str | os.PathLike) -> None:
+    """Refuses a file with a member stored outside it.
+
+    Raises:
+        ExternalDataError: an external link, a virtual dataset, or a dataset with external raw
+            storage, named with its place in the file.
+    """
+
+    def problem(name: str, link: h5py.HardLink | h5py.SoftLink | h5py.ExternalLink) -> str | None:
+        """What keeps member ``name`` outside the file (``None``: nothing; iteration stops at
+        the first problem)."""
+        if isinstance(link, h5py.ExternalLink):
+            return f"member '{name}' is an external link to '{link.filename}:{link.path}'"
+        member = file.get(name) if isinstance(link, h5py.HardLink) else None
+        if isinstance(member, h5py.Dataset) and member.is_virtual:
+            return f"member '{name}' is a virtual dataset (its data lie in other files)"
+        if isinstance(member, h5py.Dataset) and member.external:
+            return f"member '{name}' keeps its data in external files"
+        return None
+
+    found = file.visititems_links(problem)
+    if found is not None:
+        raise ExternalDataError(
+            path, f"{found}; the suite reads only data stored inside the file. " + REGENERATE_HINT
+        )
 
 
 @contextlib.contextmanager
