@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -158,6 +159,9 @@ def load_suite(path: Path) -> Suite:
         {"name": str, "methods": list, "seeds": list, "tasks": list},
         optional={"variants": dict, "shifts": list},
     )
+    _check_name(path, "name", values["name"])
+    for name in values.get("variants", {}):
+        _check_name(path, f"variant name {name!r}", name)
     variants = {
         name: _variant(path, name, entry) for name, entry in values.get("variants", {}).items()
     }
@@ -173,6 +177,7 @@ def load_suite(path: Path) -> Suite:
     for index, task in enumerate(values["tasks"]):
         where = f"tasks[{index}]"
         _check_fields(path, where, task, _PLAN_TYPES, optional=_OPTIONAL_PLAN_TYPES)
+        _check_name(path, f"{where}.quality", task["quality"])
         if task["env_id"] not in registered_ids():
             raise ValueError(f"suite file '{path}': {where}.env_id {task['env_id']!r} is unknown.")
         for name in ("dataset_episodes", "train_steps", "eval_episodes"):
@@ -199,6 +204,21 @@ def load_suite(path: Path) -> Suite:
         variants,
         shifts,
     )
+
+
+SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
+"""What a name in a suite file that becomes part of a path (the suite's name, a variant's, a
+quality) may be: letters, digits, ``.``, ``_`` and ``-``, starting with a letter or digit, at
+most 64 characters; so no name leaves ``--out`` (``..``, ``/``, an absolute path)."""
+
+
+def _check_name(path: Path, where: str, name: str) -> None:
+    """Raises ValueError unless ``name`` matches :data:`SAFE_NAME`."""
+    if not SAFE_NAME.fullmatch(name):
+        raise ValueError(
+            f"suite file '{path}': {where} {name!r} is not a safe name; use letters, digits, "
+            "'.', '_' and '-' (starting with a letter or digit, at most 64 characters)."
+        )
 
 
 def _variant(path: Path, name: str, entry: Any) -> Variant:
