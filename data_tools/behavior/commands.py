@@ -69,7 +69,15 @@ def _export(args: argparse.Namespace) -> int:
             "folder of 'mcgd data train-behavior'."
         )
     destination = Path(args.to) if args.to else None
-    folder = export_levels(Path(args.run), destination, args.episodes, args.env, args.rescore)
+    folder = export_levels(
+        Path(args.run),
+        destination,
+        args.episodes,
+        args.env,
+        args.rescore,
+        overwrite=args.overwrite,
+        replace_shipped=args.replace_shipped,
+    )
     print(f"exported behaviour levels to {folder}")
     return 0
 
@@ -89,8 +97,16 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
         "export-behavior", help="choose quality levels from a run's snapshots and ship them"
     )
     export.add_argument("run", type=input_dir, help="run directory written by train-behavior")
+    where = export.add_mutually_exclusive_group(required=True)
+    where.add_argument("--to", type=output_dir, help="destination folder")
+    where.add_argument(
+        "--replace-shipped",
+        action="store_true",
+        help="replace the package's shipped policies of the task (a source checkout installed "
+        "with 'pip install -e .' only); every later generate of the task uses them",
+    )
     export.add_argument(
-        "--to", type=output_dir, help="destination folder (default: the package's policies)"
+        "--overwrite", action="store_true", help="replace the levels the --to folder holds"
     )
     export.add_argument(
         "--episodes",

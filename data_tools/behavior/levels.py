@@ -127,26 +127,35 @@ def export_levels(
     episodes: int = 50,
     env_id: str | None = None,
     rescore_episodes: int = 0,
+    overwrite: bool = False,
+    replace_shipped: bool = False,
 ) -> Path:
-    """Copies the chosen snapshots of ``run_dir`` into the task's policy folder, with
-    ``levels.json`` (steps, returns, the random reference, the files' SHA-256). Returns the
-    folder.
+    """Copies the chosen snapshots of ``run_dir`` into ``destination``, with ``levels.json``
+    (steps, returns, the random reference, the files' SHA-256). Returns the folder.
 
     Args:
         run_dir: a ``train-behavior`` run.
-        destination: the folder (default: the shipped policies of the task).
+        destination: the folder; ``None`` with ``replace_shipped`` is the package's shipped
+            policies of the task, which every later ``generate`` of the task then uses.
         episodes: episodes of uniform random actions for the random reference return.
         env_id: the task the levels are for; by default the run's. Another partition of the
             run's robot is accepted for a centralised run (:func:`check_servable`).
         rescore_episodes: if positive, every snapshot is scored afresh over this many episodes
             with its family's rollout noise (:func:`rescore_snapshots`) and the levels are
             chosen by these returns instead of the logged ones.
+        overwrite: replace the levels a folder already holds.
+        replace_shipped: write into the package's shipped policies (only where the package is
+            a source checkout, installed editable; never into an installed copy).
 
     Raises:
         DigestMismatchError: a chosen snapshot does not match the SHA-256 the run recorded.
+        ValueError: no ``destination`` without ``replace_shipped``, the shipped policies of an
+            installed (non-editable) package, or a folder that holds levels already without
+            ``overwrite`` (all checked before any work).
     """
     config = json.loads((Path(run_dir) / "config.json").read_text())
     env_id = env_id or config["env_id"]
+    folder = _export_folder(env_id, destination, overwrite, replace_shipped)
     if env_id != config["env_id"]:
         check_servable(config, env_id)
     family = mcgd_envs.spec(env_id).family
@@ -157,7 +166,6 @@ def export_levels(
         records = rescore_snapshots(records, env_id, **rescored, seed=config["seed"])
     random_mean = random_return(env_id, episodes, seed=config["seed"])
     chosen = choose_levels(records, family, random_mean)
-    folder = Path(destination or POLICY_ROOT / task_slug(env_id))
     folder.mkdir(parents=True, exist_ok=True)
     summary = {
         "env_id": env_id,
@@ -186,6 +194,32 @@ def export_levels(
         }
     text = json.dumps(summary, indent=2)
     write_atomically(folder / "levels.json", lambda temporary: temporary.write_text(text))
+    return folder
+
+
+def _export_folder(
+    env_id: str, destination: Path | None, overwrite: bool, replace_shipped: bool
+) -> Path:
+    """Where :func:`export_levels` writes, after its checks (see there)."""
+    if destination is None:
+        if not replace_shipped:
+            raise ValueError(
+                "give the folder to export the levels to (--to DIR); replacing the package's "
+                "shipped policies takes --replace-shipped."
+            )
+        if not (POLICY_ROOT.parents[2] / "pyproject.toml").is_file():
+            raise ValueError(
+                f"the shipped policies in '{POLICY_ROOT}' belong to an installed copy of the "
+                "package; export with --to DIR, or replace them in a source checkout installed "
+                "with 'pip install -e .'."
+            )
+        return POLICY_ROOT / task_slug(env_id)
+    folder = Path(destination)
+    if (folder / "levels.json").exists() and not (overwrite or replace_shipped):
+        raise ValueError(
+            f"'{folder}' holds behaviour levels already ('{folder / 'levels.json'}'); pass "
+            "--overwrite to replace them, or export to another folder."
+        )
     return folder
 
 

@@ -234,7 +234,7 @@ def test_resume_with_another_algorithm_names_the_stored_one(mcgd_run, dataset, c
 
 
 def test_export_of_a_folder_that_is_no_behavior_run_is_an_error(tmp_path, capsys):
-    assert main(["data", "export-behavior", str(tmp_path)]) == 2
+    assert main(["data", "export-behavior", str(tmp_path), "--to", str(tmp_path / "out")]) == 2
     assert f"'{tmp_path}' is not a train-behavior run" in error_line(capsys, "data")
 
 

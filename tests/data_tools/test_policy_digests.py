@@ -97,3 +97,29 @@ def test_resume_refuses_a_damaged_behaviour_checkpoint(short_run, tmp_path):
     flip_one_byte(run / "checkpoint.pt")
     with pytest.raises(DigestMismatchError, match=f"'{run / 'checkpoint.pt'}' does not match"):
         BehaviorTrainer(SHORT, run).resume()
+
+
+def test_export_without_a_folder_names_both_ways(short_run):
+    with pytest.raises(ValueError, match=r"--to DIR\); replacing .* takes --replace-shipped"):
+        export_levels(short_run, None, episodes=2)
+
+
+def test_export_refuses_to_replace_levels_without_overwrite(short_run, tmp_path):
+    folder = export_levels(short_run, tmp_path / "spread", episodes=2)
+    before = (folder / "levels.json").read_bytes()
+    with pytest.raises(ValueError, match="holds behaviour levels already.*--overwrite"):
+        export_levels(short_run, folder, episodes=2)
+    assert (folder / "levels.json").read_bytes() == before
+    assert export_levels(short_run, folder, episodes=2, overwrite=True) == folder
+
+
+def test_replacing_the_shipped_policies_of_an_installed_copy_is_refused(
+    short_run, tmp_path, monkeypatch
+):
+    import data_tools.behavior.levels as levels
+
+    installed = tmp_path / "site-packages" / "data_tools" / "behavior" / "policies"
+    monkeypatch.setattr(levels, "POLICY_ROOT", installed)
+    with pytest.raises(ValueError, match="belong to an installed copy of the package"):
+        export_levels(short_run, None, episodes=2, replace_shipped=True)
+    assert not installed.exists()
