@@ -12,8 +12,13 @@ e.g. ``mcgd eval: error: --episodes must be at least 1, got 0.``
 - :func:`input_file`: an existing, readable file (not a folder);
 - :func:`input_dir`: an existing folder;
 - :func:`output_file`: not a folder, in an existing folder that can be written;
+- :func:`image_file`: an :func:`output_file` whose suffix names a picture format;
 - :func:`output_dir`: not a file; created with its parents, so the nearest existing folder
   above it can be written.
+
+A command whose named outputs must not replace existing files adds ``--overwrite`` with
+:func:`add_overwrite_option`; the ``mcgd`` command refuses such an output that exists before the
+command starts (:func:`check_new_outputs`).
 
 >>> parser = argparse.ArgumentParser()
 >>> _ = parser.add_argument("--json", type=output_file)
@@ -88,6 +93,46 @@ def output_file(text: str) -> str:
         )
     _require_writable(folder, text)
     return text
+
+
+IMAGE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg", ".eps", ".ps", ".tif", ".tiff", ".webp")
+"""The picture formats matplotlib writes, by file suffix."""
+
+
+def image_file(text: str) -> str:
+    """``text`` if it is an :func:`output_file` ending in one of :data:`IMAGE_SUFFIXES`."""
+    output_file(text)
+    if Path(text).suffix.lower() not in IMAGE_SUFFIXES:
+        raise argparse.ArgumentTypeError(
+            f"{{option}} '{text}' is no picture file; end it in one of "
+            f"{', '.join(IMAGE_SUFFIXES)} (e.g. scores.png)."
+        )
+    return text
+
+
+def add_overwrite_option(parser: argparse.ArgumentParser, *outputs: str) -> None:
+    """Adds ``--overwrite`` to ``parser``: without it, the files its options ``outputs`` (their
+    ``dest`` names) name must not exist (:func:`check_new_outputs`)."""
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace output files that exist already"
+    )
+    parser.set_defaults(new_outputs=outputs)
+
+
+def check_new_outputs(args: argparse.Namespace) -> None:
+    """Refuses, before a command's work, a named output that exists where ``--overwrite`` is
+    absent (see :func:`add_overwrite_option`).
+
+    Raises:
+        TargetExistsError: the first such file (an ``OSError`` that the ``mcgd`` command prints
+            as one line).
+    """
+    from data_tools.atomic import check_target
+
+    for output in getattr(args, "new_outputs", ()):
+        path = getattr(args, output, None)
+        if path:
+            check_target(path, overwrite=args.overwrite)
 
 
 def output_dir(text: str) -> str:

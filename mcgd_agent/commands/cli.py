@@ -19,6 +19,7 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
+from data_tools.option_types import check_new_outputs
 from mcgd_agent.experiments.exit_codes import (
     INTERRUPTED_EXIT_CODE,
     POLICY_CODE_EXIT_CODE,
@@ -78,6 +79,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         command = f"mcgd {args.command}"
+        check_new_outputs(args)
         return args.handler(args)
     except OptionError as error:
         return _report(error.command, error)

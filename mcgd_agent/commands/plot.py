@@ -19,7 +19,12 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from data_tools.option_types import non_negative_int, output_file, positive_int
+from data_tools.option_types import (
+    add_overwrite_option,
+    image_file,
+    non_negative_int,
+    positive_int,
+)
 from mcgd_envs.evaluation import SHIFTS
 
 MPE_TASKS = "mcgd/Spread-v0, mcgd/Tag-v0, mcgd/World-v0"
@@ -67,8 +72,9 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     )
     curves.add_argument("--title", default="", help="the picture's title")
     curves.add_argument(
-        "-o", "--out", required=True, type=output_file, help="the picture to write (.png)"
+        "-o", "--out", required=True, type=image_file, help="the picture to write (.png)"
     )
+    add_overwrite_option(curves, "out")
     curves.set_defaults(handler=_curves)
 
     for command in (trajectories, graph):
@@ -83,8 +89,9 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
             "--dropout-step", type=non_negative_int, help="the step it drops out at (default: 0)"
         )
         command.add_argument(
-            "-o", "--out", required=True, type=output_file, help="the picture to write (.png)"
+            "-o", "--out", required=True, type=image_file, help="the picture to write (.png)"
         )
+        add_overwrite_option(command, "out")
 
 
 def _trajectories(args: argparse.Namespace) -> int:
@@ -98,6 +105,7 @@ def _trajectories(args: argparse.Namespace) -> int:
         lambda temporary: plot_shift_trajectories(
             env_id, act, args.seed, temporary, policy_name=args.policy, shift_options=options
         ),
+        overwrite=args.overwrite,
     )
     print(f"mcgd plot: wrote {args.out}")
     return 0
@@ -116,6 +124,7 @@ def _graph(args: argparse.Namespace) -> int:
     write_atomically(
         args.out,
         lambda temporary: plot_graph_episode(episode, temporary, args.panels, args.policy),
+        overwrite=args.overwrite,
     )
     print(f"mcgd plot: wrote {args.out}")
     return 0
@@ -126,7 +135,11 @@ def _curves(args: argparse.Namespace) -> int:
     from mcgd_agent.pictures.learning_curves import plot_curves, read_curves
 
     curves = read_curves(args.runs)
-    write_atomically(args.out, lambda temporary: plot_curves(curves, temporary, args.title))
+    write_atomically(
+        args.out,
+        lambda temporary: plot_curves(curves, temporary, args.title),
+        overwrite=args.overwrite,
+    )
     print(f"mcgd plot: wrote {args.out}")
     return 0
 

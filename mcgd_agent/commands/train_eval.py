@@ -27,7 +27,14 @@ from data_tools.config_arguments import (
     config_from_arguments,
     read_config_file,
 )
-from data_tools.option_types import input_file, output_dir, output_file, positive_int
+from data_tools.option_types import (
+    add_overwrite_option,
+    image_file,
+    input_file,
+    output_dir,
+    output_file,
+    positive_int,
+)
 from mcgd_agent.experiments.exit_codes import INTERRUPTED_EXIT_CODE
 from mcgd_agent.training.algorithms import ALGORITHMS, algorithm
 from mcgd_agent.training.config import TrainConfig, split_config
@@ -107,8 +114,9 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
         "--markdown", type=output_file, help="write a Markdown report to this file"
     )
     evaluate.add_argument(
-        "--plot", type=output_file, help="write a bar chart to this image file (e.g. scores.png)"
+        "--plot", type=image_file, help="write a bar chart to this image file (e.g. scores.png)"
     )
+    add_overwrite_option(evaluate, "json", "markdown", "plot")
     evaluate.add_argument(
         "--torch-threads", type=positive_int, default=1, help="CPU threads of torch (default 1)"
     )
@@ -294,7 +302,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     metadata = results["metadata"]
     table = format_table(metadata["env_id"], {metadata["policy"]: results})
     print(f"{table}\n\n{describe_scores(metadata)}")
-    write_reports(results, args.json, args.markdown, args.plot)
+    write_reports(results, args.json, args.markdown, args.plot, overwrite=args.overwrite)
     return 0
 
 

@@ -157,17 +157,26 @@ def write_reports(
     json_path: str | os.PathLike | None = None,
     markdown_path: str | os.PathLike | None = None,
     plot_path: str | os.PathLike | None = None,
+    overwrite: bool = True,
 ) -> None:
     """Writes the results as JSON, a Markdown report and a bar chart, each atomically and
-    only where a path is given."""
-    name = results["metadata"]["policy"]
+    only where a path is given (replacing a file there only if ``overwrite``).
+
+    Raises:
+        TargetExistsError: a file is at one of the paths and ``overwrite`` is false.
+    """
+    name, replacing = results["metadata"]["policy"], {"overwrite": overwrite}
     if json_path:
         text = json.dumps(results, indent=2) + "\n"
-        write_atomically(json_path, lambda temporary: temporary.write_text(text))
+        write_atomically(json_path, lambda temporary: temporary.write_text(text), **replacing)
     if markdown_path:
-        text = format_markdown({name: results})
-        write_atomically(markdown_path, lambda temporary: temporary.write_text(text))
+        markdown = format_markdown({name: results})
+        write_atomically(
+            markdown_path, lambda temporary: temporary.write_text(markdown), **replacing
+        )
     if plot_path:
         from mcgd_envs.score_plot import plot_shift_scores
 
-        write_atomically(plot_path, lambda temporary: plot_shift_scores({name: results}, temporary))
+        write_atomically(
+            plot_path, lambda temporary: plot_shift_scores({name: results}, temporary), **replacing
+        )

@@ -28,7 +28,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from data_tools.option_types import output_dir, output_file, positive_int
+from data_tools.option_types import add_overwrite_option, output_dir, output_file, positive_int
 from mcgd_agent.base.device import DEVICES, resolve_device
 from mcgd_agent.experiments.exit_codes import INTERRUPTED_EXIT_CODE
 from mcgd_agent.experiments.report import (
@@ -171,9 +171,14 @@ def _reproduce(args: argparse.Namespace) -> int:
     report = format_report(results, command)
     json_text = json.dumps(results, indent=2) + "\n"
     json_path = Path(args.json) if args.json else out / "results.json"
-    write_atomically(json_path, lambda temporary: Path(temporary).write_text(json_text))
+    updates_out = args.overwrite or not args.json  # OUT/results.json follows every run
+    write_atomically(
+        json_path, lambda temporary: Path(temporary).write_text(json_text), overwrite=updates_out
+    )
     report_path = Path(args.report)
-    write_atomically(report_path, lambda temporary: Path(temporary).write_text(report))
+    write_atomically(
+        report_path, lambda temporary: Path(temporary).write_text(report), overwrite=args.overwrite
+    )
     print(report)
     print(f"mcgd reproduce: report in '{report_path}', raw results in '{json_path}'.")
     for error in results["errors"]:
@@ -242,6 +247,7 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
         "with --device cuda puts four runs on a GPU)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_overwrite_option(parser, "report", "json")
     parser.set_defaults(handler=_reproduce, suite_name="quick")
 
 

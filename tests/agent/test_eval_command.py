@@ -54,9 +54,10 @@ def error_line(capsys) -> str:
 
 
 def evaluate(tmp_path, *arguments) -> dict:
-    """Runs ``mcgd eval`` with ``arguments`` and returns its JSON results."""
+    """Runs ``mcgd eval`` with ``arguments`` and returns its JSON results (replacing the file
+    an earlier call wrote)."""
     out = tmp_path / "scores.json"
-    assert main(["eval", *arguments, "--json", str(out)]) == 0
+    assert main(["eval", *arguments, "--json", str(out), "--overwrite"]) == 0
     return json.loads(out.read_text())
 
 
