@@ -14,6 +14,7 @@ ended, where a world ended.
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import numpy as np
@@ -25,12 +26,18 @@ from mcgd_envs.wrappers.rules import ShiftPlan, ShiftRule
 
 
 class ShiftedVectorEnv(WritableWhenUnpickled):
-    """``env`` with ``rule`` planned for every episode of every world."""
+    """``env`` with ``rule`` planned for every episode of every world.
+
+    Every world plans with a copy of ``rule`` of its own, so a rule that keeps state across
+    episodes (``AttributeShiftRule(resample=False)`` keeps its first plan) keeps it per world,
+    and world ``b`` behaves as the parallel env seeded ``seed + b``.
+    """
 
     def __init__(self, env: VectorEnv, rule: ShiftRule):
         rule.check(list(env.attributes))
         self.env = env
         self.rule = rule
+        self._world_rules = [copy.deepcopy(rule) for _ in range(env.num_envs)]
         self._plans: list[ShiftPlan | None] = [None] * env.num_envs
         self._reports: list[dict] = [{} for _ in range(env.num_envs)]
         self._plan_steps = np.zeros(env.num_envs, dtype=np.int64)
@@ -76,7 +83,7 @@ class ShiftedVectorEnv(WritableWhenUnpickled):
         joints = getattr(self.env, "agent_joints", None)
         for b in worlds:
             world_attributes = {name: values[b] for name, values in attributes.items()}
-            plan = self.rule.plan(
+            plan = self._world_rules[b].plan(
                 self.env.np_random[b], world_attributes, self.env.possible_agents, joints
             )
             self._plans[b] = plan

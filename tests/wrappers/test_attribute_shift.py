@@ -69,3 +69,22 @@ def test_table5_ranges_are_the_papers_as_multipliers():
     assert TABLE5_RANGES["power"] == (0.8, 1.2)
     np.testing.assert_allclose(TABLE5_RANGES["density"], (0.75, 1.25))
     np.testing.assert_allclose(np.array(TABLE5_RANGES["friction"]) * 0.4, (0.25, 0.55))
+
+
+@pytest.mark.parametrize(
+    "env_id", ["mcgd/Spread-AttributeShift-v0", "mcgd/HalfCheetah-2x3-AttributeShift-v0"]
+)
+def test_kept_values_are_kept_per_world_of_a_vector_env(env_id):
+    options = {"resample": False}
+    batch = mcgd_envs.vector_env(env_id, 3, seed=5, shift_options=options)
+    attributes = [batch.reset(seed=5)[1]["attributes"]]
+    attributes.append(batch.reset()[1]["attributes"])  # every world's second episode
+    for b in range(3):
+        single = mcgd_envs.make_parallel(env_id, shift_options=options)
+        agent = single.possible_agents[0]
+        for episode, seed in enumerate((5 + b, None)):
+            expected = single.reset(seed=seed)[1][agent]["attributes"]
+            for name, values in expected.items():
+                np.testing.assert_array_equal(attributes[episode][name][b], values)
+    for name in attributes[0]:
+        np.testing.assert_array_equal(attributes[0][name], attributes[1][name])
