@@ -4,7 +4,8 @@ turns what goes wrong into what the user reads (docs/errors.md):
 - a user error (a bad option, a missing or unwritable file, a full disk, sizes that do not fit
   in memory): one line
   ``mcgd <command>: error: <what is wrong and what to do>``, exit code 2;
-- Ctrl-C, also during imports and start-up: one line, exit code 130;
+- Ctrl-C, also during imports and start-up: one line, exit code 130; SIGTERM likewise, exit
+  code 143;
 - an exception raised by the user's own policy code: the traceback of that code, then one line,
   exit code 1;
 - anything else is a bug of the suite and keeps its whole traceback.
@@ -15,7 +16,9 @@ from __future__ import annotations
 import argparse
 import errno
 import re
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 from typing import NoReturn
 
@@ -23,7 +26,10 @@ from data_tools.option_types import check_new_outputs
 from mcgd_agent.experiments.exit_codes import (
     INTERRUPTED_EXIT_CODE,
     POLICY_CODE_EXIT_CODE,
+    TERMINATED_EXIT_CODE,
     USER_ERROR_EXIT_CODE,
+    Terminated,
+    raise_terminated,
 )
 
 USER_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EACCES, errno.EROFS, errno.EEXIST})
@@ -76,6 +82,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Runs ``mcgd`` with ``argv`` (default: the command line); returns the exit code."""
     command = "mcgd"
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, raise_terminated) if in_main_thread else None
     try:
         args = build_parser().parse_args(argv)
         command = f"mcgd {args.command}"
@@ -83,11 +91,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return args.handler(args)
     except OptionError as error:
         return _report(error.command, error)
+    except Terminated:
+        print(f"{command}: terminated; finished files are kept.", file=sys.stderr)
+        return TERMINATED_EXIT_CODE
     except KeyboardInterrupt:
         print(f"{command}: interrupted; finished files are kept.", file=sys.stderr)
         return INTERRUPTED_EXIT_CODE
     except Exception as error:
         return _report(command, error)
+    finally:
+        if in_main_thread:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def _report(command: str, error: Exception) -> int:

@@ -35,7 +35,7 @@ from data_tools.option_types import (
     output_file,
     positive_int,
 )
-from mcgd_agent.experiments.exit_codes import INTERRUPTED_EXIT_CODE
+from mcgd_agent.experiments.exit_codes import TERMINATED_EXIT_CODE, stop_exit_code
 from mcgd_agent.training.algorithms import ALGORITHMS, algorithm
 from mcgd_agent.training.config import TrainConfig, split_config
 from mcgd_envs.evaluation import MAX_EPISODES, SHIFTS
@@ -196,12 +196,14 @@ def _train(args: argparse.Namespace) -> int:
         )
     finished = trainer.train(progress=not args.no_progress)
     if not finished:
+        code = stop_exit_code(trainer.stop_signal)
+        stopped = "terminated" if code == TERMINATED_EXIT_CODE else "interrupted"
         print(
-            f"mcgd train: interrupted at step {trainer.step}; checkpoint saved in '{args.out}'. "
+            f"mcgd train: {stopped} at step {trainer.step}; checkpoint saved in '{args.out}'. "
             "Continue with --resume.",
             file=sys.stderr,
         )
-        return INTERRUPTED_EXIT_CODE
+        return code
     summary = f"mcgd train: {trainer.step} steps done; checkpoint in '{args.out}'"
     if trainer.last_evaluation is not None:
         evaluation = trainer.last_evaluation

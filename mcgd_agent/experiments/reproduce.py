@@ -30,7 +30,11 @@ from tqdm import tqdm
 
 from data_tools.option_types import add_overwrite_option, output_dir, output_file, positive_int
 from mcgd_agent.base.device import DEVICES, resolve_device
-from mcgd_agent.experiments.exit_codes import INTERRUPTED_EXIT_CODE
+from mcgd_agent.experiments.exit_codes import (
+    INTERRUPTED_EXIT_CODE,
+    TERMINATED_EXIT_CODE,
+    Terminated,
+)
 from mcgd_agent.experiments.report import (
     aggregates,
     combine_seeds,
@@ -160,13 +164,14 @@ def _reproduce(args: argparse.Namespace) -> int:
             args.device,
             args.gpus_per_run,
         )
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as stop:
+        terminated = isinstance(stop, Terminated)
         print(
-            f"mcgd reproduce: interrupted; what finished is kept in '{out}'. Run the same "
-            "command again to continue.",
+            f"mcgd reproduce: {'terminated' if terminated else 'interrupted'}; what finished is "
+            f"kept in '{out}'. Run the same command again to continue.",
             file=sys.stderr,
         )
-        return INTERRUPTED_EXIT_CODE
+        return TERMINATED_EXIT_CODE if terminated else INTERRUPTED_EXIT_CODE
     command = f"mcgd reproduce --suite {args.suite_name}"
     report = format_report(results, command)
     json_text = json.dumps(results, indent=2) + "\n"

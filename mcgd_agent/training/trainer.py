@@ -10,7 +10,8 @@ A run directory holds:
   loss over the window) and one per evaluation (``"kind": "eval"``, mean and std of the team
   return over ``eval_episodes`` episodes).
 
-Ctrl-C stops after the current step and writes the checkpoint; ``Trainer.resume`` continues it.
+Ctrl-C (or SIGTERM) stops after the current step and writes the checkpoint; ``Trainer.resume``
+continues it.
 
 ``device`` (``"cpu"``, ``"cuda"`` or ``"auto"``) is where the networks train. On the CPU a batch is
 drawn from the dataset's arrays as always, so a seed gives the same numbers as before the option
@@ -152,6 +153,8 @@ class Trainer:
         self.train_seconds = 0.0
         self.window = LossWindow()
         self.last_evaluation: dict[str, Any] | None = None
+        self.stop_signal: int | None = None
+        """The signal (SIGINT or SIGTERM) that stopped the last :meth:`train` early, if any."""
         self._eval_env = self._make_eval_env() if train_config.eval_every else None
 
     @classmethod
@@ -201,7 +204,8 @@ class Trainer:
         """Trains up to ``train_config.steps``; writes a checkpoint at the end.
 
         Returns:
-            ``True`` if it reached the step count, ``False`` if Ctrl-C stopped it first.
+            ``True`` if it reached the step count, ``False`` if Ctrl-C or SIGTERM stopped it
+            first (:attr:`stop_signal` then says which).
         """
         config = self.train_config
         self.run_dir.mkdir(parents=True, exist_ok=True)
@@ -237,6 +241,7 @@ class Trainer:
         bar.close()
         self.train_seconds = seconds_before + time.perf_counter() - started
         self.save_checkpoint()
+        self.stop_signal = stop.signal
         return not stop.requested
 
     def evaluate(self) -> dict[str, Any]:
@@ -323,23 +328,37 @@ class Trainer:
             write_atomically(path, lambda temporary: temporary.write_text(text))
 
 
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
+"""The signals that stop training after the current step, with a checkpoint."""
+
+
 class _StopRequest:
-    """While active, the first Ctrl-C (SIGINT) asks the loop to stop instead of raising; a
-    second one raises as usual. Outside the main thread it does nothing."""
+    """While active, the first Ctrl-C (SIGINT) or SIGTERM asks the loop to stop instead of
+    raising (:attr:`signal` says which); a second one raises as usual. Outside the main thread
+    it does nothing."""
 
     def __init__(self) -> None:
-        self.requested = False
-        self._previous = None
+        self.signal: int | None = None
+        self._previous: dict[int, Any] = {}
+
+    @property
+    def requested(self) -> bool:
+        """Whether a signal asked the loop to stop."""
+        return self.signal is not None
 
     def __enter__(self) -> _StopRequest:
         if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handle)
+            self._previous = {number: signal.signal(number, self._handle) for number in SIGNALS}
         return self
 
     def __exit__(self, *exc_info: object) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
+        self._restore()
 
     def _handle(self, signum: int, frame: object) -> None:
-        self.requested = True
-        signal.signal(signal.SIGINT, self._previous)
+        self.signal = signum
+        self._restore()
+
+    def _restore(self) -> None:
+        for number, handler in self._previous.items():
+            signal.signal(number, handler)
+        self._previous = {}

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from data_tools.atomic import NoSpaceError
+from mcgd_agent.base.checkpoint import load_checkpoint
 from mcgd_agent.commands import train_eval as agent_commands
 from mcgd_agent.commands.cli import main
 
@@ -289,9 +290,14 @@ def test_ctrl_c_in_a_command_is_one_line_and_exit_130(monkeypatch, capsys):
 
 
 def interrupted(
-    arguments: list[str], cwd: Path, after: float, until: Callable[[int], bool]
+    arguments: list[str],
+    cwd: Path,
+    after: float,
+    until: Callable[[int], bool],
+    signal_number: int = signal.SIGINT,
 ) -> tuple[int, str]:
-    """Runs ``mcgd arguments`` in ``cwd``, sends SIGINT once ``after`` seconds have passed and
+    """Runs ``mcgd arguments`` in ``cwd``, sends ``signal_number`` (SIGINT: Ctrl-C) once ``after``
+    seconds have passed and
     ``until(pid)`` holds, and returns the exit code and stderr. Waiting on ``until`` rather than
     on time alone keeps the signal out of the interpreter's own start-up, which no program can
     catch, on a loaded machine. The command runs in a session of its own, and whatever of it is
@@ -305,7 +311,7 @@ def interrupted(
         while process.poll() is None and not until(process.pid):
             assert time.perf_counter() < deadline, f"mcgd {arguments[0]} never reached the state"
             time.sleep(0.1)
-        process.send_signal(signal.SIGINT)
+        process.send_signal(signal_number)
         _, err = process.communicate(timeout=SLOW_MACHINE_SECONDS)
         return process.returncode, err
 
@@ -334,3 +340,26 @@ def test_ctrl_c_during_the_start_of_train_is_one_line(dataset, tmp_path):
     assert code == 130
     assert len(err.strip().splitlines()) == 1 and "interrupted" in err
     assert not (tmp_path / "run" / "checkpoint.pt").exists()
+
+
+def test_sigterm_while_generate_writes_leaves_no_partial_file(tmp_path):
+    arguments = ["data", "generate", "mcgd/Spread-v0", "--quality", "expert"]
+    arguments += ["--episodes", "1000000", "-o", "big.h5", "--quiet"]
+    code, err = interrupted(
+        arguments, tmp_path, 0.5, lambda pid: any(tmp_path.iterdir()), signal.SIGTERM
+    )
+    assert (code, err) == (143, "mcgd data: terminated; finished files are kept.\n")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_sigterm_during_training_writes_the_checkpoint(dataset, tmp_path):
+    run = tmp_path / "run"
+    arguments = ["train", "--dataset", str(dataset), "--out", "run", "--no-progress"]
+    arguments += ["--algo", "bc", "--steps", "1000000", "--log-every", "1", "--eval-every", "0"]
+    code, err = interrupted(
+        arguments, tmp_path, 0.0, lambda pid: (run / "progress.jsonl").exists(), signal.SIGTERM
+    )
+    assert code == 143
+    assert err.startswith("mcgd train: terminated at step ") and "checkpoint saved" in err
+    step = int(err.split("at step ")[1].split(";")[0])
+    assert load_checkpoint(run)["step"] == step >= 1
