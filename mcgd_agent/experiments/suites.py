@@ -180,6 +180,7 @@ def load_suite(path: Path) -> Suite:
         _check_name(path, f"{where}.quality", task["quality"])
         if task["env_id"] not in registered_ids():
             raise ValueError(f"suite file '{path}': {where}.env_id {task['env_id']!r} is unknown.")
+        _check_task_env(path, where, task["env_id"], task["quality"])
         for name in ("dataset_episodes", "train_steps", "eval_episodes"):
             if task[name] < 1:
                 raise ValueError(f"suite file '{path}': {where}.{name} must be at least 1.")
@@ -218,6 +219,25 @@ def _check_name(path: Path, where: str, name: str) -> None:
         raise ValueError(
             f"suite file '{path}': {where} {name!r} is not a safe name; use letters, digits, "
             "'.', '_' and '-' (starting with a letter or digit, at most 64 characters)."
+        )
+
+
+def _check_task_env(path: Path, where: str, env_id: str, quality: str) -> None:
+    """Raises ValueError for a shifted env id (a suite shifts the standard world itself) or a
+    quality the task has no behaviour policies for."""
+    from data_tools.behavior.levels import levels_of
+    from mcgd_envs.registry import spec
+
+    if "shift" in spec(env_id).kwargs:
+        raise ValueError(
+            f"suite file '{path}': {where}.env_id {env_id!r} is a shifted world; name the "
+            "standard one (e.g. 'mcgd/Spread-v0'): a suite trains there and scores every shift "
+            "in 'shifts'."
+        )
+    if quality not in levels_of(env_id):
+        raise ValueError(
+            f"suite file '{path}': {where}.quality {quality!r} is not a level of {env_id}; "
+            f"choose one of {list(levels_of(env_id))}."
         )
 
 

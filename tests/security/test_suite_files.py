@@ -1,5 +1,6 @@
-"""Names in a suite file that become parts of paths (the suite's, a variant's, a task's quality)
-are checked against a safe pattern before anything runs, so none leaves ``--out``."""
+"""A suite file is checked whole before anything runs: the names that become parts of paths
+(the suite's, a variant's, a task's quality) against a safe pattern, so none leaves ``--out``,
+and every task for an environment and quality the suite can generate."""
 
 from __future__ import annotations
 
@@ -54,3 +55,17 @@ def test_reproduce_refuses_it_before_writing_anything(tmp_path, capsys):
     assert main([*arguments, "--report", str(tmp_path / "report.md")]) == 2
     assert "is not a safe name" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["suite.json"]
+
+
+@pytest.mark.parametrize(
+    ("task", "message"),
+    [
+        ({**TASK, "env_id": "mcgd/Spread-Dropout-v0"}, "is a shifted world; name the standard one"),
+        ({**TASK, "quality": "good"}, "'good' is not a level of mcgd/Spread-v0"),
+    ],
+)
+def test_a_task_that_cannot_be_generated_is_refused_before_anything_runs(task, message, tmp_path):
+    path = tmp_path / "suite.json"
+    path.write_text(json.dumps({**SUITE, "tasks": [task]}))
+    with pytest.raises(ValueError, match=message):
+        load_suite(path)
