@@ -16,6 +16,8 @@ its file, so a resume on another dataset is refused.
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -76,3 +78,25 @@ def load_checkpoint(directory: str | os.PathLike) -> dict[str, Any]:
             f"version {CHECKPOINT_VERSION}. Retrain with this version."
         )
     return payload
+
+
+@contextmanager
+def rebuilding_from(directory: str | os.PathLike) -> Iterator[None]:
+    """Turns what a damaged or foreign checkpoint raises while configs, task and networks are
+    rebuilt from it (a missing entry, a wrong type, a tensor of the wrong shape) into one
+    ``ValueError`` naming the file.
+
+    >>> with rebuilding_from("runs/a"):  # doctest: +ELLIPSIS
+    ...     {}["learner"]
+    Traceback (most recent call last):
+    ValueError: 'runs/a/checkpoint.pt' does not hold a run this package can rebuild (KeyError: ...
+    """
+    try:
+        yield
+    except (KeyError, TypeError, IndexError, AttributeError, RuntimeError) as error:
+        detail = str(error).strip().splitlines()[0] if str(error).strip() else ""
+        raise ValueError(
+            f"'{Path(directory) / CHECKPOINT_NAME}' does not hold a run this package can "
+            f"rebuild ({type(error).__name__}: {detail}); it is damaged or was written by "
+            "other software. Train again into another --out."
+        ) from None

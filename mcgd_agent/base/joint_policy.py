@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from data_tools.config_arguments import check_field_types
-from mcgd_agent.base.checkpoint import load_checkpoint
+from mcgd_agent.base.checkpoint import load_checkpoint, rebuilding_from
 from mcgd_agent.base.device import Device, resolve_device
 from mcgd_envs.policies import EnvInfo
 
@@ -60,7 +60,8 @@ class JointPolicy(ABC):
             ValueError: the run is not one of :attr:`RUN_CONFIGS`' algorithms.
         """
         config, task, state = load_run(directory, cls.RUN_CONFIGS, acting)
-        return cls.from_run(config, task, state, resolve_device(device), seed)
+        with rebuilding_from(directory):
+            return cls.from_run(config, task, state, resolve_device(device), seed)
 
     @classmethod
     @abstractmethod
@@ -166,5 +167,6 @@ def load_run(
             f"{list(allowed) or 'none'}."
         )
     check_field_types(acting, "--acting", config_class)
-    config = config_class(**{**checkpoint["algo_config"], **acting})
-    return config, EnvInfo.from_dict(checkpoint["task"]), checkpoint["learner"]
+    with rebuilding_from(directory):
+        config = config_class(**{**checkpoint["algo_config"], **acting})
+        return config, EnvInfo.from_dict(checkpoint["task"]), checkpoint["learner"]

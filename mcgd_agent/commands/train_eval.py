@@ -163,7 +163,7 @@ def _algorithm_default_notes() -> dict[str, str]:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from mcgd_agent.base.checkpoint import CHECKPOINT_NAME, load_checkpoint
+    from mcgd_agent.base.checkpoint import CHECKPOINT_NAME, load_checkpoint, rebuilding_from
     from mcgd_agent.base.device import resolve_device
     from mcgd_agent.training.trainer import Trainer
 
@@ -172,13 +172,15 @@ def _train(args: argparse.Namespace) -> int:
     _check_algorithm_options(args)
     if args.resume:
         checkpoint = load_checkpoint(args.out)
-        if checkpoint["algo"] != args.algo:
-            raise ValueError(
-                f"'{args.out}' holds a {checkpoint['algo']!r} run; resume it with "
-                f"--algo {checkpoint['algo']}, or train --algo {args.algo} into a new --out."
-            )
-        stored_train = TrainConfig(**checkpoint["train_config"])
-        stored_algo = entry.config_class(**checkpoint["algo_config"])
+        with rebuilding_from(args.out):
+            stored = checkpoint["algo"]
+            if stored != args.algo:
+                raise ValueError(
+                    f"'{args.out}' holds a {stored!r} run; resume it with --algo {stored}, "
+                    f"or train --algo {args.algo} into a new --out."
+                )
+            stored_train = TrainConfig(**checkpoint["train_config"])
+            stored_algo = entry.config_class(**checkpoint["algo_config"])
         train_config, algo_config = _requested_configs(args, entry, stored_train, stored_algo)
         _check_resume_matches((stored_train, stored_algo), (train_config, algo_config), args)
         trainer = Trainer.resume(args.dataset, args.out, steps=train_config.steps, device=device)

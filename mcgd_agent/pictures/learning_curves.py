@@ -13,7 +13,6 @@ they share, with a band of one standard deviation, and each seed's curve thin be
 
 from __future__ import annotations
 
-import json
 import os
 import re
 from collections.abc import Mapping, Sequence
@@ -22,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mcgd_agent.training.trainer import PROGRESS_NAME
+from mcgd_agent.training.trainer import PROGRESS_NAME, read_progress
 
 _SEED_SUFFIX = re.compile(r"-seed\d+$")
 
@@ -60,7 +59,7 @@ def read_curve(run: str | os.PathLike) -> Curve:
             f"'{run}' has no {PROGRESS_NAME}; pass run directories of 'mcgd train' or "
             "'mcgd reproduce'."
         )
-    records = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    records = read_progress(path)
     evaluations = [record for record in records if record.get("kind") == "eval"]
     if not evaluations:
         raise ValueError(

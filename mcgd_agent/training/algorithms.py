@@ -122,11 +122,13 @@ def load_policy(
     Raises:
         ValueError: ``device`` is CUDA where torch finds none (checked before reading the run).
     """
-    from mcgd_agent.base.checkpoint import load_checkpoint
+    from mcgd_agent.base.checkpoint import load_checkpoint, rebuilding_from
     from mcgd_agent.base.device import resolve_device
 
     device = resolve_device(device)
-    policy_class = algorithm(load_checkpoint(directory)["algo"]).policy_class
+    checkpoint = load_checkpoint(directory)
+    with rebuilding_from(directory):
+        policy_class = algorithm(checkpoint["algo"]).policy_class
     return policy_class.load(directory, seed=seed, device=device, acting=acting)
 
 

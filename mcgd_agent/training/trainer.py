@@ -39,7 +39,12 @@ from tqdm import tqdm
 import data_tools
 import mcgd_envs
 from data_tools.atomic import no_space_as_error, write_atomically
-from mcgd_agent.base.checkpoint import file_fingerprint, load_checkpoint, save_checkpoint
+from mcgd_agent.base.checkpoint import (
+    file_fingerprint,
+    load_checkpoint,
+    rebuilding_from,
+    save_checkpoint,
+)
 from mcgd_agent.base.device import Device, resolve_device
 from mcgd_agent.networks.normalization import observation_statistics
 from mcgd_agent.training.algorithms import algorithm
@@ -176,7 +181,11 @@ class Trainer:
         resolve_device(device)
         checkpoint = load_checkpoint(run_dir)
         fingerprint = file_fingerprint(dataset_path)
-        stored = checkpoint["dataset"]
+        with rebuilding_from(run_dir):
+            stored = {key: str(checkpoint["dataset"][key]) for key in ("path", "sha256")}
+            entry = algorithm(checkpoint["algo"])
+            train_config = TrainConfig(**checkpoint["train_config"])
+            algo_config = entry.config_class(**checkpoint["algo_config"])
         if fingerprint != stored["sha256"]:
             raise ValueError(
                 f"'{run_dir}' was trained on '{stored['path']}' (SHA-256 "
@@ -184,19 +193,17 @@ class Trainer:
                 f"{fingerprint[:16]}...; resume with the original dataset or train into a new "
                 "--out directory."
             )
-        entry = algorithm(checkpoint["algo"])
-        train_config = TrainConfig(**checkpoint["train_config"])
         if steps is not None:
             train_config = dataclasses.replace(train_config, steps=steps)
-        algo_config = entry.config_class(**checkpoint["algo_config"])
         trainer = cls(
             dataset_path, run_dir, checkpoint["algo"], train_config, algo_config, device=device
         )
-        trainer.learner.load_state_dict(checkpoint["learner"])
-        trainer.rng.bit_generator.state = checkpoint["batch_rng"]
-        trainer.step = int(checkpoint["step"])
-        trainer.train_seconds = float(checkpoint.get("train_seconds", 0.0))
-        trainer.window = LossWindow(**checkpoint["loss_window"])
+        with rebuilding_from(run_dir):
+            trainer.learner.load_state_dict(checkpoint["learner"])
+            trainer.rng.bit_generator.state = checkpoint["batch_rng"]
+            trainer.step = int(checkpoint["step"])
+            trainer.train_seconds = float(checkpoint.get("train_seconds", 0.0))
+            trainer.window = LossWindow(**checkpoint["loss_window"])
         trainer._truncate_progress()
         return trainer
 
@@ -322,10 +329,35 @@ class Trainer:
         """Drops progress lines written after the checkpoint (by a run that then crashed)."""
         path = self.run_dir / PROGRESS_NAME
         if path.is_file():
-            lines = path.read_text().splitlines()
-            kept = [line for line in lines if json.loads(line)["step"] <= self.step]
-            text = "".join(line + "\n" for line in kept)
+            kept = [record for record in read_progress(path) if record["step"] <= self.step]
+            text = "".join(json.dumps(record) + "\n" for record in kept)
             write_atomically(path, lambda temporary: temporary.write_text(text))
+
+
+def read_progress(path: str | os.PathLike) -> list[dict[str, Any]]:
+    """The records of a ``progress.jsonl``, in order (blank lines skipped).
+
+    Raises:
+        ValueError: a line is not a JSON object with an integer ``step`` (naming the file and
+            the line).
+    """
+    records = []
+    for number, line in enumerate(Path(path).read_text().splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError as error:
+            record, problem = None, f"is not JSON ({error})"
+        else:
+            problem = "has no integer 'step'"
+        if not isinstance(record, dict) or type(record.get("step")) is not int:
+            raise ValueError(
+                f"'{path}' line {number} {problem}; the file is damaged: remove the line, or "
+                "train again into another --out."
+            )
+        records.append(record)
+    return records
 
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)

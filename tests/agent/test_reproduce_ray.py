@@ -57,10 +57,13 @@ def test_a_two_node_cluster_gives_the_numbers_of_one(in_process, tmp_path):
 def test_a_failing_task_is_reported_and_the_others_finish(tmp_path, capsys):
     suite_file = tmp_path / "suite.json"
     tasks = [dict(vars(plan)) for plan in TINY.tasks]
-    tasks.append({**tasks[0], "env_id": "mcgd/Tag-v0", "quality": "good"})  # Tag has no "good"
+    tasks.append({**tasks[0], "env_id": "mcgd/Tag-v0"})
     suite = {"name": "half-broken", "methods": ["bc"], "seeds": [0], "tasks": tasks}
     suite_file.write_text(json.dumps(suite))
     out, report = tmp_path / "out", tmp_path / "report.md"
+    # A dangling link where Tag's dataset goes: its dataset cannot be written.
+    (out / "tag").mkdir(parents=True)
+    (out / "tag" / f"{tasks[0]['quality']}.h5").symlink_to(tmp_path / "nowhere")
     arguments = ["reproduce", "--suite", str(suite_file), "--out", str(out), "--workers", "2"]
     assert main([*arguments, "--report", str(report), "--no-progress"]) == 1
     results = json.loads((out / "results.json").read_text())
