@@ -9,13 +9,15 @@ import numpy as np
 
 from data_tools.dataset import OfflineDataset
 from data_tools.schema import FORMAT_NAME
+from data_tools.terminal_text import printable
 
 CARD_CHUNK = 1 << 16
 """Transitions read at once when summarising attributes."""
 
 
 def dataset_card(dataset: OfflineDataset) -> str:
-    """A multi-line description of ``dataset`` (reads only the attribute arrays in full)."""
+    """A multi-line description of ``dataset`` (reads only the attribute arrays in full), its
+    text from the file made :func:`~data_tools.terminal_text.printable`."""
     episodes = dataset.episodes
     lines = [
         (
@@ -48,7 +50,7 @@ def dataset_card(dataset: OfflineDataset) -> str:
         ),
     ]
     width = max(len(label) for label, _ in lines) + 1
-    return "\n".join(f"{label + ':':<{width}} {text}" for label, text in lines)
+    return "\n".join(f"{label + ':':<{width}} {printable(text)}" for label, text in lines)
 
 
 def _spread(values: np.ndarray) -> str:

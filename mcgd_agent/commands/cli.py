@@ -9,6 +9,9 @@ turns what goes wrong into what the user reads (docs/errors.md):
 - an exception raised by the user's own policy code: the traceback of that code, then one line,
   exit code 1;
 - anything else is a bug of the suite and keeps its whole traceback.
+
+An error line may quote text from a file (a name, a field); its control characters are escaped
+(:func:`data_tools.terminal_text.printable`).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from data_tools.option_types import check_new_outputs
+from data_tools.terminal_text import printable
 from mcgd_agent.experiments.exit_codes import (
     INTERRUPTED_EXIT_CODE,
     POLICY_CODE_EXIT_CODE,
@@ -121,7 +125,7 @@ def _report(command: str, error: Exception) -> int:
             error = f"'{error.filename}': {error.strerror}; check the path and its permissions."
     elif not isinstance(error, ValueError):
         raise error
-    print(f"{command}: error: {error}", file=sys.stderr)
+    print(f"{command}: error: {printable(str(error))}", file=sys.stderr)
     return USER_ERROR_EXIT_CODE
 
 
