@@ -7,7 +7,7 @@ Each is an option's ``type``: it returns the value (a path unchanged), or raises
 ``{option}`` where the option's name goes; the ``mcgd`` command fills it in and prints one line,
 e.g. ``mcgd eval: error: --episodes must be at least 1, got 0.``
 
-- :func:`positive_int`, :func:`non_negative_int`: counts and seeds;
+- :func:`positive_int`, :func:`non_negative_int`: counts and seeds; :func:`thread_count`;
 
 - :func:`input_file`: an existing, readable file (not a folder);
 - :func:`input_dir`: an existing folder;
@@ -42,6 +42,17 @@ def positive_int(text: str) -> int:
 def non_negative_int(text: str) -> int:
     """``text`` as an int of at least 0 (seeds, optional counts)."""
     return _int_at_least(text, 0)
+
+
+def thread_count(text: str) -> int:
+    """``text`` as a number of torch CPU threads: 1 to
+    :data:`~data_tools.config_checks.MAX_THREADS`."""
+    from data_tools.config_checks import MAX_THREADS
+
+    value = _int_at_least(text, 1)
+    if value > MAX_THREADS:
+        raise argparse.ArgumentTypeError(f"{{option}} must be at most {MAX_THREADS}, got {value}.")
+    return value
 
 
 def _int_at_least(text: str, minimum: int) -> int:

@@ -34,6 +34,7 @@ from data_tools.option_types import (
     output_dir,
     output_file,
     positive_int,
+    thread_count,
 )
 from mcgd_agent.experiments.exit_codes import TERMINATED_EXIT_CODE, stop_exit_code
 from mcgd_agent.training.algorithms import ALGORITHMS, algorithm
@@ -118,7 +119,7 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     )
     add_overwrite_option(evaluate, "json", "markdown", "plot")
     evaluate.add_argument(
-        "--torch-threads", type=positive_int, default=1, help="CPU threads of torch (default 1)"
+        "--torch-threads", type=thread_count, default=1, help="CPU threads of torch (default 1)"
     )
     evaluate.add_argument("--no-progress", action="store_true", help="no progress bar")
     _add_device_argument(

@@ -155,10 +155,11 @@ class MCGDConfig:
     executes its row of the chain its critics rate highest, as Diffusion-QL selects)."""
 
     def __post_init__(self) -> None:
+        sizes = ("hidden_dim", "critic_hidden_dim", "num_layers")
+        check_ranges(self, sizes, rates=("denoiser_lr", "critic_lr"))
         require(self.diffusion_steps >= 2, "diffusion_steps", self.diffusion_steps, ">= 2")
         require(self.num_neighbours >= 1, "num_neighbours", self.num_neighbours, ">= 1")
         require(0 < self.shrinkage <= 1, "shrinkage", self.shrinkage, "in (0, 1]")
-        check_ranges(self, sizes=("hidden_dim", "num_layers"), rates=())
         require(
             self.num_heads >= 1 and self.hidden_dim % self.num_heads == 0,
             "num_heads",

@@ -10,7 +10,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from data_tools.config_checks import require
+from data_tools.config_checks import MAX_THREADS, require
 
 
 @dataclass(frozen=True)
@@ -41,7 +41,12 @@ class TrainConfig:
         require(self.eval_episodes >= 1, "eval_episodes", self.eval_episodes, "at least 1")
         require(self.checkpoint_every >= 1, "checkpoint_every", self.checkpoint_every, ">= 1")
         require(self.log_every >= 1, "log_every", self.log_every, "at least 1")
-        require(self.torch_threads >= 1, "torch_threads", self.torch_threads, "at least 1")
+        require(
+            1 <= self.torch_threads <= MAX_THREADS,
+            "torch_threads",
+            self.torch_threads,
+            f"in 1..{MAX_THREADS}",
+        )
 
 
 def flat_config(*configs: Any, **extra: Any) -> dict[str, Any]:
