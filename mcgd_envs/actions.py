@@ -1,8 +1,10 @@
 """Checking and clipping the actions users send, shared by every environment.
 
 Rule for out-of-range values: every action component is clipped to the action space's bounds
-``[-1, 1]`` before it reaches the physics. Non-finite values (NaN, inf) and wrong shapes raise
-:class:`InvalidActionError`, which names the problem and the expected form.
+``[-1, 1]`` before it reaches the physics. Non-finite values (NaN, inf), wrong shapes, values
+that are not real numbers (strings, booleans, complex numbers, objects) and an action dict that
+misses an agent raise :class:`InvalidActionError`, which names the problem and the expected
+form: nothing is converted or filled in silently.
 """
 
 from __future__ import annotations
@@ -20,19 +22,18 @@ def check_batch_actions(actions: np.ndarray, expected_shape: tuple[int, ...]) ->
     """Validates and clips an action array.
 
     Args:
-        actions: array-like, expected shape ``expected_shape`` (e.g. ``(B, N, act_dim)``).
+        actions: array-like of real numbers (floats or integers), expected shape
+            ``expected_shape`` (e.g. ``(B, N, act_dim)``).
         expected_shape: the shape the environment needs.
 
     Returns:
         float64 array of ``expected_shape`` with values clipped to ``[-1, 1]``.
     """
-    try:
-        array = np.asarray(actions, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InvalidActionError(
-            f"actions must be a numeric array of shape {expected_shape} (worlds, agents, "
-            f"action dimensions), got {_kind(actions)}."
-        ) from None
+    array = _real_array(
+        actions,
+        f"actions must be a numeric array of shape {expected_shape} (worlds, agents, action "
+        "dimensions)",
+    )
     if array.shape != expected_shape:
         raise InvalidActionError(
             f"actions have shape {array.shape}, expected {expected_shape} "
@@ -51,15 +52,16 @@ def stack_agent_actions(
 ) -> np.ndarray:
     """Turns a PettingZoo action dict into one validated ``(N, act_dim)`` array.
 
-    Agents missing from ``actions`` act with zeros (PettingZoo lets a dict omit agents);
-    names that are not agents of the environment, and anything but a dict, raise
-    :class:`InvalidActionError`.
+    The dict holds one action per agent; a missing agent, a name that is not an agent of the
+    environment, and anything but a dict raise :class:`InvalidActionError`.
     """
-    try:  # the common case, every agent present: one array, checked as a whole
+    try:  # the common case, every agent's action an array of reals: checked as a whole
         stacked = None
         if len(actions) == len(agents):
-            stacked = np.array([actions[name] for name in agents], dtype=np.float64)
-    except (KeyError, ValueError, TypeError, IndexError):
+            rows = [actions[name] for name in agents]
+            if all(row.dtype.kind in REAL_KINDS for row in rows):
+                stacked = np.array(rows, dtype=np.float64)
+    except (KeyError, ValueError, TypeError, IndexError, AttributeError):
         pass
     if stacked is not None:
         if stacked.shape == (len(agents), act_dim) and np.isfinite(stacked).all():
@@ -87,7 +89,7 @@ def write_agent_actions(
         if len(actions) == len(agents):
             for name, slot in zip(agents, slots):
                 action = actions[name]
-                if action.shape != shape:
+                if action.shape != shape or action.dtype.kind not in REAL_KINDS:
                     break
                 out[slot] = action
             else:
@@ -115,22 +117,42 @@ def _stack_checked(
         raise InvalidActionError(
             f"unknown agent name(s) {unknown}; this environment's agents are {list(agents)}."
         )
-    stacked = np.zeros((len(agents), act_dim), dtype=np.float64)
-    for index, name in enumerate(agents):
-        if name in actions:
-            try:
-                action = np.asarray(actions[name], dtype=np.float64)
-            except (TypeError, ValueError):
-                raise InvalidActionError(
-                    f"action of {name!r} must be a numeric array of shape ({act_dim},), got "
-                    f"{_kind(actions[name])}."
-                ) from None
-            if action.shape != (act_dim,):
-                raise InvalidActionError(
-                    f"action of {name!r} has shape {action.shape}, expected ({act_dim},)."
-                )
-            stacked[index] = action
-    return check_batch_actions(stacked, (len(agents), act_dim))
+    missing = [name for name in agents if name not in actions]
+    if missing:
+        raise InvalidActionError(
+            f"no action for agent(s) {missing}; send one action of shape ({act_dim},) for every "
+            f"agent of {list(agents)}."
+        )
+    rows = []
+    for name in agents:
+        action = _real_array(actions[name], f"action of {name!r} must be a numeric array")
+        if action.shape != (act_dim,):
+            raise InvalidActionError(
+                f"action of {name!r} has shape {action.shape}, expected ({act_dim},)."
+            )
+        rows.append(action)
+    return check_batch_actions(np.stack(rows), (len(agents), act_dim))
+
+
+REAL_KINDS = frozenset("fiu")
+"""The numpy dtype kinds an action may have: floats and (unsigned) integers; booleans,
+complex numbers, strings and objects are refused."""
+
+
+def _real_array(values: object, problem: str) -> np.ndarray:
+    """``values`` as a float64 array, if they are real numbers.
+
+    Raises:
+        InvalidActionError: ``"<problem>, got <what values are>."`` otherwise.
+    """
+    try:
+        array = np.asarray(values)
+    except (TypeError, ValueError):
+        array = None
+    if array is None or array.dtype.kind not in REAL_KINDS:
+        kind = _kind(values) if array is None else f"{_kind(values)} of dtype {array.dtype}"
+        raise InvalidActionError(f"{problem} of real numbers, got {kind}.")
+    return array.astype(np.float64)
 
 
 def _kind(value: object) -> str:

@@ -46,8 +46,9 @@ from mcgd_envs.rollout import ActFunction
 RANDOM_POLICY = "random"
 """The spec of :class:`RandomPolicy`."""
 
-_IMPORT_MACHINERY = (os.path.dirname(importlib.__file__), "<frozen importlib")
-"""Where the frames of ``importlib`` come from, left out of a policy module's traceback."""
+_HARNESS_FRAMES = (os.path.dirname(importlib.__file__), "<frozen importlib", __file__)
+"""Where the frames of ``importlib`` and of this module come from, left out of a policy's
+traceback."""
 
 
 class PolicyCodeError(Exception):
@@ -66,7 +67,7 @@ class PolicyCodeError(Exception):
         )
         self.error = error
         frames = traceback.extract_tb(error.__traceback__.tb_next)
-        own = [frame for frame in frames if not frame.filename.startswith(_IMPORT_MACHINERY)]
+        own = [frame for frame in frames if not frame.filename.startswith(_HARNESS_FRAMES)]
         self.user_traceback = "".join(
             ["Traceback (most recent call last):\n"]
             + traceback.format_list(own)

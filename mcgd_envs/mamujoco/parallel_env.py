@@ -136,10 +136,11 @@ class MaMuJoCoParallelEnv(SeededGenerator, ParallelEnv):
     def step(self, actions: dict[str, np.ndarray]):
         """Applies every agent's action (``float32 (act_dim,)`` in ``[-1, 1]``) for 5 physics steps.
 
-        Agents missing from ``actions`` act with zeros; out-of-range values are clipped.
+        Out-of-range values are clipped.
 
         Raises:
-            InvalidActionError: for an unknown agent, a wrong shape or a non-finite value.
+            InvalidActionError: for a missing or unknown agent, a wrong shape, a value that is
+                not a real number, or a non-finite value.
             RuntimeError: when no episode is running.
         """
         agents = self.agents

@@ -4,8 +4,8 @@ Conventions shared by every task (``spread_v0``, ``tag_v0``, ``world_v0``):
 
 * agents: the learning agents only (Tag and World's prey is part of the environment);
 * action of every agent: ``Box(-1, 1, (2,), float32)``, the force direction and strength;
-  out-of-range values are clipped, wrong shapes and NaN raise
-  :class:`mcgd_envs.actions.InvalidActionError`; an agent missing from the dict acts with zeros;
+  out-of-range values are clipped; wrong shapes, NaN, values that are not real numbers and a
+  dict that misses an agent raise :class:`mcgd_envs.actions.InvalidActionError`;
 * observation: ``Box(-inf, inf, (obs_dim,), float32)``; state: the learners' observations
   concatenated in ``possible_agents`` order;
 * episodes never terminate; they are truncated after ``max_cycles`` steps (25, as OMAR's runner);

@@ -19,6 +19,7 @@ from mcgd_envs.mpe import spread_v0, tag_v0, world_v0
 
 from ..mamujoco.helpers import MODULES as MUJOCO_MODULES
 from ..mamujoco.helpers import needs_rendering
+from ..zero_actions import zero_actions
 
 MPE_MODULES = [spread_v0, tag_v0, world_v0]
 SMALL_PICTURES = {"width": 64, "height": 48}
@@ -55,7 +56,7 @@ def test_mujoco_modules_pass_max_cycles_test(module):
 def test_max_cycles_truncates_mujoco_episodes_in_every_face():
     parallel = mcgd_envs.make_parallel("mcgd/Ant-2x4-v0", max_cycles=3)
     parallel.reset(seed=0)
-    truncations = [parallel.step({})[3]["agent_0"] for _ in range(3)]
+    truncations = [parallel.step(zero_actions(parallel))[3]["agent_0"] for _ in range(3)]
     assert truncations == [False, False, True] and parallel.agents == []
     batch = mcgd_envs.vector_env("mcgd/HalfCheetah-2x3-v0", 2, seed=0, max_cycles=3)
     batch.reset()

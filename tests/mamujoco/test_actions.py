@@ -1,5 +1,6 @@
-"""Actions: validation errors name the problem; out-of-range values are clipped; missing
-agents act with zeros; the partition routes each agent's action to its own actuators."""
+"""Actions: validation errors name the problem (a missing agent, a value that is not a real
+number included); out-of-range values are clipped; the partition routes each agent's action to
+its own actuators."""
 
 from __future__ import annotations
 
@@ -50,12 +51,30 @@ def test_out_of_range_actions_are_clipped_to_the_bounds():
     assert result[1] == expected[1]
 
 
-def test_missing_agents_act_with_zeros():
-    partial, explicit = fresh(), fresh()
-    action = np.array([0.3, -0.2, 0.9], np.float32)
-    partial.step({"agent_1": action})
-    explicit.step({"agent_0": np.zeros(3, np.float32), "agent_1": action})
-    np.testing.assert_array_equal(partial.state(), explicit.state())
+@pytest.mark.parametrize("actions", [{"agent_1": np.zeros(3)}, {}])
+def test_a_missing_agent_is_rejected_and_nothing_moves(actions):
+    env = fresh()
+    before = env.state()
+    with pytest.raises(InvalidActionError, match=r"no action for agent\(s\) \['agent_0'"):
+        env.step(actions)
+    np.testing.assert_array_equal(env.state(), before)
+
+
+@pytest.mark.parametrize(
+    "value",
+    [
+        np.array(["0.5", "0.1", "0.2"]),
+        np.array([True, False, True]),
+        np.array([0.5j, 0.1, 0.2]),
+        ["0.5", 0.1, 0.2],
+        np.array([None, 0.1, 0.2], dtype=object),
+    ],
+    ids=["strings", "booleans", "complex", "a list with a string", "objects"],
+)
+def test_values_that_are_not_real_numbers_are_rejected(value):
+    env = fresh()
+    with pytest.raises(InvalidActionError, match="of real numbers, got"):
+        env.step({"agent_0": value, "agent_1": np.zeros(3)})
 
 
 @pytest.mark.parametrize("env_id", list(AGENT_ACTUATORS))
@@ -73,7 +92,7 @@ def test_stepping_without_a_running_episode_is_an_error():
         env.step({})
     env = fresh("mcgd/Ant-2x4-v0")
     env.data.qpos[2] = 1.5  # unhealthy: the episode terminates on this step
-    env.step({})
+    env.step(random_actions(env, np.random.default_rng(1)))
     with pytest.raises(RuntimeError, match="call reset"):
         env.step(random_actions(env, np.random.default_rng(0)))
 

@@ -12,6 +12,7 @@ from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, see
 import mcgd_envs
 from mcgd_envs.mamujoco.parallel_env import MAX_EPISODE_STEPS
 
+from ..zero_actions import zero_actions
 from .helpers import ENV_IDS, MODULES, random_actions, stacked
 
 SINGLE_AGENT_IDS = {  # Gymnasium's single-agent env with the same reset noise and state
@@ -84,7 +85,7 @@ def test_ant_terminates_when_the_torso_leaves_the_healthy_height():
     env = mcgd_envs.make_parallel("mcgd/Ant-2x4-v0")
     env.reset(seed=0)
     env.data.qpos[2] = 1.5  # torso above healthy_z_range (0.2, 1.0): still unhealthy after 5 steps
-    _, rewards, terminated, truncated, _ = env.step({})
+    _, rewards, terminated, truncated, _ = env.step(zero_actions(env))
     assert all(terminated.values()) and not any(truncated.values())
     assert env.agents == []
     # An unhealthy step earns no healthy reward: reward = velocity - costs, well below 1.

@@ -18,6 +18,8 @@ import mcgd_envs
 from mcgd_envs.actions import InvalidActionError
 from mcgd_envs.mpe import spread_v0, tag_v0, world_v0
 
+from ..zero_actions import zero_actions
+
 MODULES = [spread_v0, tag_v0, world_v0]
 IDS = ["mcgd/Spread-v0", "mcgd/Tag-v0", "mcgd/World-v0"]
 DIMS = {spread_v0: 18, tag_v0: 16, world_v0: 24}
@@ -85,12 +87,12 @@ def test_episodes_are_truncated_after_max_cycles_and_never_terminate(module):
     env = module.parallel_env(max_cycles=7)
     env.reset(seed=0)
     for step in range(7):
-        _, _, terminations, truncations, _ = env.step({})
+        _, _, terminations, truncations, _ = env.step(zero_actions(env))
         assert not any(terminations.values())
         assert all(truncations.values()) == (step == 6)
     assert env.agents == []
     with pytest.raises(RuntimeError, match="reset"):
-        env.step({})
+        env.step(zero_actions(env))
 
 
 def test_default_episode_is_25_steps():
@@ -98,13 +100,16 @@ def test_default_episode_is_25_steps():
     assert env.max_cycles == 25
 
 
+ZEROS = {f"agent_{i}": np.zeros(2) for i in range(3)}
+
+
 @pytest.mark.parametrize(
     ("actions", "problem"),
     [
         ({"agent_0": np.zeros(3)}, "shape"),
         ({"agent_0": np.zeros((1, 2))}, "shape"),
-        ({"agent_0": np.array([np.nan, 0.0])}, "NaN"),
-        ({"agent_0": np.array([np.inf, 0.0])}, "NaN or inf"),
+        ({**ZEROS, "agent_0": np.array([np.nan, 0.0])}, "NaN"),
+        ({**ZEROS, "agent_0": np.array([np.inf, 0.0])}, "NaN or inf"),
         ({"agent_7": np.zeros(2)}, "unknown agent"),
     ],
 )
@@ -129,15 +134,23 @@ def test_out_of_range_actions_are_clipped_to_the_bounds(module):
             assert first[1][name] == second[1][name]
 
 
-def test_missing_agents_act_with_zeros():
-    partial, explicit = spread_v0.parallel_env(), spread_v0.parallel_env()
-    partial.reset(seed=4)
-    explicit.reset(seed=4)
-    action = np.array([0.5, 0.5], dtype=np.float32)
-    first = partial.step({"agent_1": action})
-    second = explicit.step({"agent_0": np.zeros(2), "agent_1": action, "agent_2": np.zeros(2)})
-    for name in partial.possible_agents:
-        np.testing.assert_array_equal(first[0][name], second[0][name])
+@pytest.mark.parametrize("actions", [{"agent_1": np.zeros(2)}, {}])
+def test_a_missing_agent_is_rejected(actions):
+    env = spread_v0.parallel_env()
+    env.reset(seed=4)
+    with pytest.raises(InvalidActionError, match=r"no action for agent\(s\) \['agent_0'"):
+        env.step(actions)
+
+
+@pytest.mark.parametrize(
+    "value", [np.array(["0.5", "0.1"]), np.array([True, False]), np.array([0.5j, 0.1])]
+)
+def test_values_that_are_not_real_numbers_are_rejected(value):
+    env = spread_v0.parallel_env()
+    env.reset(seed=4)
+    actions = {"agent_0": value, "agent_1": np.zeros(2), "agent_2": np.zeros(2)}
+    with pytest.raises(InvalidActionError, match="of real numbers, got"):
+        env.step(actions)
 
 
 @pytest.mark.parametrize("module", MODULES)
@@ -176,7 +189,7 @@ def test_gymnasium_joint_view_gives_the_mean_team_reward(env_id):
 def test_prey_reward_is_reported_only_where_there_is_a_prey(module):
     env = module.parallel_env()
     env.reset(seed=0)
-    *_, infos = env.step({})
+    *_, infos = env.step(zero_actions(env))
     info = infos[env.possible_agents[0]]
     assert ("prey_reward" in info) == (module is not spread_v0)
     assert set(info) <= {"attributes", "prey_reward"}

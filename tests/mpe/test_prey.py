@@ -13,6 +13,8 @@ from mcgd_envs.mpe.tag import TagScenario
 from mcgd_envs.mpe.world import WorldScenario
 from mcgd_envs.rollout import run_episodes, uniform_random_policy
 
+from ..zero_actions import zero_actions
+
 PREY_OBS_DIM = {tag_v0: 14, world_v0: 22}
 
 
@@ -229,7 +231,7 @@ def test_prey_policy_output_is_checked(output, message):
     env = tag_v0.parallel_env(prey_policy=lambda observations: output)
     env.reset(seed=0)
     with pytest.raises(ValueError, match=message):
-        env.step({})
+        env.step(zero_actions(env))
 
 
 def test_prey_actions_beyond_the_bounds_are_clipped():
@@ -243,5 +245,5 @@ def test_prey_actions_beyond_the_bounds_are_clipped():
     first.reset(seed=2)
     second.reset(seed=2)
     for _ in range(4):
-        a, b = first.step({}), second.step({})
+        a, b = first.step(zero_actions(first)), second.step(zero_actions(second))
         np.testing.assert_array_equal(a[0]["predator_0"], b[0]["predator_0"])

@@ -8,6 +8,8 @@ import pytest
 from mcgd_envs.mpe import spread_v0, tag_v0, world_v0
 from mcgd_envs.mpe.physics import DT
 
+from ..zero_actions import zero_actions
+
 MODULES = [spread_v0, tag_v0, world_v0]
 
 
@@ -141,6 +143,6 @@ def test_the_prey_is_not_slowed_by_the_speed_attribute():
     env.reset(seed=4)
     env.set_attributes(speed=np.array([0.1, 0.1, 0.1]))
     for _ in range(5):
-        env.step({})
+        env.step(zero_actions(env))
     prey_speed = np.linalg.norm(env._worlds.velocities[0, 3])
     assert prey_speed == pytest.approx(1.3)
