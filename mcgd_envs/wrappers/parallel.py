@@ -26,7 +26,7 @@ class ShiftWrapper(BaseParallelWrapper):
 
     def __init__(self, env, rule: ShiftRule):
         super().__init__(env)
-        rule.check(list(env.unwrapped.attributes))
+        rule.check(list(env.unwrapped.attributes), getattr(env.unwrapped, "max_cycles", None))
         self.rule = rule
         self._plan: ShiftPlan | None = None
         self._report: dict = {}

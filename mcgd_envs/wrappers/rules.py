@@ -60,13 +60,13 @@ class ShiftRule(Protocol):
     """Draws the plan of an episode from the world's own generator.
 
     ``check`` is called once, when a wrapper takes the rule, with the names of the world's
-    attributes; ``plan`` at every reset, with ``joints`` (per agent, its joint names in action
-    order) in MuJoCo worlds.
+    attributes and its episode length (``max_cycles`` steps); ``plan`` at every reset, with
+    ``joints`` (per agent, its joint names in action order) in MuJoCo worlds.
     """
 
     name: str
 
-    def check(self, attribute_names: Sequence[str]) -> None: ...
+    def check(self, attribute_names: Sequence[str], max_cycles: int | None = None) -> None: ...
 
     def plan(
         self,
@@ -107,16 +107,28 @@ class AttributeShiftRule:
         resample: bool = True,
     ):
         self.ranges = dict(ranges) if ranges is not None else None
-        for attribute, (low, high) in (self.ranges or {}).items():
-            if not 0.0 <= low <= high:
+        for attribute, bounds in (self.ranges or {}).items():
+            if not (_is_pair(bounds) and all(_is_real(bound) for bound in bounds)):
                 raise ValueError(
-                    f"range of {attribute!r} must satisfy 0 <= low <= high, got ({low}, {high})."
+                    f"range of {attribute!r} must be a pair of numbers (low, high), got {bounds!r}."
                 )
+            low, high = bounds
+            if not (np.isfinite([low, high]).all() and 0.0 <= low <= high):
+                raise ValueError(
+                    f"range of {attribute!r} must satisfy 0 <= low <= high (finite), got "
+                    f"({low}, {high})."
+                )
+        if not (agents in (None, "one", "all") or _is_name_list(agents)):
+            raise ValueError(
+                f"agents must be 'one', 'all' or a list of agent names, got {agents!r}."
+            )
+        if not isinstance(resample, (bool, np.bool_)):
+            raise ValueError(f"resample must be true or false, got {resample!r}.")
         self.agents = agents
-        self.resample = resample
+        self.resample = bool(resample)
         self._kept: ShiftPlan | None = None
 
-    def check(self, attribute_names: Sequence[str]) -> None:
+    def check(self, attribute_names: Sequence[str], max_cycles: int | None = None) -> None:
         """Raises ValueError for a range of an attribute the world does not have."""
         unknown = set(self.ranges or {}) - set(attribute_names)
         if unknown:
@@ -192,21 +204,36 @@ class DropoutRule:
         dropout_step: int | tuple[int, int] = 0,
         unit: str | None = None,
     ):
-        low, high = (dropout_step, dropout_step) if np.isscalar(dropout_step) else dropout_step
-        if not 0 <= int(low) <= int(high):
+        steps = (dropout_step, dropout_step) if _is_int(dropout_step) else dropout_step
+        if not (_is_pair(steps) and all(_is_int(step) for step in steps)):
+            raise ValueError(
+                f"dropout_step must be a whole step or a pair of whole steps (low, high), got "
+                f"{dropout_step!r}."
+            )
+        low, high = steps
+        if not 0 <= low <= high:
             raise ValueError(
                 f"dropout_step must be a step >= 0 or a range (low, high) with "
                 f"0 <= low <= high, got {dropout_step!r}."
             )
+        if not (agent is None or isinstance(agent, str)):
+            raise ValueError(f"agent must be an agent's name (or None), got {agent!r}.")
         if unit not in (None, *DROPOUT_UNITS):
             raise ValueError(f"unit must be one of {DROPOUT_UNITS} (or None), got {unit!r}.")
         self.agent = agent
         self.step_range = (int(low), int(high))
         self.unit = unit
 
-    def check(self, attribute_names: Sequence[str]) -> None:
-        """Raises ValueError where a world with ``attribute_names`` cannot carry the rule."""
+    def check(self, attribute_names: Sequence[str], max_cycles: int | None = None) -> None:
+        """Raises ValueError where a world with ``attribute_names`` cannot carry the rule, or
+        where the dropout would come after the last of its ``max_cycles`` steps (it would never
+        happen, and the dropout world would score as the standard one)."""
         self._attribute(attribute_names)
+        if max_cycles is not None and self.step_range[1] >= max_cycles:
+            raise ValueError(
+                f"dropout_step {self.step_range[1]} is past the episode's last step "
+                f"({max_cycles - 1}: it has {max_cycles} steps); choose steps 0..{max_cycles - 1}."
+            )
 
     def plan(
         self,
@@ -257,6 +284,28 @@ class DropoutRule:
         if self.agent is None:
             return divmod(int(rng.integers(len(agents) * joints_per_agent)), joints_per_agent)
         return _agent_index(self.agent, agents, rng), int(rng.integers(joints_per_agent))
+
+
+def _is_int(value: object) -> bool:
+    """A whole number that is not a bool."""
+    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+
+
+def _is_real(value: object) -> bool:
+    """A real number that is not a bool."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_)
+    )
+
+
+def _is_pair(value: object) -> bool:
+    """A list or tuple of two entries."""
+    return isinstance(value, (list, tuple)) and len(value) == 2
+
+
+def _is_name_list(value: object) -> bool:
+    """A list or tuple of strings."""
+    return isinstance(value, (list, tuple)) and all(isinstance(name, str) for name in value)
 
 
 RULES: dict[str, type] = {"attribute": AttributeShiftRule, "dropout": DropoutRule}

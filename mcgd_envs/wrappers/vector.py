@@ -34,7 +34,7 @@ class ShiftedVectorEnv(WritableWhenUnpickled):
     """
 
     def __init__(self, env: VectorEnv, rule: ShiftRule):
-        rule.check(list(env.attributes))
+        rule.check(list(env.attributes), getattr(env, "max_cycles", None))
         self.env = env
         self.rule = rule
         self._world_rules = [copy.deepcopy(rule) for _ in range(env.num_envs)]
