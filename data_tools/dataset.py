@@ -36,6 +36,7 @@ from data_tools.h5io import gather_rows, open_for_reading, reading_errors_as_cor
 from data_tools.metadata import DatasetMetadata
 from data_tools.reader import read_structure
 from data_tools.schema import ATTRIBUTES_GROUP, Layout
+from mcgd_envs.sizes import check_fits_memory, checked_count
 
 if TYPE_CHECKING:
     from torch.utils.data import DataLoader
@@ -191,9 +192,26 @@ class OfflineDataset:
             rng: the generator drawing the indices; the same state gives the same batch in
                 memory and on disk.
             keys: subset of :data:`BATCH_KEYS` (default all).
+
+        Raises:
+            ValueError: ``batch_size`` is not an integer of at least 1, or its batch cannot fit
+                in the memory available.
         """
-        indices = rng.integers(0, self.num_transitions, size=int(batch_size))
+        batch_size = checked_count(batch_size, "batch_size")
+        check_fits_memory(
+            batch_size, self.transition_bytes, f"transitions of '{self.path}'", "transitions"
+        )
+        indices = rng.integers(0, self.num_transitions, size=batch_size)
         return self._assemble(indices, self._checked_keys(keys), self._fetch_rows)
+
+    @property
+    def transition_bytes(self) -> int:
+        """About what one sampled transition of every key takes in memory, with the copies
+        made while it is assembled (an upper estimate)."""
+        layout = self.layout
+        per_step = 2 * layout.num_agents * layout.obs_dim + 2 * layout.state_dim
+        per_step += layout.num_agents * (layout.act_dim + 1) + 8
+        return 3 * 4 * per_step
 
     def gather(self, indices: np.ndarray, keys: Sequence[str] | None = None) -> dict[str, Any]:
         """The transitions at ``indices`` (int ``(K,)``, any order, repeats allowed)."""

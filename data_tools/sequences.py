@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from data_tools.dataset import map_batch
+from mcgd_envs.sizes import checked_count
 
 if TYPE_CHECKING:
     from data_tools.dataset import OfflineDataset
@@ -36,10 +37,15 @@ class SequenceView:
     """
 
     def __init__(self, dataset: OfflineDataset, length: int, stride: int = 1) -> None:
-        if int(length) < 1 or int(stride) < 1:
-            raise ValueError(f"length and stride must be at least 1, got {length}, {stride}.")
-        self.dataset, self.length, self.stride = dataset, int(length), int(stride)
+        length, stride = checked_count(length, "length"), checked_count(stride, "stride")
         episode_lengths = dataset.episodes.length
+        longest = int(episode_lengths.max())
+        if length > longest:
+            raise ValueError(
+                f"length {length} is longer than the longest episode of '{dataset.path}' "
+                f"({longest} steps): every window would be padding; ask for at most {longest}."
+            )
+        self.dataset, self.length, self.stride = dataset, length, stride
         counts = np.where(
             episode_lengths >= self.length, (episode_lengths - self.length) // self.stride + 1, 1
         )

@@ -16,21 +16,34 @@ import operator
 import os
 
 MPE_BYTES_PER_WORLD = 4096
+UNCHECKED_BYTES = 64 * 2**20
+"""Requests up to 64 MiB are not checked against the available memory."""
 
 
 def checked_num_worlds(num_envs: object) -> int:
     """``num_envs`` as a positive ``int``; raises ValueError for anything else (floats, bools,
     strings, zero or negative counts)."""
-    if isinstance(num_envs, bool):
-        raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}.")
+    return checked_count(num_envs, "num_envs")
+
+
+def checked_count(value: object, name: str, minimum: int = 1) -> int:
+    """``value`` as an ``int`` of at least ``minimum``, never coerced.
+
+    Raises:
+        ValueError: ``value`` is a float, bool, string or other non-integer, or below
+            ``minimum`` (naming ``name``).
+    """
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be an integer of at least {minimum}, got {value!r}.")
     try:
-        count = operator.index(num_envs)
+        count = operator.index(value)
     except TypeError:
         raise ValueError(
-            f"num_envs must be a positive integer, got {num_envs!r} ({type(num_envs).__name__})."
+            f"{name} must be an integer of at least {minimum}, got {value!r} "
+            f"({type(value).__name__})."
         ) from None
-    if count < 1:
-        raise ValueError(f"num_envs must be at least 1, got {count}.")
+    if count < minimum:
+        raise ValueError(f"{name} must be at least {minimum}, got {count}.")
     return count
 
 
@@ -51,12 +64,23 @@ def check_worlds_fit(num_worlds: int, bytes_per_world: int, what: str) -> None:
     """Raises ValueError, naming the sizes and the largest batch that fits, where
     ``num_worlds`` worlds of ``what`` (e.g. ``"mcgd/Ant-2x4-v0"``) need more memory than
     is available."""
-    needed, available = num_worlds * bytes_per_world, available_memory()
+    check_fits_memory(num_worlds, bytes_per_world, f"worlds of {what}", "worlds")
+
+
+def check_fits_memory(count: int, bytes_each: int, what: str, unit: str) -> None:
+    """Raises ValueError where ``count`` items of ``bytes_each`` bytes (``what``, e.g.
+    ``"transitions of 'spread.h5'"``; ``unit`` names them in the advice) need more memory than
+    is available. A request under :data:`UNCHECKED_BYTES` is not checked: reading the
+    available memory costs more than such an allocation."""
+    needed = count * bytes_each
+    if needed <= UNCHECKED_BYTES:
+        return
+    available = available_memory()
     if needed > available:
         raise ValueError(
-            f"{num_worlds:,} worlds of {what} need about {_gib(needed)} of memory "
-            f"({bytes_per_world:,} bytes a world); {_gib(available)} is available. "
-            f"Ask for at most {available // bytes_per_world:,} worlds."
+            f"{count:,} {what} need about {_gib(needed)} of memory ({bytes_each:,} bytes "
+            f"each); {_gib(available)} is available. Ask for at most "
+            f"{available // bytes_each:,} {unit}."
         )
 
 
