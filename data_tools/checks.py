@@ -41,6 +41,39 @@ def dtype_problem(name: str, dtype: np.dtype, row_field: Field, *, exact: bool) 
     return None
 
 
+ACTION_BOUND = 1.0 + 1e-6
+"""Stored actions lie in every environment's action box ``[-1, 1]`` (float32 rounding allowed)."""
+LOWEST_VALUES = {"attributes/": 0.0, "episodes/seed": -1.0}
+"""The least value an array may hold, by name prefix: attribute multipliers (speed, power,
+density, friction) are not negative; a reset seed is ``-1`` (unknown) or more."""
+
+
+def value_problem(name: str, values: np.ndarray, row_offset: int = 0) -> str | None:
+    """Whether ``values`` of the array ``name`` (leading dim: rows) break the format: NaN or
+    inf, an action outside ``[-1, 1]``, an attribute below 0, a seed below ``-1``."""
+    problem = finite_problem(name, values, row_offset)
+    if problem is not None or values.size == 0:
+        return problem
+    rows = values.reshape(len(values), -1)
+    if name == "actions":
+        bad = np.flatnonzero((np.abs(rows) > ACTION_BOUND).any(axis=1))
+        wanted = "in [-1, 1]"
+    else:
+        lowest = next((low for key, low in LOWEST_VALUES.items() if name.startswith(key)), None)
+        if lowest is None:
+            return None
+        bad = np.flatnonzero((rows < lowest).any(axis=1))
+        wanted = f"at least {lowest:g}"
+    if bad.size == 0:
+        return None
+    first = int(bad[0])
+    shown = ", ".join(f"{value:.4g}" for value in rows[first][:4])
+    return (
+        f"{name} outside its range (values must be {wanted}; first at row {row_offset + first}: "
+        f"[{shown}{', ...' if rows.shape[1] > 4 else ''}], {bad.size} rows)"
+    )
+
+
 def finite_problem(name: str, values: np.ndarray, row_offset: int = 0) -> str | None:
     """Whether every value of ``values`` (leading dim: rows) is finite."""
     if values.dtype.kind != "f":

@@ -432,7 +432,7 @@ def _read_checked_arrays(
     arrays = {}
     for name in layout.transition_fields():
         arrays[name] = file[name][()]
-        problem = checks.finite_problem(name, arrays[name])
+        problem = checks.value_problem(name, arrays[name])
         if problem is not None:
             raise SchemaError(path, f"has {problem}. " + REGENERATE_HINT)
     return arrays

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field, fields, replace
 from types import MappingProxyType
 from typing import Any
 
+import numpy as np
+
 from data_tools.errors import (
     REGENERATE_HINT,
     MissingKeyError,
@@ -68,24 +70,42 @@ class DatasetMetadata:
             raise ValueError(f"env_id must be a non-empty string, got {self.env_id!r}.")
         if self.quality not in QUALITIES:
             raise ValueError(f"quality must be one of {QUALITIES}, got {self.quality!r}.")
-        agents = tuple(str(name) for name in self.agents)
+        if not isinstance(self.agents, (list, tuple)) or not all(
+            isinstance(name, str) for name in self.agents
+        ):
+            raise ValueError(f"agents must be a list of names (strings), got {self.agents!r}.")
+        agents = tuple(self.agents)
         if not agents or len(set(agents)) != len(agents):
             raise ValueError(f"agents must be distinct names, at least one; got {list(agents)}.")
         object.__setattr__(self, "agents", agents)
+        for name in ("created_by", "package_version"):
+            if not isinstance(getattr(self, name), str):
+                raise ValueError(f"{name} must be a string, got {getattr(self, name)!r}.")
         for name in ("env_kwargs", "behavior_policy"):
             value = getattr(self, name)
             if not isinstance(value, Mapping):
                 raise ValueError(f"{name} must be a mapping, got {type(value).__name__}.")
             object.__setattr__(self, name, MappingProxyType(dict(value)))
         for name in ("ref_random_return", "ref_expert_return"):
-            object.__setattr__(self, name, float(getattr(self, name)))
-        for name in ("seed", "format_version", "num_episodes", "num_transitions"):
-            object.__setattr__(self, name, int(getattr(self, name)))
-        if int(self.states_are_observations) not in (0, 1):
-            raise ValueError(
-                f"states_are_observations must be 0 or 1, got {self.states_are_observations}."
-            )
+            value = getattr(self, name)
+            if not _is_real(value):
+                raise ValueError(f"{name} must be a number (NaN if unknown), got {_shown(value)}.")
+            object.__setattr__(self, name, float(value))
+        for name, least in (("seed", -1), ("format_version", 1), ("num_episodes", 0)):
+            self._set_int(name, least)
+        self._set_int("num_transitions", 0)
+        flag = self.states_are_observations
+        if not (_is_int(flag) or isinstance(flag, (bool, np.bool_))) or int(flag) not in (0, 1):
+            raise ValueError(f"states_are_observations must be 0 or 1, got {flag!r}.")
         object.__setattr__(self, "states_are_observations", bool(self.states_are_observations))
+
+    def _set_int(self, name: str, least: int) -> None:
+        """Stores field ``name`` as an ``int`` if it is a whole number of at least ``least``
+        (``-1`` for the seed: unknown); a float, bool or string is refused, not rounded."""
+        value = getattr(self, name)
+        if not _is_int(value) or int(value) < least:
+            raise ValueError(f"{name} must be an integer of at least {least}, got {_shown(value)}.")
+        object.__setattr__(self, name, int(value))
 
     def finished(
         self, num_episodes: int, num_transitions: int, states_are_observations: bool
@@ -152,7 +172,24 @@ def _required(attrs: Mapping[str, Any], name: str, path: str | os.PathLike) -> A
 
 
 def _is_int(value: Any) -> bool:
+    """A whole number that is not a bool (Python's or a numpy scalar, as HDF5 returns)."""
+    if isinstance(value, (bool, np.bool_)):
+        return False
     return isinstance(value, int) or (hasattr(value, "dtype") and value.dtype.kind in "iu")
+
+
+def _shown(value: Any) -> str:
+    """``value`` for a message: a numpy scalar as the Python value it holds."""
+    return repr(value.item() if isinstance(value, np.generic) else value)
+
+
+def _is_real(value: Any) -> bool:
+    """A real number that is not a bool."""
+    if isinstance(value, (bool, np.bool_)):
+        return False
+    return isinstance(value, (int, float)) or (
+        hasattr(value, "dtype") and value.dtype.kind in "iuf"
+    )
 
 
 def _to_json(name: str, value: Any) -> str:

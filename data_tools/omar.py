@@ -197,7 +197,16 @@ def _episodes(batch: dict[str, np.ndarray], length: int, first: int, folder: Pat
             f"has next_obs[{t}] != obs[{t + 1}] (by {gap[episode, step]:.3g}) inside an episode of "
             f"{length} steps; pass the episode length the data was recorded with.",
         )
-    done = batch["dones"].reshape(count, length, num_agents) != 0
+    dones = batch["dones"].reshape(count, length, num_agents)
+    flags = (dones == 0) | (dones == 1)
+    if not flags.all():
+        episode, step, agent = np.argwhere(~flags)[0]
+        raise SchemaError(
+            folder / f"dones_{agent}.npy",
+            f"holds {float(dones[episode, step, agent]):g} at transition "
+            f"{first + int(episode) * length + int(step)}; a done flag is 0 or 1.",
+        )
+    done = dones == 1
     if done[:, :-1].any():
         episode, step, agent = np.argwhere(done[:, :-1])[0]
         raise SchemaError(

@@ -155,6 +155,7 @@ def _episode_table(
     )
     for name in ("returns", "agent_returns", "final_observations", "final_states"):
         _fail_if(path, checks.finite_problem(f"{EPISODES_GROUP}/{name}", getattr(table, name)))
+    _fail_if(path, checks.value_problem(f"{EPISODES_GROUP}/seed", table.seed))
     for name, values in shift.items():
         _fail_if(path, checks.finite_problem(f"{SHIFT_GROUP}/{name}", values))
     return table

@@ -75,7 +75,7 @@ def validate(path: str | os.PathLike, *, env_id: str | None = None) -> Validatio
                 {f"{ATTRIBUTES_GROUP}/{name}": value for name, value in attributes.items()}
             )
             for name, values in chunk.items():
-                problem = checks.finite_problem(name, values, row_offset=first)
+                problem = checks.value_problem(name, values, row_offset=first)
                 if problem is not None:
                     raise SchemaError(path, f"has {problem}. " + REGENERATE_HINT)
         return ValidationReport(

@@ -325,7 +325,7 @@ class DatasetWriter:
         array = np.asarray(value)
         self._raise_if(checks.shape_problem(name, array.shape, rows, row_field, leading_axis))
         self._raise_if(checks.dtype_problem(name, array.dtype, row_field, exact=False))
-        self._raise_if(checks.finite_problem(name, array))
+        self._raise_if(checks.value_problem(name, array))
         with np.errstate(over="ignore"):
             stored = array.astype(row_field.dtype, copy=False)
         problem = checks.finite_problem(name, stored)
