@@ -16,6 +16,7 @@ from data_tools.card import dataset_card
 from data_tools.dataset import load
 from data_tools.omar import import_omar
 from data_tools.option_types import (
+    finite_float,
     input_dir,
     non_negative_int,
     output_file,
@@ -132,10 +133,10 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     )
     omar.add_argument("--agents", help="comma-separated agent names (default agent_0,...)")
     omar.add_argument(
-        "--ref-random", type=float, default=math.nan, help="random policy's team return"
+        "--ref-random", type=finite_float, default=math.nan, help="random policy's team return"
     )
     omar.add_argument(
-        "--ref-expert", type=float, default=math.nan, help="expert policy's team return"
+        "--ref-expert", type=finite_float, default=math.nan, help="expert policy's team return"
     )
     omar.add_argument("--overwrite", action="store_true", help="replace an existing output")
     omar.set_defaults(handler=_import_omar)

@@ -8,6 +8,7 @@ Each is an option's ``type``: it returns the value (a path unchanged), or raises
 e.g. ``mcgd eval: error: --episodes must be at least 1, got 0.``
 
 - :func:`positive_int`, :func:`non_negative_int`: counts and seeds; :func:`thread_count`;
+- :func:`finite_float`, :func:`non_negative_float`: numbers, never inf or NaN;
 
 - :func:`input_file`: an existing, readable file (not a folder);
 - :func:`input_dir`: an existing folder;
@@ -29,6 +30,7 @@ command starts (:func:`check_new_outputs`).
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -42,6 +44,25 @@ def positive_int(text: str) -> int:
 def non_negative_int(text: str) -> int:
     """``text`` as an int of at least 0 (seeds, optional counts)."""
     return _int_at_least(text, 0)
+
+
+def finite_float(text: str) -> float:
+    """``text`` as a finite float (not inf or NaN)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{{option}} {text!r} is not a number.") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{{option}} must be a finite number, got {text!r}.")
+    return value
+
+
+def non_negative_float(text: str) -> float:
+    """``text`` as a finite float of at least 0."""
+    value = finite_float(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{{option}} must be 0 or more, got {value:g}.")
+    return value
 
 
 def thread_count(text: str) -> int:

@@ -28,7 +28,13 @@ from typing import Any
 
 from tqdm import tqdm
 
-from data_tools.option_types import add_overwrite_option, output_dir, output_file, positive_int
+from data_tools.option_types import (
+    add_overwrite_option,
+    non_negative_float,
+    output_dir,
+    output_file,
+    positive_int,
+)
 from mcgd_agent.base.device import DEVICES, resolve_device
 from mcgd_agent.experiments.exit_codes import (
     INTERRUPTED_EXIT_CODE,
@@ -246,7 +252,7 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument(
         "--gpus-per-run",
-        type=float,
+        type=non_negative_float,
         default=0.0,
         help="on Ray, the share of a GPU each training run and evaluation asks for (e.g. 0.25 "
         "with --device cuda puts four runs on a GPU)",

@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+import tracemalloc
 from collections.abc import Callable
 from pathlib import Path
 
@@ -148,6 +149,11 @@ def test_an_unwritable_run_directory_is_refused(dataset, capsys):
         (["data", "generate", "mcgd/Spread-v0", "--quality", "expert", "--episodes", "3",
           "--seed", "-1", "-o", "x.h5"], "data", "--seed must be at least 0, got -1."),
         (["demo", "--steps", "0"], "demo", "--steps must be at least 1, got 0."),
+        (["reproduce", "--gpus-per-run", "inf"], "reproduce",
+         "--gpus-per-run must be a finite number, got 'inf'."),
+        (["data", "import-omar", ".", "-o", "x.h5", "--env", "mcgd/Spread-v0", "--quality",
+          "expert", "--ref-random", "nan"], "data",
+         "--ref-random must be a finite number, got 'nan'."),
         (["data", "export-behavior", ".", "--rescore", "-2"], "data",
          "--rescore must be at least 0, got -2."),
     ],
@@ -178,11 +184,15 @@ def test_a_bad_command_line_is_one_line_without_usage(capsys, arguments, command
     assert message in lines[0]
 
 
-def test_huge_seed_ranges_are_refused_at_once(capsys):
-    started = time.perf_counter()
-    assert main(["eval", "--policy", "random", *SPREAD, "--seeds", "0-100000000"]) == 2
+def test_huge_seed_ranges_are_refused_without_listing_them(capsys):
+    tracemalloc.start()
+    try:
+        assert main(["eval", "--policy", "random", *SPREAD, "--seeds", "0-100000000"]) == 2
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
     assert "--seeds '0-100000000' names 100000001 seeds" in error_line(capsys, "eval")
-    assert time.perf_counter() - started < 5
+    assert peak < 50 * 2**20  # a list of 10^8 seeds would take gigabytes
 
 
 def test_more_episodes_than_an_evaluation_plays_name_the_options(capsys):
