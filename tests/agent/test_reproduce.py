@@ -173,7 +173,7 @@ def test_device_options_that_cannot_run_are_one_line_before_any_work(
     command = ["reproduce", "--out", str(out), "--report", str(tmp_path / "r.md"), *arguments]
     assert main(command) == 2
     assert message in capsys.readouterr().err
-    assert list(out.iterdir()) == []
+    assert not out.exists() or list(out.iterdir()) == []
 
 
 def test_a_sweep_trains_its_variants_scores_only_its_worlds_and_logs_curves(tmp_path):
