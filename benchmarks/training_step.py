@@ -122,11 +122,15 @@ def operation_profile(update: Callable[[], object], updates: int) -> dict[str, o
     }
 
 
-def stacking_ceiling(name: str, seeds: int, steps: int, repeats: int) -> float:
+def stacking_ceiling(
+    name: str, seeds: int, steps: int, repeats: int, as_trainer: bool = True
+) -> float:
     """How much faster per seed one update on ``seeds`` batches' worth of transitions runs than
     ``seeds`` updates on one batch each: what stacking ``seeds`` seeds into one set of tensors
     can gain at most on this core, where the stack does the same operations on bigger
     tensors (``> 1``: the step has per-operation overhead to share)."""
+    if as_trainer:
+        prepare_like_the_trainer()
     one, stacked = make_learner(name), make_learner(name)
     one_batch, stacked_batch = random_batch(), random_batch(batch_size=seeds * BATCH_SIZE)
     for _ in range(2):
@@ -137,10 +141,16 @@ def stacking_ceiling(name: str, seeds: int, steps: int, repeats: int) -> float:
     return seeds * stacked_rate / one_rate
 
 
-def measure(name: str, steps: int, repeats: int, profiled_updates: int) -> dict[str, object]:
-    """Every figure of the module docstring for algorithm ``name``, on one thread."""
+def measure(
+    name: str, steps: int, repeats: int, profiled_updates: int, as_trainer: bool = True
+) -> dict[str, object]:
+    """Every figure of the module docstring for algorithm ``name``, on one thread; with
+    ``as_trainer`` the process is set up as the version's trainer sets it up (today: freed
+    memory kept, :func:`prepare_like_the_trainer`)."""
     import mcgd_agent
 
+    if as_trainer:
+        prepare_like_the_trainer()
     torch.set_num_threads(1)
     learner = make_learner(name)
     batch = random_batch()
@@ -163,6 +173,16 @@ def measure(name: str, steps: int, repeats: int, profiled_updates: int) -> dict[
     }
 
 
+def prepare_like_the_trainer() -> None:
+    """What the trainer of the imported version does to the process before it trains: keep
+    freed memory for reuse (:mod:`mcgd_agent.base.allocator`), where the version has it."""
+    try:
+        from mcgd_agent.base.allocator import keep_freed_memory
+    except ImportError:  # an earlier version
+        return
+    keep_freed_memory()
+
+
 def _read_back(losses: object) -> None:
     """Waits for ``losses`` (floats or tensors) to exist on the host."""
     if isinstance(losses, Mapping):
@@ -178,17 +198,25 @@ def main() -> None:
         "--profiled-updates", type=int, default=2, help="updates the operation count spans"
     )
     parser.add_argument(
+        "--plain-allocator",
+        action="store_true",
+        help="leave the memory allocator as it starts (to time what keeping freed memory gains)",
+    )
+    parser.add_argument(
         "--stacking-ceiling",
         type=int,
         metavar="SEEDS",
         help="measure stacking_ceiling for SEEDS seeds instead (prints a number)",
     )
     args = parser.parse_args()
+    as_trainer = not args.plain_allocator
     if args.stacking_ceiling:
         torch.set_num_threads(1)
-        print(stacking_ceiling(args.algo, args.stacking_ceiling, args.steps, args.repeats))
+        seeds = args.stacking_ceiling
+        print(stacking_ceiling(args.algo, seeds, args.steps, args.repeats, as_trainer))
         return
-    print(json.dumps(measure(args.algo, args.steps, args.repeats, args.profiled_updates)))
+    steps, repeats, profiled = args.steps, args.repeats, args.profiled_updates
+    print(json.dumps(measure(args.algo, steps, repeats, profiled, as_trainer)))
 
 
 if __name__ == "__main__":
