@@ -88,8 +88,10 @@ class DatasetMetadata:
             object.__setattr__(self, name, MappingProxyType(dict(value)))
         for name in ("ref_random_return", "ref_expert_return"):
             value = getattr(self, name)
-            if not _is_real(value):
-                raise ValueError(f"{name} must be a number (NaN if unknown), got {_shown(value)}.")
+            if not _is_real(value) or math.isinf(value):
+                raise ValueError(
+                    f"{name} must be a finite number (NaN if unknown), got {_shown(value)}."
+                )
             object.__setattr__(self, name, float(value))
         for name, least in (("seed", -1), ("format_version", 1), ("num_episodes", 0)):
             self._set_int(name, least)

@@ -82,7 +82,8 @@ def test_import_omar_refuses_actions_of_1e30(tmp_path, omar_folder):  # noqa: F8
         ("seed", 1.7, "seed must be an integer of at least -1, got 1.7"),
         ("seed", -5, "seed must be an integer of at least -1, got -5"),
         ("num_episodes", "4", "num_episodes must be an integer"),
-        ("ref_random_return", "low", "ref_random_return must be a number"),
+        ("ref_random_return", "low", "ref_random_return must be a finite number"),
+        ("ref_expert_return", np.inf, "ref_expert_return must be a finite number"),
     ],
 )
 def test_file_attributes_are_checked_not_coerced(attribute, value, message, dataset_path, tmp_path):
