@@ -8,7 +8,9 @@ suite (today's tree and an earlier revision's, each process importing the packag
 folder it starts in), so it reads only what every version of the learner protocol offers:
 ``algorithm(name).learner_class(config, task, mean, std, seed=0)`` and ``update(batch)``.
 
-``python -m benchmarks.training_step --algo mcgd`` prints one JSON object.
+``python -m benchmarks.training_step --algo mcgd`` prints one JSON object; ``--compiled`` times
+the update under ``torch.compile`` (with its compile time), ``--plain-allocator`` in a process
+whose memory allocator is left as it starts.
 """
 
 from __future__ import annotations
@@ -142,11 +144,17 @@ def stacking_ceiling(
 
 
 def measure(
-    name: str, steps: int, repeats: int, profiled_updates: int, as_trainer: bool = True
+    name: str,
+    steps: int,
+    repeats: int,
+    profiled_updates: int,
+    as_trainer: bool = True,
+    compiled: bool = False,
 ) -> dict[str, object]:
     """Every figure of the module docstring for algorithm ``name``, on one thread; with
     ``as_trainer`` the process is set up as the version's trainer sets it up (today: freed
-    memory kept, :func:`prepare_like_the_trainer`)."""
+    memory kept, :func:`prepare_like_the_trainer`); with ``compiled`` the update runs under
+    ``torch.compile`` (its compile time is reported as ``compile_seconds``)."""
     import mcgd_agent
 
     if as_trainer:
@@ -154,12 +162,15 @@ def measure(
     torch.set_num_threads(1)
     learner = make_learner(name)
     batch = random_batch()
+    step = torch.compile(learner.update) if compiled else learner.update
 
     def update() -> Mapping[str, object]:
-        return learner.update(batch)
+        return step(batch)
 
-    for _ in range(3):  # warm-up: first-call allocations and the first actor step
+    started = time.perf_counter()
+    for _ in range(3):  # warm-up: first-call allocations, the first actor step, compilation
         update()
+    compile_seconds = time.perf_counter() - started
     flops = flops_per_update(update)
     rate = update_rate(update, steps, repeats)
     return {
@@ -169,6 +180,7 @@ def measure(
         "flops_per_update": flops,
         "gflops_per_second": flops * rate / 1e9,
         "matrix_product_gflops_per_second": matrix_product_speed(),
+        "compile_seconds": compile_seconds if compiled else None,
         **operation_profile(update, profiled_updates),
     }
 
@@ -203,6 +215,9 @@ def main() -> None:
         help="leave the memory allocator as it starts (to time what keeping freed memory gains)",
     )
     parser.add_argument(
+        "--compiled", action="store_true", help="time the update under torch.compile"
+    )
+    parser.add_argument(
         "--stacking-ceiling",
         type=int,
         metavar="SEEDS",
@@ -216,7 +231,7 @@ def main() -> None:
         print(stacking_ceiling(args.algo, seeds, args.steps, args.repeats, as_trainer))
         return
     steps, repeats, profiled = args.steps, args.repeats, args.profiled_updates
-    print(json.dumps(measure(args.algo, steps, repeats, profiled, as_trainer)))
+    print(json.dumps(measure(args.algo, steps, repeats, profiled, as_trainer, args.compiled)))
 
 
 if __name__ == "__main__":
