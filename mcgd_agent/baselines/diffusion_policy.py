@@ -80,7 +80,7 @@ def reverse_chain(
     for step in range(nodes.schedule.num_steps, 0, -1):
         steps = torch.full((batch,), step, dtype=torch.long, device=device)
         predicted = denoisers(actions, steps, observations)
-        actions = nodes.ddpm_step(actions, predicted, steps, factor, generator=generator)
+        actions = nodes.ddpm_step(actions, predicted, step, factor, generator=generator)
     return actions
 
 

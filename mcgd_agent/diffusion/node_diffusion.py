@@ -118,7 +118,8 @@ class NodeDiffusion:
             float ``(B, n, d)``, ``a_k``.
         """
         _check_actions(clean_actions)
-        alpha_bar = self._alpha_bar(steps, clean_actions)
+        indices = self.schedule.step_tensor(steps, clean_actions.shape[0])
+        alpha_bar = self._alpha_bar(indices, clean_actions)
         shaped = _shape_noise(noise_factor, standard_noise)
         return alpha_bar.sqrt() * clean_actions + (1 - alpha_bar).sqrt() * shaped
 
@@ -222,10 +223,10 @@ class NodeDiffusion:
         later, earlier = self.schedule.stride(steps, earlier_steps, noisy_actions.shape[0])
         return self._alpha_bar(later, noisy_actions), self._alpha_bar(earlier, noisy_actions)
 
-    def _alpha_bar(self, steps: Steps, like: torch.Tensor) -> torch.Tensor:
-        """``alpha_bar_k`` as ``(B, 1, 1)`` in the dtype and device of ``like``."""
-        indices = self.schedule.step_tensor(steps, like.shape[0])
-        alpha_bars = self.schedule.alpha_bars[indices.cpu()]
+    def _alpha_bar(self, indices: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
+        """``alpha_bar_k`` of the checked steps ``indices`` (long ``(B,)``, from
+        :meth:`NoiseSchedule.step_tensor`) as ``(B, 1, 1)`` in the dtype and device of ``like``."""
+        alpha_bars = self.schedule.alpha_bars.to(device=indices.device)[indices]
         return alpha_bars.to(dtype=like.dtype, device=like.device).reshape(-1, 1, 1)
 
 

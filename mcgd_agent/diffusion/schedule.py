@@ -111,13 +111,20 @@ class NoiseSchedule:
         return torch.cat([self.betas.new_zeros(1), torch.cumsum(self.betas, 0)])
 
     def step_tensor(self, steps: Steps, batch_size: int, name: str = "steps") -> torch.Tensor:
-        """``steps`` as a long tensor ``(B,)``, checked to lie in ``0 .. K``.
+        """``steps`` as a long tensor ``(B,)``, checked to lie in ``0 .. K`` (an ``int`` in
+        Python, so a reverse chain's steps cost no read back from the device).
 
         Args:
             steps: one ``int`` for the batch, or a tensor ``(B,)``.
             batch_size: ``B``.
             name: what the caller calls the argument, for the error message.
         """
+        if isinstance(steps, int) and not isinstance(steps, bool):  # checked without a tensor
+            if not 0 <= steps <= self.num_steps:
+                raise ValueError(
+                    f"{name} must lie in 0..{self.num_steps} (K = {self.num_steps}), got {steps}."
+                )
+            return torch.as_tensor(steps).expand(batch_size).long()
         tensor = torch.as_tensor(steps)
         if tensor.is_floating_point() or tensor.is_complex():
             raise ValueError(f"{name} must be integers, got dtype {tensor.dtype}.")
@@ -148,6 +155,15 @@ class NoiseSchedule:
         Returns:
             Two long tensors ``(B,)``: ``k`` and ``s``.
         """
+        if isinstance(steps, int) and (earlier_steps is None or isinstance(earlier_steps, int)):
+            earlier_step = steps - 1 if earlier_steps is None else earlier_steps
+            if earlier_step >= steps:  # one int each: checked without reading a tensor back
+                raise ValueError(
+                    "a reverse step goes from step k to an earlier step s < k; got "
+                    f"k = {steps} and s = {earlier_step}."
+                )
+            later = self.step_tensor(steps, batch_size)
+            return later, self.step_tensor(earlier_step, batch_size, name="earlier_steps")
         later = self.step_tensor(steps, batch_size)
         earlier = later - 1 if earlier_steps is None else earlier_steps
         earlier = self.step_tensor(earlier, batch_size, name="earlier_steps")
