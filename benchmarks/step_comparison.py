@@ -126,9 +126,10 @@ def compare_training_steps(
 def print_comparison(medians: dict[str, dict[str, dict]], baseline: str | None) -> None:
     """The step table (and, with a baseline, its ratios) and the most frequent operations."""
     header = ["algorithm", "updates/s", "GFLOP/update", "GFLOP/s", "of matmul peak"]
-    header += ["matmul time", "ops/update"]
+    header += ["matmul time", "ops/update", "host reads"]
     if baseline is not None:
         header += [f"updates/s at {baseline}", "speed-up", f"ops at {baseline}", "ops ratio"]
+        header += [f"host reads at {baseline}"]
     rows = []
     for algo, versions in medians.items():
         today = versions["today"]
@@ -140,6 +141,7 @@ def print_comparison(medians: dict[str, dict[str, dict]], baseline: str | None) 
             f"{today['gflops_per_second'] / today['matrix_product_gflops_per_second']:.0%}",
             f"{today['matrix_product_time_share']:.0%}",
             round(today["operations"]),
+            today["host_reads_per_update"],
         ]
         if baseline is not None:
             before = versions["baseline"]
@@ -148,6 +150,7 @@ def print_comparison(medians: dict[str, dict[str, dict]], baseline: str | None) 
                 f"{today['updates_per_second'] / before['updates_per_second']:.2f}x",
                 round(before["operations"]),
                 f"1/{before['operations'] / today['operations']:.1f}",
+                before["host_reads_per_update"],
             ]
         rows.append(row)
     peak = statistics.median(

@@ -1,7 +1,7 @@
 """What one training step of one algorithm costs, measured in this process on one CPU thread:
 updates per second, FLOPs per update, the GFLOP/s of a large matrix product on the same core,
-the torch operations an update dispatches and the share of its profiled time spent in matrix
-products.
+the torch operations an update dispatches, the share of its profiled time spent in matrix
+products, and how often it reads a tensor back to the host.
 
 :mod:`benchmarks.bench_agent` runs this module once per algorithm and per version of the
 suite (today's tree and an earlier revision's, each process importing the packages of the
@@ -101,6 +101,34 @@ def flops_per_update(update: Callable[[], object]) -> int:
     return counter.get_total_flops()
 
 
+HOST_READS = ("__bool__", "__float__", "__int__", "item", "tolist")
+"""The tensor methods that read a value back to the host (on a GPU each waits for the device)."""
+
+
+def host_reads_per_update(update: Callable[[], object]) -> int:
+    """How many times one update reads a tensor's value back to the host from Python
+    (``bool(t)``, ``float(t)``, ``t.item()``, ...), counted by wrapping those methods."""
+    count = 0
+    originals = {name: getattr(torch.Tensor, name) for name in HOST_READS}
+
+    def counted(original):
+        def read(self, *args, **kwargs):
+            nonlocal count
+            count += 1
+            return original(self, *args, **kwargs)
+
+        return read
+
+    try:
+        for name, original in originals.items():
+            setattr(torch.Tensor, name, counted(original))
+        update()
+    finally:
+        for name, original in originals.items():
+            setattr(torch.Tensor, name, original)
+    return count
+
+
 def operation_profile(update: Callable[[], object], updates: int) -> dict[str, object]:
     """What ``updates`` updates dispatch, per update: every ``aten::`` operation the profiler
     records (nested ones included), the most frequent ones with their share, and the share
@@ -172,12 +200,14 @@ def measure(
         update()
     compile_seconds = time.perf_counter() - started
     flops = flops_per_update(update)
+    host_reads = host_reads_per_update(update)
     rate = update_rate(update, steps, repeats)
     return {
         "algorithm": name,
         "package": str(mcgd_agent.__file__),
         "updates_per_second": rate,
         "flops_per_update": flops,
+        "host_reads_per_update": host_reads,
         "gflops_per_second": flops * rate / 1e9,
         "matrix_product_gflops_per_second": matrix_product_speed(),
         "compile_seconds": compile_seconds if compiled else None,
