@@ -28,12 +28,11 @@ from typing import NoReturn
 from data_tools.option_types import check_new_outputs
 from data_tools.terminal_text import printable
 from mcgd_agent.experiments.exit_codes import (
-    INTERRUPTED_EXIT_CODE,
     POLICY_CODE_EXIT_CODE,
-    TERMINATED_EXIT_CODE,
     USER_ERROR_EXIT_CODE,
     Terminated,
     raise_terminated,
+    stop_outcome,
 )
 
 USER_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EACCES, errno.EROFS, errno.EEXIST})
@@ -95,12 +94,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return args.handler(args)
     except OptionError as error:
         return _report(error.command, error)
-    except Terminated:
-        print(f"{command}: terminated; finished files are kept.", file=sys.stderr)
-        return TERMINATED_EXIT_CODE
-    except KeyboardInterrupt:
-        print(f"{command}: interrupted; finished files are kept.", file=sys.stderr)
-        return INTERRUPTED_EXIT_CODE
+    except KeyboardInterrupt as stop:
+        stopped, code = stop_outcome(isinstance(stop, Terminated))
+        print(f"{command}: {stopped}; finished files are kept.", file=sys.stderr)
+        return code
     except Exception as error:
         return _report(command, error)
     finally:

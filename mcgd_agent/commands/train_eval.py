@@ -16,6 +16,7 @@ import argparse
 import dataclasses
 import json
 import re
+import signal
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -36,7 +37,7 @@ from data_tools.option_types import (
     positive_int,
     thread_count,
 )
-from mcgd_agent.experiments.exit_codes import TERMINATED_EXIT_CODE, stop_exit_code
+from mcgd_agent.experiments.exit_codes import stop_outcome
 from mcgd_agent.training.algorithms import ALGORITHMS, algorithm
 from mcgd_agent.training.config import TrainConfig, split_config
 from mcgd_envs.evaluation import MAX_EPISODES, SHIFTS
@@ -199,8 +200,7 @@ def _train(args: argparse.Namespace) -> int:
         )
     finished = trainer.train(progress=not args.no_progress)
     if not finished:
-        code = stop_exit_code(trainer.stop_signal)
-        stopped = "terminated" if code == TERMINATED_EXIT_CODE else "interrupted"
+        stopped, code = stop_outcome(trainer.stop_signal == signal.SIGTERM)
         print(
             f"mcgd train: {stopped} at step {trainer.step}; checkpoint saved in '{args.out}'. "
             "Continue with --resume.",

@@ -8,8 +8,6 @@ for it too; the command then ends with :data:`TERMINATED_EXIT_CODE`.
 
 from __future__ import annotations
 
-import signal
-
 USER_ERROR_EXIT_CODE = 2
 """A user error: a bad option, a missing or unwritable file, a full disk (argparse's code)."""
 
@@ -32,6 +30,9 @@ def raise_terminated(signum: int, frame: object) -> None:
     raise Terminated
 
 
-def stop_exit_code(signum: int) -> int:
-    """The exit code of a command stopped by signal ``signum`` (SIGINT or SIGTERM)."""
-    return TERMINATED_EXIT_CODE if signum == signal.SIGTERM else INTERRUPTED_EXIT_CODE
+def stop_outcome(terminated: bool) -> tuple[str, int]:
+    """What a command stopped by a signal says and returns: ``("terminated", 143)`` for a
+    SIGTERM, ``("interrupted", 130)`` for Ctrl-C."""
+    if terminated:
+        return "terminated", TERMINATED_EXIT_CODE
+    return "interrupted", INTERRUPTED_EXIT_CODE

@@ -36,11 +36,7 @@ from data_tools.option_types import (
     positive_int,
 )
 from mcgd_agent.base.device import DEVICES, resolve_device
-from mcgd_agent.experiments.exit_codes import (
-    INTERRUPTED_EXIT_CODE,
-    TERMINATED_EXIT_CODE,
-    Terminated,
-)
+from mcgd_agent.experiments.exit_codes import Terminated, stop_outcome
 from mcgd_agent.experiments.report import (
     aggregates,
     combine_seeds,
@@ -171,13 +167,13 @@ def _reproduce(args: argparse.Namespace) -> int:
             args.gpus_per_run,
         )
     except KeyboardInterrupt as stop:
-        terminated = isinstance(stop, Terminated)
+        stopped, code = stop_outcome(isinstance(stop, Terminated))
         print(
-            f"mcgd reproduce: {'terminated' if terminated else 'interrupted'}; what finished is "
-            f"kept in '{out}'. Run the same command again to continue.",
+            f"mcgd reproduce: {stopped}; what finished is kept in '{out}'. Run the same "
+            "command again to continue.",
             file=sys.stderr,
         )
-        return TERMINATED_EXIT_CODE if terminated else INTERRUPTED_EXIT_CODE
+        return code
     command = f"mcgd reproduce --suite {args.suite_name}"
     report = format_report(results, command)
     json_text = json.dumps(results, indent=2) + "\n"
