@@ -93,9 +93,13 @@ class DatasetMetadata:
                     f"{name} must be a finite number (NaN if unknown), got {_shown(value)}."
                 )
             object.__setattr__(self, name, float(value))
-        for name, least in (("seed", -1), ("format_version", 1), ("num_episodes", 0)):
+        for name, least in (
+            ("seed", -1),
+            ("format_version", 1),
+            ("num_episodes", 0),
+            ("num_transitions", 0),
+        ):
             self._set_int(name, least)
-        self._set_int("num_transitions", 0)
         flag = self.states_are_observations
         if not (_is_int(flag) or isinstance(flag, (bool, np.bool_))) or int(flag) not in (0, 1):
             raise ValueError(f"states_are_observations must be 0 or 1, got {flag!r}.")

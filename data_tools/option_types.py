@@ -35,6 +35,8 @@ import os
 import tempfile
 from pathlib import Path
 
+from data_tools.config_checks import MAX_THREADS
+
 
 def positive_int(text: str) -> int:
     """``text`` as an int of at least 1 (episodes, worlds, steps)."""
@@ -68,8 +70,6 @@ def non_negative_float(text: str) -> float:
 def thread_count(text: str) -> int:
     """``text`` as a number of torch CPU threads: 1 to
     :data:`~data_tools.config_checks.MAX_THREADS`."""
-    from data_tools.config_checks import MAX_THREADS
-
     value = _int_at_least(text, 1)
     if value > MAX_THREADS:
         raise argparse.ArgumentTypeError(f"{{option}} must be at most {MAX_THREADS}, got {value}.")

@@ -94,7 +94,7 @@ def rebuilding_from(directory: str | os.PathLike) -> Iterator[None]:
     try:
         yield
     except (KeyError, TypeError, IndexError, AttributeError, RuntimeError) as error:
-        detail = str(error).strip().splitlines()[0] if str(error).strip() else ""
+        detail = next(iter(str(error).strip().splitlines()), "")
         raise ValueError(
             f"'{Path(directory) / CHECKPOINT_NAME}' does not hold a run this package can "
             f"rebuild ({type(error).__name__}: {detail}); it is damaged or was written by "

@@ -86,11 +86,8 @@ def normalised_q_loss(q_values: torch.Tensor, first_head: bool | torch.Tensor) -
     """
     means = q_values.flatten(1).mean(dim=1)  # (2,)
     scales = q_values.abs().flatten(1).mean(dim=1).detach()
-    if isinstance(first_head, torch.Tensor):
-        order = torch.where(first_head, 0, 1)
-        return -means[order] / scales[1 - order]
-    ascent, scale = (0, 1) if first_head else (1, 0)
-    return -means[ascent] / scales[scale]
+    ascent = torch.where(torch.as_tensor(first_head, device=means.device), 0, 1)
+    return -means[ascent] / scales[1 - ascent]
 
 
 def coin(generator: torch.Generator) -> torch.Tensor:

@@ -165,18 +165,22 @@ def write_reports(
     Raises:
         TargetExistsError: a file is at one of the paths and ``overwrite`` is false.
     """
-    name, replacing = results["metadata"]["policy"], {"overwrite": overwrite}
+    name = results["metadata"]["policy"]
     if json_path:
         text = json.dumps(results, indent=2) + "\n"
-        write_atomically(json_path, lambda temporary: temporary.write_text(text), **replacing)
+        write_atomically(
+            json_path, lambda temporary: temporary.write_text(text), overwrite=overwrite
+        )
     if markdown_path:
         markdown = format_markdown({name: results})
         write_atomically(
-            markdown_path, lambda temporary: temporary.write_text(markdown), **replacing
+            markdown_path, lambda temporary: temporary.write_text(markdown), overwrite=overwrite
         )
     if plot_path:
         from mcgd_envs.score_plot import plot_shift_scores
 
         write_atomically(
-            plot_path, lambda temporary: plot_shift_scores({name: results}, temporary), **replacing
+            plot_path,
+            lambda temporary: plot_shift_scores({name: results}, temporary),
+            overwrite=overwrite,
         )
