@@ -44,6 +44,14 @@ def extract_revision(revision: str, folder: Path) -> Path:
     return folder
 
 
+def worker_command(algo: str, steps: int, repeats: int, *options: str) -> list[str]:
+    """The command of one :mod:`benchmarks.training_step` process timing ``algo``, its runs
+    holding ``steps`` updates (a share of them for :data:`SLOW_ALGORITHMS`)."""
+    algo_steps = max(1, round(steps * SLOW_ALGORITHMS.get(algo, 1.0)))
+    command = [sys.executable, "-m", "benchmarks.training_step", "--algo", algo]
+    return command + ["--steps", str(algo_steps), "--repeats", str(repeats), *options]
+
+
 def measure_in(tree: Path, algo: str, steps: int, repeats: int) -> dict:
     """:func:`benchmarks.training_step.measure` of ``algo`` in a process importing the
     packages of ``tree``.
@@ -52,8 +60,7 @@ def measure_in(tree: Path, algo: str, steps: int, repeats: int) -> dict:
         RuntimeError: the process failed, or imported the packages from elsewhere.
     """
     environment = dict(os.environ, PYTHONPATH=str(REPOSITORY))
-    command = [sys.executable, "-m", "benchmarks.training_step", "--algo", algo]
-    command += ["--steps", str(steps), "--repeats", str(repeats)]
+    command = worker_command(algo, steps, repeats)
     done = subprocess.run(command, cwd=tree, env=environment, capture_output=True, text=True)
     if done.returncode != 0:
         raise RuntimeError(f"timing {algo} in '{tree}' failed:\n{done.stderr[-2000:]}")
@@ -70,10 +77,7 @@ def stacking_ceilings(
     ``rounds`` processes), printed as a table."""
     ceilings = {}
     for algo in algorithms:
-        algo_steps = max(1, round(steps * SLOW_ALGORITHMS.get(algo, 1.0)))
-        command = [sys.executable, "-m", "benchmarks.training_step", "--algo", algo]
-        command += ["--steps", str(algo_steps), "--repeats", str(repeats)]
-        command += ["--stacking-ceiling", str(seeds)]
+        command = worker_command(algo, steps, repeats, "--stacking-ceiling", str(seeds))
         values = []
         for _ in range(rounds):
             done = subprocess.run(
@@ -106,13 +110,12 @@ def compare_training_steps(
             trees["baseline"] = extract_revision(baseline, Path(folder))
         results: dict[str, dict[str, list[dict]]] = {}
         for algo in algorithms:
-            algo_steps = max(1, round(steps * SLOW_ALGORITHMS.get(algo, 1.0)))
             runs: dict[str, list[dict]] = {version: [] for version in trees}
             names = list(trees)
             for round_index in range(rounds):
                 first = round_index % len(names)
                 for version in names[first:] + names[:first]:
-                    runs[version].append(measure_in(trees[version], algo, algo_steps, repeats))
+                    runs[version].append(measure_in(trees[version], algo, steps, repeats))
             results[algo] = runs
             print(f"timed {algo}", file=sys.stderr, flush=True)
     medians = {
