@@ -6,14 +6,13 @@ from __future__ import annotations
 import pytest
 import torch
 
-from data_tools.atomic import torch_save_to
-from data_tools.digests import write_with_digest
 from mcgd_agent.base.checkpoint import CHECKPOINT_NAME
 from mcgd_agent.commands.cli import main
 from mcgd_agent.training.trainer import Trainer
 
 from ..agent.agent_testing import TINY_TRAIN, write_scripted_spread
 from ..agent.baselines.baseline_testing import TINY_CONFIGS
+from .torch_files import rewrite_with_digest
 
 
 def without(payload: dict, key: str) -> dict:
@@ -50,8 +49,7 @@ def dataset(tmp_path_factory):
 
 def tampered_run(dataset, folder, tampering) -> None:
     assert Trainer(dataset, folder, "bc", TINY_TRAIN, TINY_CONFIGS["bc"]).train(progress=False)
-    payload = torch.load(folder / CHECKPOINT_NAME, weights_only=True)
-    write_with_digest(folder / CHECKPOINT_NAME, torch_save_to(tampering(payload)))
+    rewrite_with_digest(folder / CHECKPOINT_NAME, tampering)
 
 
 def only_error_line(capsys, command: str) -> str:

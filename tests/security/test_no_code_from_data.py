@@ -12,10 +12,8 @@ from pathlib import Path
 import pytest
 import torch
 
-from data_tools.atomic import torch_save_to
 from data_tools.behavior.policy import BehaviorPolicy
 from data_tools.behavior.trainer import BehaviorTrainer
-from data_tools.digests import write_with_digest
 from data_tools.tensor_files import UnsafeFileError, load_tensor_file
 from mcgd_agent.base.checkpoint import CHECKPOINT_NAME, load_checkpoint
 from mcgd_agent.training.trainer import Trainer
@@ -23,6 +21,7 @@ from mcgd_agent.training.trainer import Trainer
 from ..agent.agent_testing import TINY_TRAIN, write_scripted_spread
 from ..agent.baselines.baseline_testing import TINY_CONFIGS
 from ..data_tools.test_behavior_training import SHORT
+from .torch_files import rewrite_with_digest
 
 REPOSITORY = Path(__file__).resolve().parents[2]
 BC = TINY_CONFIGS["bc"]
@@ -62,8 +61,7 @@ def trained_run(tmp_path_factory):
 
 def poison_checkpoint(run: Path, marker: Path) -> None:
     """Rewrites ``run``'s checkpoint with a poisoned entry and a matching SHA-256 sidecar."""
-    payload = torch.load(run / CHECKPOINT_NAME, weights_only=True)
-    write_with_digest(run / CHECKPOINT_NAME, torch_save_to(poisoned(payload, marker)))
+    rewrite_with_digest(run / CHECKPOINT_NAME, lambda payload: poisoned(payload, marker))
 
 
 def test_a_poisoned_checkpoint_with_a_matching_digest_is_refused(trained_run, tmp_path):
@@ -103,9 +101,8 @@ def test_the_commands_refuse_a_poisoned_checkpoint_in_one_line(command, tmp_path
 def test_a_poisoned_behaviour_snapshot_is_refused(tmp_path):
     marker = tmp_path / "ran"
     shipped = REPOSITORY / "data_tools/behavior/policies/spread/expert.pt"
-    snapshot = torch.load(shipped, weights_only=True)
     path = tmp_path / "step_000000200.pt"
-    write_with_digest(path, torch_save_to(poisoned(snapshot, marker)))
+    rewrite_with_digest(shipped, lambda snapshot: poisoned(snapshot, marker), path)
     with pytest.raises(UnsafeFileError, match="step_000000200.pt"):
         BehaviorPolicy.load(path)
     assert not marker.exists()
@@ -114,8 +111,7 @@ def test_a_poisoned_behaviour_snapshot_is_refused(tmp_path):
 def test_a_poisoned_behaviour_checkpoint_is_refused_on_resume(tmp_path):
     marker = tmp_path / "ran"
     BehaviorTrainer(SHORT, tmp_path).train(progress=False)
-    state = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
-    write_with_digest(tmp_path / "checkpoint.pt", torch_save_to(poisoned(state, marker)))
+    rewrite_with_digest(tmp_path / "checkpoint.pt", lambda state: poisoned(state, marker))
     with pytest.raises(UnsafeFileError, match="checkpoint.pt"):
         BehaviorTrainer(SHORT, tmp_path).resume()
     assert not marker.exists()
