@@ -38,14 +38,23 @@ def adam(parameters: Iterable[nn.Parameter], lr: float) -> torch.optim.Adam:
 
 def gradient_step(
     optimizer: torch.optim.Optimizer, loss: torch.Tensor, module: nn.Module, grad_clip: float
-) -> None:
+) -> torch.Tensor:
     """Backpropagates ``loss`` and steps ``optimizer``, the gradient norm of ``module`` clipped
-    at ``grad_clip`` (0: no clipping)."""
+    at ``grad_clip`` (0: no clipping).
+
+    Returns:
+        The gradient's total 2-norm before clipping, a float ``()`` tensor on the device
+        (logged as ``*_grad_norm``).
+    """
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
     if grad_clip > 0:
-        nn.utils.clip_grad_norm_(module.parameters(), grad_clip, foreach=True)
+        norm = nn.utils.clip_grad_norm_(module.parameters(), grad_clip, foreach=True)
+    else:
+        gradients = [p.grad for p in module.parameters() if p.grad is not None]
+        norm = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(gradients)))
     optimizer.step()
+    return norm.detach()
 
 
 @torch.no_grad()
@@ -88,6 +97,32 @@ def normalised_q_loss(q_values: torch.Tensor, first_head: bool | torch.Tensor) -
     scales = q_values.abs().flatten(1).mean(dim=1).detach()
     ascent = torch.where(torch.as_tensor(first_head, device=means.device), 0, 1)
     return -means[ascent] / scales[1 - ascent]
+
+
+def critics_q_term(
+    critics: nn.Module, inputs: torch.Tensor, actions: torch.Tensor, generator: torch.Generator
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Diffusion-QL's Q term of a policy's ``actions``, the heads chosen by a coin of
+    ``generator``; the gradient reaches ``actions``, not the critics.
+
+    Args:
+        critics: twin critics, ``critics(inputs, actions) -> (2, B, n)``.
+        inputs, actions: what they read, ``(B, n, .)``.
+
+    Returns:
+        :func:`normalised_q_loss` and ``q_policy``, the critics' mean value of ``actions``
+        (detached), both float ``()``.
+    """
+    first_head = coin(generator)
+    with frozen(critics):
+        q_values = critics(inputs, actions)
+    return normalised_q_loss(q_values, first_head), q_values.mean().detach()
+
+
+def with_q_gap(losses: Losses) -> Losses:
+    """``losses`` with ``q_gap = q_policy - q_mean``: how far the critics rate the policy's own
+    actions above the data's (over-estimation grows it)."""
+    return losses | {"q_gap": losses["q_policy"] - losses["q_mean"]}
 
 
 def coin(generator: torch.Generator) -> torch.Tensor:

@@ -39,12 +39,12 @@ class BCLearner(BaselineLearner):
             batch: float ``observations (B, n, obs_dim)`` and ``actions (B, n, d)``.
 
         Returns:
-            ``action_loss``, the MSE before the step.
+            ``action_loss``, the MSE before the step, and ``policy_grad_norm``.
         """
         loss = F.mse_loss(self.actors(batch["observations"]), batch["actions"])
-        gradient_step(self.actor_optimizer, loss, self.actors, grad_clip=0.0)
+        grad_norm = gradient_step(self.actor_optimizer, loss, self.actors, grad_clip=0.0)
         self.updates += 1
-        return {"action_loss": loss.detach()}
+        return {"action_loss": loss.detach(), "policy_grad_norm": grad_norm}
 
     def make_policy(self, seed: int) -> ActorPolicy:
         """The actors as a policy."""

@@ -28,11 +28,10 @@ import torch.nn.functional as F
 from mcgd_agent.base.learning import (
     Losses,
     adam,
-    coin,
-    frozen,
+    critics_q_term,
     gradient_step,
-    normalised_q_loss,
     polyak_update,
+    with_q_gap,
 )
 from mcgd_agent.baselines.config import DiffusionQLConfig
 from mcgd_agent.baselines.diffusion_policy import (
@@ -77,8 +76,10 @@ class DiffusionQLLearner(BaselineLearner):
             batch: as :meth:`BaselineLearner.update`.
 
         Returns:
-            ``critic_loss``, ``q_mean`` (the critics' mean on the data), ``action_loss`` (the
-            denoising MSE) and ``q_loss``.
+            ``critic_loss``, ``q_mean`` (the critics' mean on the data), ``critic_grad_norm``,
+            ``action_loss`` (the denoising MSE), ``q_loss``, ``q_term`` (``q_weight * q_loss``),
+            ``q_policy`` (the critics' mean on the chain's actions), ``policy_grad_norm`` and
+            ``q_gap = q_policy - q_mean``.
         """
         config = self.config
         inputs = self.critics.inputs(batch["observations"])
@@ -88,7 +89,7 @@ class DiffusionQLLearner(BaselineLearner):
         polyak_update(self.ema_denoisers, self.denoisers, ema_rate)
         polyak_update(self.target_critics, self.critics, config.tau)
         self.updates += 1
-        return losses
+        return with_q_gap(losses)
 
     def _update_critics(self, batch: Mapping[str, torch.Tensor], inputs: torch.Tensor) -> Losses:
         config = self.config
@@ -99,8 +100,12 @@ class DiffusionQLLearner(BaselineLearner):
         loss, q_values = td_critic_loss(
             self.critics, self.target_critics, batch, inputs, next_actions, config.gamma
         )
-        gradient_step(self.critic_optimizer, loss, self.critics, config.grad_clip)
-        return {"critic_loss": loss.detach(), "q_mean": q_values.mean().detach()}
+        grad_norm = gradient_step(self.critic_optimizer, loss, self.critics, config.grad_clip)
+        return {
+            "critic_loss": loss.detach(),
+            "q_mean": q_values.mean().detach(),
+            "critic_grad_norm": grad_norm,
+        }
 
     def _update_denoisers(
         self, observations: torch.Tensor, actions: torch.Tensor, inputs: torch.Tensor
@@ -116,12 +121,17 @@ class DiffusionQLLearner(BaselineLearner):
         noisy_actions = nodes.q_sample(actions, steps, isotropic_factor(actions), self.generator)
         action_loss = F.mse_loss(self.denoisers(noisy_actions, steps, observations), actions)
         sampled = reverse_chain(self.denoisers, nodes, observations, self.generator)
-        first_head = coin(self.generator)
-        with frozen(self.critics):
-            q_loss = normalised_q_loss(self.critics(inputs, sampled), first_head)
-        loss = action_loss + config.q_weight * q_loss
-        gradient_step(self.denoiser_optimizer, loss, self.denoisers, config.grad_clip)
-        return {"action_loss": action_loss.detach(), "q_loss": q_loss.detach()}
+        q_loss, q_policy = critics_q_term(self.critics, inputs, sampled, self.generator)
+        q_term = config.q_weight * q_loss
+        loss = action_loss + q_term
+        grad_norm = gradient_step(self.denoiser_optimizer, loss, self.denoisers, config.grad_clip)
+        return {
+            "action_loss": action_loss.detach(),
+            "q_loss": q_loss.detach(),
+            "q_term": q_term.detach(),
+            "q_policy": q_policy,
+            "policy_grad_norm": grad_norm,
+        }
 
     def make_policy(self, seed: int) -> DiffusionQLPolicy:
         """The acting policy (EMA denoisers, target critics), sharing this learner's networks."""

@@ -19,7 +19,14 @@ from collections.abc import Mapping
 import torch
 import torch.nn.functional as F
 
-from mcgd_agent.base.learning import Losses, frozen, gradient_step, normalised_q_loss, polyak_update
+from mcgd_agent.base.learning import (
+    Losses,
+    frozen,
+    gradient_step,
+    normalised_q_loss,
+    polyak_update,
+    with_q_gap,
+)
 from mcgd_agent.baselines.config import MATD3BCConfig
 from mcgd_agent.baselines.learner import ActorCriticLearner, td_critic_loss
 from mcgd_agent.networks.normalization import ObservationNormalizer
@@ -74,8 +81,10 @@ class MATD3BCLearner(ActorCriticLearner):
             batch: as :meth:`BaselineLearner.update`.
 
         Returns:
-            ``critic_loss``, ``q_mean`` (the critics' mean on the data) and the last actor
-            step's ``actor_loss`` and ``action_loss`` (its MSE part).
+            ``critic_loss``, ``q_mean`` (the critics' mean on the data), ``critic_grad_norm``,
+            and the last actor step's ``actor_loss``, ``action_loss`` (its MSE part),
+            ``q_term`` (its weighted Q part), ``q_policy`` (``Q1`` at ``pi(o)``),
+            ``policy_grad_norm``; ``q_gap = q_policy - q_mean``.
         """
         config = self.config
         losses = self._update_critics(batch)
@@ -84,7 +93,7 @@ class MATD3BCLearner(ActorCriticLearner):
             polyak_update(self.target_actors, self.actors, config.tau)
             polyak_update(self.target_critics, self.critics, config.tau)
         self.updates += 1
-        return losses | self.actor_losses
+        return with_q_gap(losses | self.actor_losses)
 
     def _update_critics(self, batch: Mapping[str, torch.Tensor]) -> Losses:
         config = self.config
@@ -97,8 +106,12 @@ class MATD3BCLearner(ActorCriticLearner):
         loss, q_values = td_critic_loss(
             self.critics, self.target_critics, batch, inputs, next_actions, config.gamma
         )
-        gradient_step(self.critic_optimizer, loss, self.critics, grad_clip=0.0)
-        return {"critic_loss": loss.detach(), "q_mean": q_values.mean().detach()}
+        grad_norm = gradient_step(self.critic_optimizer, loss, self.critics, grad_clip=0.0)
+        return {
+            "critic_loss": loss.detach(),
+            "q_mean": q_values.mean().detach(),
+            "critic_grad_norm": grad_norm,
+        }
 
     def _update_actors(self, observations: torch.Tensor, actions: torch.Tensor) -> Losses:
         policy_actions = self.actors(observations)
@@ -107,5 +120,11 @@ class MATD3BCLearner(ActorCriticLearner):
         loss, action_loss = td3_bc_actor_loss(
             q_values, policy_actions, actions, self.config.td3_bc_alpha
         )
-        gradient_step(self.actor_optimizer, loss, self.actors, grad_clip=0.0)
-        return {"actor_loss": loss.detach(), "action_loss": action_loss.detach()}
+        grad_norm = gradient_step(self.actor_optimizer, loss, self.actors, grad_clip=0.0)
+        return {
+            "actor_loss": loss.detach(),
+            "action_loss": action_loss.detach(),
+            "q_term": (loss - action_loss).detach(),
+            "q_policy": q_values.mean().detach(),
+            "policy_grad_norm": grad_norm,
+        }

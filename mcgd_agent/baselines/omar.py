@@ -26,7 +26,7 @@ from collections.abc import Callable, Mapping
 import torch
 import torch.nn.functional as F
 
-from mcgd_agent.base.learning import Losses, frozen, gradient_step, polyak_update
+from mcgd_agent.base.learning import Losses, frozen, gradient_step, polyak_update, with_q_gap
 from mcgd_agent.baselines.config import OMARConfig
 from mcgd_agent.baselines.learner import ActorCriticLearner, td_critic_loss
 from mcgd_agent.baselines.networks import DecentralisedCritics
@@ -166,7 +166,9 @@ class OMARLearner(ActorCriticLearner):
 
         Returns:
             ``critic_loss`` (TD plus penalty), ``cql_penalty``, ``q_mean`` (the critics' mean on
-            the data), ``actor_loss`` and ``imitation_loss`` (its MSE to ``a_best``).
+            the data), ``critic_grad_norm``, ``actor_loss``, ``imitation_loss`` (its MSE to
+            ``a_best``), ``imitation_term`` and ``q_term`` (its two weighted parts), ``q_policy``
+            (``Q1`` at ``pi(o)``), ``policy_grad_norm`` and ``q_gap = q_policy - q_mean``.
         """
         inputs = self.critics.inputs(batch["observations"])
         losses = self._update_critics(batch, inputs)
@@ -174,7 +176,7 @@ class OMARLearner(ActorCriticLearner):
         polyak_update(self.target_actors, self.actors, self.config.tau)
         polyak_update(self.target_critics, self.critics, self.config.tau)
         self.updates += 1
-        return losses
+        return with_q_gap(losses)
 
     def _update_critics(self, batch: Mapping[str, torch.Tensor], inputs: torch.Tensor) -> Losses:
         config, actions = self.config, batch["actions"]
@@ -194,11 +196,12 @@ class OMARLearner(ActorCriticLearner):
             penalty = self._importance_sampled_penalty(batch, inputs, q_values, uniform_actions)
         penalty = penalty.mean(dim=(1, 2)).sum()
         loss = td_loss + config.cql_alpha * penalty
-        gradient_step(self.critic_optimizer, loss, self.critics, config.grad_clip)
+        grad_norm = gradient_step(self.critic_optimizer, loss, self.critics, config.grad_clip)
         return {
             "critic_loss": loss.detach(),
             "cql_penalty": penalty.detach(),
             "q_mean": q_values.mean().detach(),
+            "critic_grad_norm": grad_norm,
         }
 
     def _importance_sampled_penalty(
@@ -245,6 +248,16 @@ class OMARLearner(ActorCriticLearner):
         best_actions = torch.where(policy_better, policy_actions.detach(), searched)
         imitation_loss = F.mse_loss(policy_actions, best_actions)
         weight = config.imitation_weight
-        loss = weight * imitation_loss - (1 - weight) * policy_q.mean()
-        gradient_step(self.actor_optimizer, loss, self.actors, config.grad_clip)
-        return {"actor_loss": loss.detach(), "imitation_loss": imitation_loss.detach()}
+        imitation_term = weight * imitation_loss
+        policy_value = policy_q.mean()
+        q_term = -(1 - weight) * policy_value
+        loss = imitation_term + q_term
+        grad_norm = gradient_step(self.actor_optimizer, loss, self.actors, config.grad_clip)
+        return {
+            "actor_loss": loss.detach(),
+            "imitation_loss": imitation_loss.detach(),
+            "imitation_term": imitation_term.detach(),
+            "q_term": q_term.detach(),
+            "q_policy": policy_value.detach(),
+            "policy_grad_norm": grad_norm,
+        }

@@ -72,6 +72,13 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     )
     curves.add_argument("--title", default="", help="the picture's title")
     curves.add_argument(
+        "--metric",
+        default="return",
+        help="'return' (the standard-world evaluations, the default) or a value the runs log "
+        "every --log-every steps: a loss or a diagnostic such as q_mean, q_policy, q_gap "
+        "(over-estimation), q_term, critic_grad_norm, policy_grad_norm",
+    )
+    curves.add_argument(
         "-o", "--out", required=True, type=image_file, help="the picture to write (.png)"
     )
     add_overwrite_option(curves, "out")
@@ -134,10 +141,10 @@ def _curves(args: argparse.Namespace) -> int:
     from data_tools.atomic import write_atomically
     from mcgd_agent.pictures.learning_curves import plot_curves, read_curves
 
-    curves = read_curves(args.runs)
+    curves = read_curves(args.runs, args.metric)
     write_atomically(
         args.out,
-        lambda temporary: plot_curves(curves, temporary, args.title),
+        lambda temporary: plot_curves(curves, temporary, args.title, args.metric),
         overwrite=args.overwrite,
     )
     print(f"mcgd plot: wrote {args.out}")

@@ -33,13 +33,12 @@ from mcgd_agent.base.device import Device, resolve_device
 from mcgd_agent.base.learning import (
     Losses,
     adam,
-    coin,
-    frozen,
+    critics_q_term,
     gradient_step,
     learner_state,
     load_learner_state,
-    normalised_q_loss,
     polyak_update,
+    with_q_gap,
 )
 from mcgd_agent.diffusion.edge_diffusion import edge_cross_entropy
 from mcgd_agent.diffusion.graph import CoordinationGraph
@@ -126,7 +125,10 @@ class MCGDLearner:
 
         Returns:
             ``critic_loss``, ``edge_loss`` (``L_ce``; 0 without edge diffusion),
-            ``action_loss`` (the MSE), ``q_loss`` and ``q_mean`` (critics' mean on the data).
+            ``action_loss`` (the MSE), ``q_loss``, ``q_term`` (``q_weight * q_loss``),
+            ``q_mean`` and ``q_policy`` (the critics' mean on the data's and on the predicted
+            actions), ``q_gap = q_policy - q_mean``, ``critic_grad_norm`` and
+            ``policy_grad_norm`` (before clipping).
         """
         graph = self.processes.coordination_graph(batch["observations"])
         critic_inputs = self.critics.inputs(batch["observations"], graph.neighbours)
@@ -136,7 +138,7 @@ class MCGDLearner:
         polyak_update(self.ema_denoiser, self.denoiser, ema_rate)
         polyak_update(self.target_critics, self.critics, self.config.tau)
         self.updates += 1
-        return losses
+        return with_q_gap(losses)
 
     def _update_critics(
         self, batch: Mapping[str, torch.Tensor], critic_inputs: torch.Tensor
@@ -160,8 +162,12 @@ class MCGDLearner:
             target = td_target(rewards, batch["terminations"], next_q, config.gamma)
         q_values = self.critics(critic_inputs, batch["actions"])
         loss = (q_values - target).square().mean(dim=(1, 2)).sum()
-        gradient_step(self.critic_optimizer, loss, self.critics, config.grad_clip)
-        return {"critic_loss": loss.detach(), "q_mean": q_values.mean().detach()}
+        grad_norm = gradient_step(self.critic_optimizer, loss, self.critics, config.grad_clip)
+        return {
+            "critic_loss": loss.detach(),
+            "q_mean": q_values.mean().detach(),
+            "critic_grad_norm": grad_norm,
+        }
 
     def _update_denoiser(
         self,
@@ -194,15 +200,19 @@ class MCGDLearner:
             else predicted.new_zeros(())
         )
         action_loss = F.mse_loss(predicted, actions)
-        first_head = coin(self.generator)
-        with frozen(self.critics):
-            q_loss = normalised_q_loss(self.critics(critic_inputs.detach(), predicted), first_head)
-        loss = edge_loss + action_loss + config.q_weight * q_loss
-        gradient_step(self.denoiser_optimizer, loss, self.denoiser, config.grad_clip)
+        q_loss, q_policy = critics_q_term(
+            self.critics, critic_inputs.detach(), predicted, self.generator
+        )
+        q_term = config.q_weight * q_loss
+        loss = edge_loss + action_loss + q_term
+        grad_norm = gradient_step(self.denoiser_optimizer, loss, self.denoiser, config.grad_clip)
         return {
             "edge_loss": edge_loss.detach(),
             "action_loss": action_loss.detach(),
             "q_loss": q_loss.detach(),
+            "q_term": q_term.detach(),
+            "q_policy": q_policy,
+            "policy_grad_norm": grad_norm,
         }
 
     def make_policy(self, seed: int):

@@ -1,5 +1,6 @@
 """Learning curves from the ``progress.jsonl`` of training runs: the standard-world evaluations a
-run logs every ``--eval-every`` steps, one line per method.
+run logs every ``--eval-every`` steps, or any loss or diagnostic its train lines log
+(``metric``), one line per method.
 
 Runs whose folders differ only in a ``-seed<k>`` suffix (``mcgd-seed0``, ``mcgd-seed1``, as
 ``mcgd reproduce`` names them) are one method: its line is the mean over the seeds at every step
@@ -26,14 +27,19 @@ from mcgd_agent.training.trainer import PROGRESS_NAME, read_progress
 _SEED_SUFFIX = re.compile(r"-seed\d+$")
 
 
+RETURN = "return"
+"""The metric of the standard-world evaluations; any other metric is a logged loss or
+diagnostic (``q_gap``, ``critic_grad_norm``, ...) of the ``train`` lines."""
+
+
 @dataclass(frozen=True)
 class Curve:
-    """One run's evaluations.
+    """One run's evaluations, or one logged value over its log lines.
 
     Attributes:
         run: the run directory.
         steps: int ``(E,)``, the training steps of the evaluations, increasing.
-        returns: float ``(E,)``, their mean team returns.
+        returns: float ``(E,)``, their mean team returns (or the metric's values).
     """
 
     run: Path
@@ -46,12 +52,12 @@ def method_name(run: str | os.PathLike) -> str:
     return _SEED_SUFFIX.sub("", Path(run).resolve().name)
 
 
-def read_curve(run: str | os.PathLike) -> Curve:
-    """The evaluations logged in ``run/progress.jsonl``.
+def read_curve(run: str | os.PathLike, metric: str = RETURN) -> Curve:
+    """The evaluations logged in ``run/progress.jsonl``, or the ``train`` lines' ``metric``.
 
     Raises:
-        ValueError: no such log, or a log without evaluations (one line naming the run and the
-            fix).
+        ValueError: no such log, or a log without evaluations or without ``metric`` (one line
+            naming the run and the fix).
     """
     path = Path(run) / PROGRESS_NAME
     if not path.is_file():
@@ -60,22 +66,32 @@ def read_curve(run: str | os.PathLike) -> Curve:
             "'mcgd reproduce'."
         )
     records = read_progress(path)
-    evaluations = [record for record in records if record.get("kind") == "eval"]
-    if not evaluations:
-        raise ValueError(
-            f"'{run}' logged no evaluations; train it with '--eval-every N' (or a suite task's "
-            "'eval_every') to draw its learning curve."
-        )
-    steps = np.array([record["step"] for record in evaluations], dtype=np.int64)
-    returns = np.array([record["return_mean"] for record in evaluations], dtype=np.float64)
-    return Curve(Path(run), steps, returns)
+    if metric == RETURN:
+        points = [(r["step"], r["return_mean"]) for r in records if r.get("kind") == "eval"]
+        if not points:
+            raise ValueError(
+                f"'{run}' logged no evaluations; train it with '--eval-every N' (or a suite "
+                "task's 'eval_every') to draw its learning curve."
+            )
+    else:
+        train = [record for record in records if record.get("kind") == "train"]
+        points = [(record["step"], record[metric]) for record in train if metric in record]
+        if not points:
+            logged = sorted({name for record in train for name in record} - {"step", "kind"})
+            raise ValueError(
+                f"'{run}' logged no {metric!r}; its train lines hold {', '.join(logged) or 'none'}."
+            )
+    steps = np.array([step for step, _ in points], dtype=np.int64)
+    values = np.array([value for _, value in points], dtype=np.float64)
+    return Curve(Path(run), steps, values)
 
 
-def read_curves(runs: Sequence[str | os.PathLike]) -> dict[str, list[Curve]]:
-    """``{method: [its runs' curves]}`` in the order the methods first appear in ``runs``."""
+def read_curves(runs: Sequence[str | os.PathLike], metric: str = RETURN) -> dict[str, list[Curve]]:
+    """``{method: [its runs' curves of metric]}`` in the order the methods first appear in
+    ``runs``."""
     curves: dict[str, list[Curve]] = {}
     for run in runs:
-        curves.setdefault(method_name(run), []).append(read_curve(run))
+        curves.setdefault(method_name(run), []).append(read_curve(run, metric))
     return curves
 
 
@@ -96,9 +112,13 @@ def mean_curve(curves: Sequence[Curve]) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 
 def plot_curves(
-    curves: Mapping[str, Sequence[Curve]], path: str | os.PathLike, title: str = ""
+    curves: Mapping[str, Sequence[Curve]],
+    path: str | os.PathLike,
+    title: str = "",
+    metric: str = RETURN,
 ) -> None:
-    """Draws ``curves`` (from :func:`read_curves`) into the picture ``path`` (.png)."""
+    """Draws ``curves`` (from :func:`read_curves`) of ``metric`` into the picture ``path``
+    (.png)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -114,7 +134,7 @@ def plot_curves(
         axes.plot(steps, mean, color=color, linewidth=2.0, label=f"{method} ({seeds})")
         axes.fill_between(steps, mean - std, mean + std, color=color, alpha=0.15, linewidth=0)
     axes.set_xlabel("training step")
-    axes.set_ylabel("mean team return (standard world)")
+    axes.set_ylabel("mean team return (standard world)" if metric == RETURN else metric)
     axes.set_title(title)
     axes.grid(alpha=0.3)
     axes.legend(fontsize="small")

@@ -60,3 +60,24 @@ def test_a_run_without_evaluations_is_one_line_naming_the_fix(
     assert main(["plot", "curves", str(run), "-o", str(out)]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and message in lines[0] and not out.exists()
+
+
+def test_a_logged_diagnostic_is_drawn_from_the_train_lines(tmp_path, capsys):
+    run = tmp_path / "omar-seed0"
+    run.mkdir()
+    records = [
+        {"step": 100, "kind": "train", "q_gap": 2.5},
+        {"step": 100, "kind": "eval", "return_mean": 7.0, "return_std": 0.0},
+        {"step": 200, "kind": "train", "q_gap": -1.0},
+    ]
+    (run / "progress.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    (curve,) = read_curves([run], metric="q_gap")["omar"]
+    np.testing.assert_array_equal(curve.steps, [100, 200])
+    np.testing.assert_array_equal(curve.returns, [2.5, -1.0])
+    out = tmp_path / "gap.png"
+    assert main(["plot", "curves", str(run), "--metric", "q_gap", "-o", str(out)]) == 0
+    assert out.read_bytes()[:4] == b"\x89PNG"
+    unknown = ["--metric", "q_bias", "-o", str(out), "--overwrite"]
+    assert main(["plot", "curves", str(run), *unknown]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith("logged no 'q_bias'; its train lines hold q_gap.")

@@ -3,7 +3,8 @@ import dataclasses
 
 import torch
 
-from mcgd_agent.mcgd.learner import MCGDLearner, normalised_q_loss, polyak_update
+from mcgd_agent.base.learning import normalised_q_loss, polyak_update
+from mcgd_agent.mcgd.learner import MCGDLearner
 
 from .agent_testing import TINY, random_batch, random_task, record_adjacencies
 
