@@ -22,18 +22,38 @@ class EnsembleLinear(nn.Module):
         return torch.baddbmm(self.bias, x, self.weight)
 
 
-class EnsembleMLP(nn.Module):
-    """``members`` MLPs with two ReLU hidden layers: ``(members, B, in) -> (members, B, out)``."""
+ACTIVATIONS = {"relu": nn.ReLU, "mish": nn.Mish}
+"""The hidden activations an :class:`EnsembleMLP` may use, by name."""
 
-    def __init__(self, members: int, in_dim: int, hidden_dim: int, out_dim: int):
+
+class EnsembleMLP(nn.Module):
+    """``members`` MLPs: ``(members, B, in) -> (members, B, out)``.
+
+    Args:
+        members, in_dim, hidden_dim, out_dim: the ensemble's size and widths.
+        hidden_layers: how many hidden layers (two by default).
+        activation: a name of :data:`ACTIVATIONS` (ReLU by default).
+    """
+
+    def __init__(
+        self,
+        members: int,
+        in_dim: int,
+        hidden_dim: int,
+        out_dim: int,
+        hidden_layers: int = 2,
+        activation: str = "relu",
+    ):
         super().__init__()
-        self.layers = nn.Sequential(
-            EnsembleLinear(members, in_dim, hidden_dim),
-            nn.ReLU(),
-            EnsembleLinear(members, hidden_dim, hidden_dim),
-            nn.ReLU(),
-            EnsembleLinear(members, hidden_dim, out_dim),
-        )
+        if activation not in ACTIVATIONS:
+            raise ValueError(
+                f"unknown activation {activation!r}; choose one of {sorted(ACTIVATIONS)}."
+            )
+        widths = [in_dim] + [hidden_dim] * hidden_layers
+        layers: list[nn.Module] = []
+        for width_in, width_out in zip(widths, widths[1:]):
+            layers += [EnsembleLinear(members, width_in, width_out), ACTIVATIONS[activation]()]
+        self.layers = nn.Sequential(*layers, EnsembleLinear(members, widths[-1], out_dim))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.layers(x)

@@ -16,7 +16,7 @@ its file, so a resume on another dataset is refused.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -31,6 +31,17 @@ CHECKPOINT_VERSION = 1
 
 file_fingerprint = file_sha256
 """The SHA-256 of a file's bytes, as 64 hex digits (how a checkpoint names its dataset)."""
+
+
+def stored_config(config_class: type, values: Mapping[str, Any]) -> Any:
+    """The config a checkpoint's ``values`` describe: a field it does not hold takes the value
+    runs had before the field existed (the class's ``EARLIER_DEFAULTS``), else its default.
+
+    Raises:
+        TypeError, ValueError: a field the class does not have, or a value it refuses.
+    """
+    earlier = getattr(config_class, "EARLIER_DEFAULTS", {})
+    return config_class(**{**earlier, **values})
 
 
 def save_checkpoint(directory: str | os.PathLike, payload: dict[str, Any]) -> Path:

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from data_tools.config_arguments import check_field_types
-from mcgd_agent.base.checkpoint import load_checkpoint, rebuilding_from
+from mcgd_agent.base.checkpoint import load_checkpoint, rebuilding_from, stored_config
 from mcgd_agent.base.device import Device, resolve_device
 from mcgd_envs.policies import EnvInfo
 
@@ -168,5 +168,5 @@ def load_run(
         )
     check_field_types(acting, "--acting", config_class)
     with rebuilding_from(directory):
-        config = config_class(**{**checkpoint["algo_config"], **acting})
+        config = stored_config(config_class, {**checkpoint["algo_config"], **acting})
         return config, EnvInfo.from_dict(checkpoint["task"]), checkpoint["learner"]

@@ -19,6 +19,11 @@ from typing import Any, ClassVar
 from data_tools.config_checks import check_ranges, require, require_choice
 from mcgd_agent.diffusion.schedule import NOISE_SCHEDULES
 
+PREDICTIONS = ("noise", "clean")
+"""What a diffusion baseline's denoisers may predict."""
+ACTIVATION_NAMES = ("mish", "relu")
+"""The hidden activations a config may name (``data_tools.behavior.networks.ACTIVATIONS``)."""
+
 LINEAR_SCHEDULE_MIN_STEPS = 21
 """The linear schedule's last beta is ``20 / K``, which must stay below 1."""
 
@@ -149,25 +154,42 @@ are OMAR's MaMuJoCo block (256 wide, 3e-4, gamma 0.99, tau 0.005)."""
 @dataclass(frozen=True)
 class DiffusionQLConfig:
     """Diffusion-QL (Wang et al. 2023) for every agent on its own: a DDPM over its action given
-    its own observation, twin decentralised critics, and the normalised Q term."""
+    its own observation, twin decentralised critics, and the normalised Q term. The defaults are
+    its authors' code (``Zhendong-Wang/Diffusion-Policies-for-Offline-RL``: ``main.py``,
+    ``agents/ql_diffusion.py``, ``agents/diffusion.py``, ``agents/model.py``) for
+    halfcheetah-medium."""
 
     ACTING_FIELDS: ClassVar[tuple[str, ...]] = ("action_samples",)
     """The fields only acting reads (``mcgd eval --acting``)."""
+    EARLIER_DEFAULTS: ClassVar[Mapping[str, Any]] = MappingProxyType(
+        {"prediction": "clean", "hidden_layers": 2, "activation": "relu", "ema_every": 1}
+    )
+    """What a run stored before these fields existed trained with (mcgd-suite 0.1.0: x0
+    prediction, two ReLU layers, an EMA step every update), so it loads as it trained."""
 
     diffusion_steps: int = 5
-    """K, the number of noising iterations (Diffusion-QL uses 5)."""
-    noise_schedule: str = "cosine"
-    """Betas: 'cosine' (any K) or 'linear' (DDPM's, rescaled for K; needs K > 20)."""
+    """K, the number of noising iterations (Diffusion-QL's T = 5)."""
+    noise_schedule: str = "vp"
+    """Betas: 'vp' (Diffusion-QL's default), 'cosine' (any K) or 'linear' (DDPM's, rescaled for
+    K; needs K > 20)."""
+    prediction: str = "noise"
+    """What the denoisers predict: 'noise' (Diffusion-QL's predict_epsilon; the imitation loss
+    is the noise's MSE) or 'clean' (the action itself, as MCGD's denoiser)."""
     denoiser_hidden_dim: int = 256
-    """Width of the two hidden layers of every per-agent denoiser MLP."""
+    """Width of the hidden layers of every per-agent denoiser MLP."""
     critic_hidden_dim: int = 256
-    """Width of the two hidden layers of every per-agent Q network."""
+    """Width of the hidden layers of every per-agent Q network."""
+    hidden_layers: int = 3
+    """Hidden layers of every denoiser and Q network (Diffusion-QL's 3)."""
+    activation: str = "mish"
+    """Their activation: 'mish' (Diffusion-QL's) or 'relu'."""
     denoiser_lr: float = 3e-4
     """Adam learning rate of the denoisers (Diffusion-QL's 3e-4)."""
     critic_lr: float = 3e-4
     """Adam learning rate of the critics."""
     q_weight: float = 1.0
-    """eta, the weight of the normalised Q term beside the denoising loss (0: a diffusion BC)."""
+    """eta, the weight of the normalised Q term beside the denoising loss (0: a diffusion BC;
+    Diffusion-QL's 1.0 on every locomotion dataset)."""
     gamma: float = 0.99
     """Discount factor."""
     tau: float = 0.005
@@ -175,21 +197,29 @@ class DiffusionQLConfig:
     ema_decay: float = 0.995
     """Decay of the exponential moving average of the denoisers (the acting networks)."""
     ema_start: int = 1_000
-    """Steps during which the EMA denoisers are a plain copy (Diffusion-QL's step_start_ema)."""
-    grad_clip: float = 10.0
-    """Largest gradient norm of each network per step (0: no clipping)."""
+    """Steps during which the EMA denoisers are a plain copy (Diffusion-QL's step_start_ema; its
+    EMA stays at the initial weights until then, which only its first targets see)."""
+    ema_every: int = 5
+    """Updates between two EMA steps after ``ema_start`` (Diffusion-QL's update_ema_every)."""
+    grad_clip: float = 9.0
+    """Largest gradient norm of each network per step (0: no clipping; Diffusion-QL's gn, 9.0
+    for halfcheetah-medium; see the data-quality defaults in ``mcgd train --help``)."""
     action_samples: int = 50
     """Actions each agent draws when acting; it executes one drawn with probability softmax(Q)
     of the target critics (Diffusion-QL's selection; 1: a single draw)."""
 
     def __post_init__(self) -> None:
         require_choice("noise_schedule", self.noise_schedule, NOISE_SCHEDULES)
+        require_choice("prediction", self.prediction, PREDICTIONS)
+        require_choice("activation", self.activation, ACTIVATION_NAMES)
         minimum = LINEAR_SCHEDULE_MIN_STEPS if self.noise_schedule == "linear" else 1
         wanted = f"at least {minimum} with the {self.noise_schedule!r} schedule"
         if self.noise_schedule == "linear":
-            wanted += " (its last beta is 20 / K); use 'cosine' for fewer steps"
+            wanted += " (its last beta is 20 / K); use 'vp' or 'cosine' for fewer steps"
         require(self.diffusion_steps >= minimum, "diffusion_steps", self.diffusion_steps, wanted)
         sizes = ("denoiser_hidden_dim", "critic_hidden_dim", "action_samples")
         check_ranges(self, sizes, rates=("denoiser_lr", "critic_lr"))
         require(self.q_weight >= 0, "q_weight", self.q_weight, "0 or more")
         require(0 <= self.ema_decay < 1, "ema_decay", self.ema_decay, "in [0, 1)")
+        require(self.ema_every >= 1, "ema_every", self.ema_every, "at least 1")
+        require(1 <= self.hidden_layers <= 8, "hidden_layers", self.hidden_layers, "in 1..8")

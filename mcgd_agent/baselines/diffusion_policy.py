@@ -33,8 +33,15 @@ def build_networks(
 ) -> tuple[AgentDenoisers, DecentralisedCritics]:
     """The denoisers and the critics of ``config`` for ``task``, both reading ``normalizer``."""
     sizes = (task.num_agents, task.obs_dim, task.act_dim)
-    denoisers = AgentDenoisers(*sizes, config.denoiser_hidden_dim, normalizer)
-    critics = DecentralisedCritics(*sizes, config.critic_hidden_dim, normalizer)
+    shape = {"hidden_layers": config.hidden_layers, "activation": config.activation}
+    denoisers = AgentDenoisers(
+        *sizes,
+        config.denoiser_hidden_dim,
+        normalizer,
+        predicts_noise=config.prediction == "noise",
+        **shape,
+    )
+    critics = DecentralisedCritics(*sizes, config.critic_hidden_dim, normalizer, **shape)
     return denoisers, critics
 
 
@@ -51,6 +58,34 @@ def isotropic_factor(actions: torch.Tensor) -> torch.Tensor:
     return identity.expand(batch, num_agents, action_dim, action_dim)
 
 
+def predicted_clean(
+    denoisers: AgentDenoisers,
+    nodes: NodeDiffusion,
+    noisy_actions: torch.Tensor,
+    steps: int | torch.Tensor,
+    observations: torch.Tensor,
+) -> torch.Tensor:
+    """The denoisers' estimate of the clean actions at step ``k``: their own prediction, or
+    the one their predicted noise implies (:meth:`NodeDiffusion.clean_from_noise`).
+
+    Args:
+        denoisers: the per-agent denoisers.
+        nodes: the action noise process.
+        noisy_actions: float ``(B, n, d)``, ``a_k``.
+        steps: ``k``, an int or long ``(B,)``.
+        observations: float ``(B, n, obs_dim)``.
+
+    Returns:
+        float ``(B, n, d)`` in ``[-1, 1]``.
+    """
+    batch = noisy_actions.shape[0]
+    step_tensor = nodes.schedule.step_tensor(steps, batch).to(noisy_actions.device)
+    output = denoisers(noisy_actions, step_tensor, observations)
+    if not denoisers.predicts_noise:
+        return output
+    return nodes.clean_from_noise(noisy_actions, output, steps, isotropic_factor(noisy_actions))
+
+
 def reverse_chain(
     denoisers: AgentDenoisers,
     nodes: NodeDiffusion,
@@ -59,9 +94,9 @@ def reverse_chain(
 ) -> torch.Tensor:
     """DDPM ancestral sampling of every agent's action, ``a_K ~ N(0, I)`` down to ``a_0``.
 
-    At each step ``k`` the denoisers predict ``a_hat_0`` and ``a_{k-1}`` is drawn from
-    ``q(a_{k-1} | a_k, a_hat_0)``; the last step returns ``a_hat_0`` itself. Gradients flow
-    through every step (Diffusion-QL's Q term needs them).
+    At each step ``k`` the denoisers' :func:`predicted_clean` ``a_hat_0`` gives ``a_{k-1}``,
+    drawn from ``q(a_{k-1} | a_k, a_hat_0)``; the last step returns ``a_hat_0`` itself.
+    Gradients flow through every step (Diffusion-QL's Q term needs them).
 
     Args:
         denoisers: the per-agent denoisers.
@@ -78,8 +113,7 @@ def reverse_chain(
     actions = torch.randn(shape, generator=generator, device=device)
     factor = isotropic_factor(actions)
     for step in range(nodes.schedule.num_steps, 0, -1):
-        steps = torch.full((batch,), step, dtype=torch.long, device=device)
-        predicted = denoisers(actions, steps, observations)
+        predicted = predicted_clean(denoisers, nodes, actions, step, observations)
         actions = nodes.ddpm_step(actions, predicted, step, factor, generator=generator)
     return actions
 

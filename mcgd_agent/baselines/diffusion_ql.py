@@ -2,19 +2,21 @@
 ``agents/ql_diffusion.py``) for every agent: MCGD without its coordination graph.
 
 Agent ``i``'s policy is a DDPM over its action given its own observation, its twin critics read
-``(o_i, a_i)`` (:mod:`mcgd_agent.baselines.diffusion_policy`). The denoisers predict the clean
-action (x0), as MCGD's does. One :meth:`DiffusionQLLearner.update` on a batch of transitions:
+``(o_i, a_i)`` (:mod:`mcgd_agent.baselines.diffusion_policy`). The denoisers predict the
+noise of the noisy action (Diffusion-QL's ``predict_epsilon``; ``prediction = "clean"``: the clean
+action, as MCGD's does). One :meth:`DiffusionQLLearner.update` on a batch of transitions:
 
 1. **Critics** (TD). The next actions ``a'`` are a full reverse chain of the EMA denoisers at the
    next observations; ``y_i = r_i + gamma (1 - terminated) min(Q1'_i, Q2'_i)(o'_i, a'_i)``.
 2. **Denoisers.** One step ``k ~ U{1..K}`` per transition noises the actions,
    ``a_k = sqrt(alpha_bar_k) a + sqrt(1 - alpha_bar_k) z``, and
-   ``L = MSE(f(a_k, k, o), a) + q_weight * q_loss(a_hat)``, where ``a_hat`` is a full reverse
+   ``L = MSE(f(a_k, k, o), z) + q_weight * q_loss(a_hat)`` (``MSE(f, a)`` when the denoisers
+   predict the clean action), where ``a_hat`` is a full reverse
    chain of the denoisers at ``o`` (gradients through every step) and
    ``q_loss = -Q1(o, a_hat).mean() / |Q2(o, a_hat)|.mean().detach()``, heads swapped with
    probability 1/2.
-3. **Averages.** The EMA denoisers follow with decay ``ema_decay`` (a copy for the first
-   ``ema_start`` updates), the target critics with rate ``tau``.
+3. **Averages.** The EMA denoisers follow with decay ``ema_decay`` every ``ema_every`` updates
+   (a copy for the first ``ema_start`` updates), the target critics with rate ``tau``.
 """
 
 from __future__ import annotations
@@ -85,8 +87,10 @@ class DiffusionQLLearner(BaselineLearner):
         inputs = self.critics.inputs(batch["observations"])
         losses = self._update_critics(batch, inputs)
         losses |= self._update_denoisers(batch["observations"], batch["actions"], inputs)
-        ema_rate = 1.0 if self.updates < config.ema_start else 1.0 - config.ema_decay
-        polyak_update(self.ema_denoisers, self.denoisers, ema_rate)
+        if self.updates < config.ema_start:
+            polyak_update(self.ema_denoisers, self.denoisers, 1.0)
+        elif self.updates % config.ema_every == 0:
+            polyak_update(self.ema_denoisers, self.denoisers, 1.0 - config.ema_decay)
         polyak_update(self.target_critics, self.critics, config.tau)
         self.updates += 1
         return with_q_gap(losses)
@@ -118,8 +122,10 @@ class DiffusionQLLearner(BaselineLearner):
             generator=self.generator,
             device=self.device,
         )
-        noisy_actions = nodes.q_sample(actions, steps, isotropic_factor(actions), self.generator)
-        action_loss = F.mse_loss(self.denoisers(noisy_actions, steps, observations), actions)
+        noise = torch.randn(actions.shape, generator=self.generator, device=self.device)
+        noisy_actions = nodes.add_noise(actions, noise, steps, isotropic_factor(actions))
+        target = noise if self.denoisers.predicts_noise else actions
+        action_loss = F.mse_loss(self.denoisers(noisy_actions, steps, observations), target)
         sampled = reverse_chain(self.denoisers, nodes, observations, self.generator)
         q_loss, q_policy = critics_q_term(self.critics, inputs, sampled, self.generator)
         q_term = config.q_weight * q_loss

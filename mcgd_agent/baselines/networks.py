@@ -1,7 +1,8 @@
 """The baselines' per-agent networks: deterministic actors, decentralised twin critics and
 diffusion denoisers.
 
-Each holds one small MLP per agent (two hidden ReLU layers), all agents' MLPs evaluated together
+Each holds one small MLP per agent (two hidden ReLU layers unless set otherwise: Diffusion-QL's
+have three Mish layers), all agents' MLPs evaluated together
 by batched matrix products (:class:`data_tools.behavior.networks.EnsembleMLP`). Each reads raw
 observations through its :class:`ObservationNormalizer`, whose buffers travel in its state dict.
 
@@ -42,14 +43,15 @@ def leading_members(ensemble: EnsembleMLP, inputs: torch.Tensor) -> torch.Tensor
 
 
 class AgentMLPs(nn.Module):
-    """One ``tanh``-bounded MLP per agent on its standardised observation and ``extra_dim``
-    further features.
+    """One MLP per agent on its standardised observation and ``extra_dim`` further features.
 
     Args:
         num_agents, obs_dim, act_dim: ``n``, the per-agent observation size and ``d``.
         hidden_dim: width of the hidden layers.
         normalizer: observation standardisation; identity if ``None``.
         extra_dim: entries read beside the observation.
+        hidden_layers, activation: depth and activation
+            (:class:`data_tools.behavior.networks.EnsembleMLP`).
     """
 
     def __init__(
@@ -60,17 +62,25 @@ class AgentMLPs(nn.Module):
         hidden_dim: int = 256,
         normalizer: ObservationNormalizer | None = None,
         extra_dim: int = 0,
+        hidden_layers: int = 2,
+        activation: str = "relu",
     ) -> None:
         super().__init__()
         self.act_dim = act_dim
         self.normalizer = normalizer or ObservationNormalizer.identity(obs_dim)
-        self.net = EnsembleMLP(num_agents, obs_dim + extra_dim, hidden_dim, act_dim)
+        self.net = EnsembleMLP(
+            num_agents, obs_dim + extra_dim, hidden_dim, act_dim, hidden_layers, activation
+        )
+
+    def outputs(self, observations: torch.Tensor, *extra: torch.Tensor) -> torch.Tensor:
+        """``observations (B, n, obs_dim)`` (raw) and ``extra`` features ``(B, n, .)`` ->
+        float ``(B, n, d)``, unbounded."""
+        inputs = torch.cat([self.normalizer(observations), *extra], dim=-1)
+        return self.net(inputs.transpose(0, 1)).transpose(0, 1)
 
     def bounded(self, observations: torch.Tensor, *extra: torch.Tensor) -> torch.Tensor:
-        """``observations (B, n, obs_dim)`` (raw) and ``extra`` features ``(B, n, .)`` ->
-        float ``(B, n, d)`` in ``[-1, 1]``."""
-        inputs = torch.cat([self.normalizer(observations), *extra], dim=-1)
-        return torch.tanh(self.net(inputs.transpose(0, 1))).transpose(0, 1)
+        """:meth:`outputs` through ``tanh``: float ``(B, n, d)`` in ``[-1, 1]``."""
+        return torch.tanh(self.outputs(observations, *extra))
 
 
 class AgentActors(AgentMLPs):
@@ -96,6 +106,8 @@ class DecentralisedCritics(AgentCritics):
         act_dim: int,
         hidden_dim: int = 256,
         normalizer: ObservationNormalizer | None = None,
+        hidden_layers: int = 2,
+        activation: str = "relu",
     ) -> None:
         super().__init__(
             num_agents,
@@ -104,6 +116,8 @@ class DecentralisedCritics(AgentCritics):
             hidden_dim,
             own_observation=False,
             normalizer=normalizer,
+            hidden_layers=hidden_layers,
+            activation=activation,
         )
 
     def inputs(
@@ -132,13 +146,17 @@ class DecentralisedCritics(AgentCritics):
 
 
 class AgentDenoisers(AgentMLPs):
-    """One x0-predicting denoiser ``f_i(a_k, k, o_i) -> a_hat_0`` per agent (Diffusion-QL's MLP,
-    conditioned on the agent's own observation).
+    """One denoiser ``f_i(a_k, k, o_i)`` per agent (Diffusion-QL's MLP, conditioned on the
+    agent's own observation): it predicts the noise ``z`` of ``a_k`` (Diffusion-QL's
+    ``predict_epsilon``, unbounded), or the clean action (x0, in ``[-1, 1]``).
 
     Args:
         num_agents, obs_dim, act_dim: ``n``, the per-agent observation size and ``d``.
         hidden_dim: width of the hidden layers.
         normalizer: observation standardisation; identity if ``None``.
+        predicts_noise: predict ``z`` instead of the clean action.
+        hidden_layers, activation: depth and activation
+            (:class:`data_tools.behavior.networks.EnsembleMLP`).
     """
 
     def __init__(
@@ -148,15 +166,28 @@ class AgentDenoisers(AgentMLPs):
         act_dim: int,
         hidden_dim: int = 256,
         normalizer: ObservationNormalizer | None = None,
+        predicts_noise: bool = False,
+        hidden_layers: int = 2,
+        activation: str = "relu",
     ) -> None:
         extra_dim = act_dim + STEP_EMBEDDING_DIM
-        super().__init__(num_agents, obs_dim, act_dim, hidden_dim, normalizer, extra_dim)
+        super().__init__(
+            num_agents,
+            obs_dim,
+            act_dim,
+            hidden_dim,
+            normalizer,
+            extra_dim,
+            hidden_layers,
+            activation,
+        )
+        self.predicts_noise = predicts_noise
         self.step_embedding = SinusoidalStepEmbedding(STEP_EMBEDDING_DIM)
 
     def forward(
         self, noisy_actions: torch.Tensor, steps: torch.Tensor, observations: torch.Tensor
     ) -> torch.Tensor:
-        """The predicted clean actions.
+        """The predicted noise, or the predicted clean actions.
 
         Args:
             noisy_actions: float ``(B, n, d)``, ``a_k``.
@@ -164,8 +195,9 @@ class AgentDenoisers(AgentMLPs):
             observations: float ``(B, n, obs_dim)``, raw.
 
         Returns:
-            float ``(B, n, d)`` in ``[-1, 1]``.
+            float ``(B, n, d)``: ``z_hat``, or ``a_hat_0`` in ``[-1, 1]``.
         """
         step_features = self.step_embedding(steps).unsqueeze(1)
         step_features = step_features.expand(-1, observations.shape[1], -1)
-        return self.bounded(observations, noisy_actions, step_features)
+        head = self.outputs if self.predicts_noise else self.bounded
+        return head(observations, noisy_actions, step_features)

@@ -165,7 +165,12 @@ def _algorithm_default_notes() -> dict[str, str]:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from mcgd_agent.base.checkpoint import CHECKPOINT_NAME, load_checkpoint, rebuilding_from
+    from mcgd_agent.base.checkpoint import (
+        CHECKPOINT_NAME,
+        load_checkpoint,
+        rebuilding_from,
+        stored_config,
+    )
     from mcgd_agent.base.device import resolve_device
     from mcgd_agent.training.trainer import Trainer
 
@@ -182,7 +187,7 @@ def _train(args: argparse.Namespace) -> int:
                     f"or train --algo {args.algo} into a new --out."
                 )
             stored_train = TrainConfig(**checkpoint["train_config"])
-            stored_algo = entry.config_class(**checkpoint["algo_config"])
+            stored_algo = stored_config(entry.config_class, checkpoint["algo_config"])
         train_config, algo_config = _requested_configs(args, entry, stored_train, stored_algo)
         _check_resume_matches((stored_train, stored_algo), (train_config, algo_config), args)
         trainer = Trainer.resume(args.dataset, args.out, steps=train_config.steps, device=device)

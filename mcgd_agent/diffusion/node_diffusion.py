@@ -123,6 +123,31 @@ class NodeDiffusion:
         shaped = _shape_noise(noise_factor, standard_noise)
         return alpha_bar.sqrt() * clean_actions + (1 - alpha_bar).sqrt() * shaped
 
+    def clean_from_noise(
+        self,
+        noisy_actions: torch.Tensor,
+        predicted_noise: torch.Tensor,
+        steps: Steps,
+        noise_factor: torch.Tensor,
+    ) -> torch.Tensor:
+        """The clean actions :meth:`add_noise` started from, given its noise ``z_hat``:
+        ``a_hat_0 = (a_k - sqrt(1 - alpha_bar_k) L_i z_hat) / sqrt(alpha_bar_k)``, clipped to
+        ``[-1, 1]`` (Diffusion-QL's ``predict_start_from_noise`` and ``clip_denoised``).
+
+        Args:
+            noisy_actions: float ``(B, n, d)``, ``a_k``.
+            predicted_noise: float ``(B, n, d)``, ``z_hat``.
+            steps: ``k``, an int or long ``(B,)``, each in ``1 .. K``.
+            noise_factor: float ``(B, n, d, d)``, ``L_i``.
+
+        Returns:
+            float ``(B, n, d)`` in ``[-1, 1]``.
+        """
+        indices = self.schedule.step_tensor(steps, noisy_actions.shape[0])
+        alpha_bar = self._alpha_bar(indices, noisy_actions)
+        shaped = _shape_noise(noise_factor, predicted_noise)
+        return ((noisy_actions - (1 - alpha_bar).sqrt() * shaped) / alpha_bar.sqrt()).clamp(-1, 1)
+
     def q_sample(
         self,
         clean_actions: torch.Tensor,

@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import torch
 
-NOISE_SCHEDULES = ("linear", "cosine")
-"""The schedules a config may name: the constructors :meth:`NoiseSchedule.linear` and
-:meth:`NoiseSchedule.cosine`."""
+NOISE_SCHEDULES = ("linear", "cosine", "vp")
+"""The schedules a config may name: the constructors :meth:`NoiseSchedule.linear`,
+:meth:`NoiseSchedule.cosine` and :meth:`NoiseSchedule.vp`."""
 
 Steps = int | torch.Tensor
 """A diffusion step: one ``int`` for the whole batch, or a long tensor ``(B,)``, one per graph."""
@@ -88,9 +88,25 @@ class NoiseSchedule:
         return cls(betas.clamp(max=max_beta))
 
     @classmethod
+    def vp(cls, num_steps: int, beta_min: float = 0.1, beta_max: float = 10.0) -> NoiseSchedule:
+        """The variance-preserving SDE's schedule discretised over ``K`` steps (Diffusion-QL's
+        ``vp_beta_schedule``, its default): ``beta_k = 1 - exp(-beta_min / K - (beta_max -
+        beta_min) (2k - 1) / (2 K^2))``.
+
+        Args:
+            num_steps: ``K``, the number of iterations.
+            beta_min, beta_max: the SDE's noise rates at its start and end.
+        """
+        _check_num_steps(num_steps)
+        k = torch.arange(1, num_steps + 1, dtype=torch.float64)
+        exponent = beta_min / num_steps + 0.5 * (beta_max - beta_min) * (2 * k - 1) / num_steps**2
+        return cls(1 - torch.exp(-exponent))
+
+    @classmethod
     def from_name(cls, name: str, num_steps: int) -> NoiseSchedule:
-        """The schedule called ``name`` (``"linear"`` or ``"cosine"``) with its default settings."""
-        makers = {"linear": cls.linear, "cosine": cls.cosine}
+        """The schedule called ``name`` (one of :data:`NOISE_SCHEDULES`) with its default
+        settings."""
+        makers = {"linear": cls.linear, "cosine": cls.cosine, "vp": cls.vp}
         if name not in makers:
             raise ValueError(f"unknown noise schedule {name!r}; choose one of {sorted(makers)}.")
         return makers[name](num_steps)

@@ -37,7 +37,7 @@ def neighbourhood_mean(values: torch.Tensor, neighbours: torch.Tensor) -> torch.
 
 
 class AgentCritics(nn.Module):
-    """Two Q networks per agent (two hidden ReLU layers each).
+    """Two Q networks per agent (two hidden ReLU layers each by default).
 
     Args:
         num_agents: ``n``.
@@ -46,6 +46,8 @@ class AgentCritics(nn.Module):
         hidden_dim: width of the hidden layers.
         own_observation: the input holds ``o_i`` beside ``o_bar_i``.
         normalizer: observation standardisation; identity if ``None``.
+        hidden_layers, activation: depth and activation of each Q network
+            (:class:`data_tools.behavior.networks.EnsembleMLP`).
     """
 
     def __init__(
@@ -56,13 +58,17 @@ class AgentCritics(nn.Module):
         hidden_dim: int = 256,
         own_observation: bool = True,
         normalizer: ObservationNormalizer | None = None,
+        hidden_layers: int = 2,
+        activation: str = "relu",
     ) -> None:
         super().__init__()
         self.num_agents = num_agents
         self.own_observation = own_observation
         self.normalizer = normalizer or ObservationNormalizer.identity(obs_dim)
         input_dim = obs_dim * (2 if own_observation else 1) + act_dim
-        self.net = EnsembleMLP(2 * num_agents, input_dim, hidden_dim, 1)
+        self.net = EnsembleMLP(
+            2 * num_agents, input_dim, hidden_dim, 1, hidden_layers, activation
+        )
 
     def inputs(self, observations: torch.Tensor, neighbours: torch.Tensor) -> torch.Tensor:
         """What agent ``i``'s critics read besides its action.

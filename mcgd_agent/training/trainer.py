@@ -47,6 +47,7 @@ from mcgd_agent.base.checkpoint import (
     load_checkpoint,
     rebuilding_from,
     save_checkpoint,
+    stored_config,
 )
 from mcgd_agent.base.device import Device, resolve_device
 from mcgd_agent.networks.normalization import observation_statistics
@@ -189,7 +190,7 @@ class Trainer:
             stored = {key: str(checkpoint["dataset"][key]) for key in ("path", "sha256")}
             entry = algorithm(checkpoint["algo"])
             train_config = TrainConfig(**checkpoint["train_config"])
-            algo_config = entry.config_class(**checkpoint["algo_config"])
+            algo_config = stored_config(entry.config_class, checkpoint["algo_config"])
         if fingerprint != stored["sha256"]:
             raise ValueError(
                 f"'{run_dir}' was trained on '{stored['path']}' (SHA-256 "

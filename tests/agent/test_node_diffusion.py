@@ -214,3 +214,19 @@ def test_bad_inputs_are_refused():
         one_hot_actions(torch.tensor([[4]]), 4)
     with pytest.raises(ValueError, match="long indices"):
         one_hot_actions(torch.tensor([[1.0]]), 4)
+
+
+@pytest.mark.parametrize("isotropic", [True, False])
+def test_the_clean_actions_follow_back_from_the_noise_that_was_added(isotropic):
+    nodes = NodeDiffusion(NoiseSchedule.from_name("vp", 5), isotropic=isotropic)
+    actions, neighbours = random_actions(6, 3, 2, seed=4)
+    actions = actions.clamp(-0.99, 0.99)
+    factor = nodes.noise_factor(actions, neighbours)
+    noise = torch.randn(
+        actions.shape, generator=torch.Generator().manual_seed(1), dtype=actions.dtype
+    )
+    steps = torch.tensor([1, 2, 3, 4, 5, 5])
+    noisy = nodes.add_noise(actions, noise, steps, factor)
+    torch.testing.assert_close(nodes.clean_from_noise(noisy, noise, steps, factor), actions)
+    far = nodes.clean_from_noise(noisy, noise - 50.0, steps, factor)
+    assert float(far.abs().max()) == 1.0  # clipped to the action box

@@ -86,3 +86,12 @@ def test_sampling_steps_run_from_K_to_zero_strictly_decreasing(count):
     assert all(a > b for a, b in zip(steps, steps[1:], strict=False))
     with pytest.raises(ValueError, match="num_sampling_steps"):
         NoiseSchedule.linear(100).sampling_steps(101)
+
+
+def test_vp_schedule_is_diffusion_qls_for_five_steps():
+    # Diffusion-QL's vp_beta_schedule(5): t = 1..5, b_min 0.1, b_max 10
+    expected = [1 - math.exp(-0.1 / 5 - 0.5 * (10 - 0.1) * (2 * t - 1) / 25) for t in range(1, 6)]
+    schedule = NoiseSchedule.from_name("vp", 5)
+    torch.testing.assert_close(schedule.betas, torch.tensor(expected, dtype=torch.float64))
+    assert 0.19 < float(schedule.betas[0]) < 0.20 and 0.83 < float(schedule.betas[-1]) < 0.84
+    assert float(schedule.alpha_bars[-1]) < 1e-2  # the last step leaves about 0.7 % signal
