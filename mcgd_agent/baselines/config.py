@@ -151,6 +151,46 @@ norm clipped at 0.5 and pure imitation of the searched action. :class:`OMARConfi
 are OMAR's MaMuJoCo block (256 wide, 3e-4, gamma 0.99, tau 0.005)."""
 
 
+OMAR_MAMUJOCO_RECIPE: Mapping[str, Mapping[str, Any]] = MappingProxyType(
+    {
+        "mamujoco": MappingProxyType(
+            {
+                "grad_clip": 0.5,
+                "cql_policy_samples": 10,
+                "cem_iterations": 2,
+                "cem_samples": 20,
+                "cem_elites": 5,
+            }
+        ),
+        "mamujoco/good": MappingProxyType({"cql_alpha": 5.0, "imitation_weight": 0.5}),
+        "mamujoco/expert": MappingProxyType({"cql_alpha": 5.0, "imitation_weight": 0.5}),
+        "mamujoco/medium": MappingProxyType({"cql_alpha": 1.0, "imitation_weight": 0.7}),
+        "mamujoco/medium-replay": MappingProxyType({"cql_alpha": 5.0, "imitation_weight": 0.9}),
+        "mamujoco/poor": MappingProxyType({"cql_alpha": 1.0, "imitation_weight": 1.0}),
+        "mamujoco/random": MappingProxyType({"cql_alpha": 1.0, "imitation_weight": 1.0}),
+    }
+)
+"""OMAR's MaMuJoCo recipe (``ling-pan/OMAR`` @0e52ad6, ``main.py`` and ``algorithms/maddpg.py``,
+its ``HalfCheetah-v2`` branches), by data kind
+(:attr:`mcgd_agent.training.algorithms.Algorithm.data_defaults`): gradient norm
+0.5, the penalty's 10 samples around the actors' actions, 2 search rounds of 20 draws with 5
+elites; and per dataset ``cql_alpha`` / ``omar_coe``: expert 5.0 / 0.5 (the suite's ``good``
+level too), medium 1.0 / 0.7, medium-replay 5.0 / 0.9, random 1.0 / 1.0. OMAR's code has no
+``poor`` data; the suite's ``poor`` level takes random's settings, the nearest in quality."""
+
+DIFFUSION_QL_GRADIENT_NORMS: Mapping[str, Mapping[str, Any]] = MappingProxyType(
+    {
+        "mamujoco/good": MappingProxyType({"grad_clip": 7.0}),
+        "mamujoco/expert": MappingProxyType({"grad_clip": 7.0}),
+        "mamujoco/medium-replay": MappingProxyType({"grad_clip": 2.0}),
+    }
+)
+"""Diffusion-QL's gradient norm per dataset (its ``main.py`` hyperparameters for halfcheetah):
+medium 9.0 (:class:`DiffusionQLConfig`'s default, also on the particle tasks, which its code does
+not cover), medium-replay 2.0, medium-expert 7.0 (the suite's ``good`` and ``expert`` levels).
+Its eta is 1.0 on every locomotion dataset, the default ``q_weight``."""
+
+
 @dataclass(frozen=True)
 class DiffusionQLConfig:
     """Diffusion-QL (Wang et al. 2023) for every agent on its own: a DDPM over its action given

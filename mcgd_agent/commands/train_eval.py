@@ -140,8 +140,8 @@ def _add_device_argument(parser: argparse.ArgumentParser, help_text: str) -> Non
 def _algorithm_default_notes() -> dict[str, str]:
     """Per algorithm option, which algorithms read it and their defaults:
     ``"omar; default: 1.0"``, or ``"default: 50 (mcgd), 5 (diffusion-ql)"`` where they differ,
-    then the defaults an algorithm takes on one family of environments
-    (``"; omar on mpe tasks: 0.01"``)."""
+    then the defaults an algorithm takes on one kind of data
+    (``"; omar on mpe data: 0.01"``, ``"; omar on mamujoco/medium data: 0.7"``)."""
     defaults: dict[str, dict[str, Any]] = {}
     for name, entry in ALGORITHMS.items():
         for field in dataclasses.fields(entry.config_class):
@@ -156,9 +156,9 @@ def _algorithm_default_notes() -> dict[str, str]:
         else:
             notes[field_name] = f"{', '.join(by_algo)}; default: {next(iter(by_algo.values()))}"
         notes[field_name] += "".join(
-            f"; {algo} on {family} tasks: {defaults[field_name]!r}"
+            f"; {algo} on {kind} data: {defaults[field_name]!r}"
             for algo in by_algo
-            for family, defaults in ALGORITHMS[algo].family_defaults.items()
+            for kind, defaults in ALGORITHMS[algo].data_defaults.items()
             if field_name in defaults
         )
     return notes
@@ -198,7 +198,7 @@ def _train(args: argparse.Namespace) -> int:
                 "another --out directory."
             )
         train_config, algo_config = _requested_configs(
-            args, entry, TrainConfig(), entry.default_config(_dataset_env_id(args.dataset))
+            args, entry, TrainConfig(), entry.default_config(*_dataset_kind(args.dataset))
         )
         trainer = Trainer(
             args.dataset, args.out, args.algo, train_config, algo_config, device=device
@@ -222,12 +222,13 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _dataset_env_id(path: str) -> str:
-    """The environment id the dataset at ``path`` was recorded in (its arrays are not read)."""
+def _dataset_kind(path: str) -> tuple[str, str]:
+    """The environment id the dataset at ``path`` was recorded in and its quality (its arrays
+    are not read)."""
     import data_tools
 
     with data_tools.load(path, in_memory=False) as dataset:
-        return dataset.env_id
+        return dataset.env_id, dataset.quality
 
 
 def _requested_configs(

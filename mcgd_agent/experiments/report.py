@@ -185,22 +185,25 @@ def config_line(results: Mapping[str, Any]) -> str:
 
 
 def _family_note(results: Mapping[str, Any]) -> str:
-    """`` On the mpe tasks omar's defaults are ...``: the defaults an algorithm of the suite
-    takes on a family of the suite's environments
-    (:attr:`mcgd_agent.training.algorithms.Algorithm.family_defaults`), a sentence each."""
+    """`` On the mpe data omar's defaults are ...``: the defaults an algorithm of the suite
+    takes on a kind of the suite's data, a family or a family and quality
+    (:attr:`mcgd_agent.training.algorithms.Algorithm.data_defaults`), a sentence each."""
     from mcgd_agent.training.algorithms import ALGORITHMS
     from mcgd_envs.registry import spec
 
-    families = {spec(env_id).family for env_id in results["tasks"]}
+    kinds = set()
+    for env_id, task in results["tasks"].items():
+        family = spec(env_id).family
+        kinds |= {family, f"{family}/{task['plan']['quality']}"}
     algos = dict.fromkeys(variant["algo"] for variant in results.get("configs", {}).values())
     notes = []
     for algo in algos:
-        for family, defaults in ALGORITHMS[algo].family_defaults.items():
-            if family in families:
+        for kind, defaults in ALGORITHMS[algo].data_defaults.items():
+            if kind in kinds:
                 fields = ", ".join(f"`{name}` {value}" for name, value in defaults.items())
                 notes.append(
-                    f" On the {family} tasks {algo}'s defaults are its authors' for that "
-                    f"family: {fields}."
+                    f" On the {kind} data {algo}'s defaults are its authors' for that kind: "
+                    f"{fields}."
                 )
     return "".join(notes)
 

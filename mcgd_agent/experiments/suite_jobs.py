@@ -77,7 +77,7 @@ def train(
             eval_episodes=plan.eval_episodes,
             checkpoint_every=min(plan.checkpoint_every, plan.train_steps),
         )
-        base_config = algorithm(variant.algo).default_config(plan.env_id)
+        base_config = algorithm(variant.algo).default_config(plan.env_id, plan.quality)
         algo_config = dataclasses.replace(base_config, **variant.config)
         trainer = Trainer(dataset, run_dir, variant.algo, train_config, algo_config, device=device)
     if trainer.step < plan.train_steps and not trainer.train(progress=False):

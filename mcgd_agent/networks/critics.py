@@ -66,9 +66,7 @@ class AgentCritics(nn.Module):
         self.own_observation = own_observation
         self.normalizer = normalizer or ObservationNormalizer.identity(obs_dim)
         input_dim = obs_dim * (2 if own_observation else 1) + act_dim
-        self.net = EnsembleMLP(
-            2 * num_agents, input_dim, hidden_dim, 1, hidden_layers, activation
-        )
+        self.net = EnsembleMLP(2 * num_agents, input_dim, hidden_dim, 1, hidden_layers, activation)
 
     def inputs(self, observations: torch.Tensor, neighbours: torch.Tensor) -> torch.Tensor:
         """What agent ``i``'s critics read besides its action.

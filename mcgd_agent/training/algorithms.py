@@ -4,8 +4,9 @@ An algorithm is three small pieces, so another one (a baseline) is one entry her
 module:
 
 - a frozen config dataclass, one docstring per field (its fields become ``mcgd train`` options),
-  and, where the algorithm's authors set it up differently per environment family, the fields
-  that differ (``family_defaults``: OMAR's particle-environment settings);
+  and, where the algorithm's authors set it up differently per environment family or dataset
+  quality, the fields that differ (``data_defaults``: OMAR's particle-environment settings and
+  its MaMuJoCo recipe per dataset, Diffusion-QL's gradient norm per dataset);
 - a learner: ``Learner(config, task, observation_mean, observation_std, seed, device="cpu")``
   with ``batch_keys`` (the dataset keys an update reads), ``check_dataset(config, dataset)``
   (a classmethod raising ``ValueError`` for data it cannot learn from),
@@ -28,6 +29,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mcgd_agent.baselines.config import (
+    DIFFUSION_QL_GRADIENT_NORMS,
+    OMAR_MAMUJOCO_RECIPE,
     OMAR_MPE_SETTINGS,
     BCConfig,
     DiffusionQLConfig,
@@ -48,21 +51,32 @@ class Algorithm:
     config_class: type
     learner: str
     policy: str
-    family_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
-    """``{env family: {config field: value}}``: defaults that replace the class's on the
-    environments of that family (``"mpe"``, ``"mamujoco"``:
-    :attr:`mcgd_envs.registry.EnvSpec.family`)."""
+    data_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    """``{data kind: {config field: value}}``: defaults that replace the class's on that kind
+    of data. A kind is an environment family (``"mpe"``, ``"mamujoco"``:
+    :attr:`mcgd_envs.registry.EnvSpec.family`) or a family and a dataset quality
+    (``"mamujoco/medium"``), which applies after its family's."""
 
-    def default_config(self, env_id: str) -> Any:
-        """The config this algorithm trains with on ``env_id`` when no field is set: the
-        class's defaults, then the family's.
+    def default_config(self, env_id: str, quality: str | None = None) -> Any:
+        """The config this algorithm trains with on ``env_id``'s data of ``quality`` (a level
+        name, as the dataset records it; ``None``: unknown) when no field is set: the class's
+        defaults, then the family's, then the family's for that quality.
 
         Raises:
             mcgd_envs.UnknownEnvironmentError: ``env_id`` is not registered.
         """
         from mcgd_envs.registry import spec
 
-        return self.config_class(**self.family_defaults.get(spec(env_id).family, {}))
+        return self.config_class(**self.defaults_for(spec(env_id).family, quality))
+
+    def defaults_for(self, family: str, quality: str | None = None) -> dict[str, Any]:
+        """The fields :meth:`default_config` changes on ``family``'s data of ``quality``."""
+        kinds = (family, f"{family}/{quality}")
+        return {
+            name: value
+            for kind in kinds
+            for name, value in self.data_defaults.get(kind, {}).items()
+        }
 
     @property
     def learner_class(self) -> type:
@@ -88,12 +102,13 @@ ALGORITHMS: dict[str, Algorithm] = {
         OMARConfig,
         f"{_BASELINES}.omar:OMARLearner",
         _ACTOR_POLICY,
-        family_defaults={"mpe": OMAR_MPE_SETTINGS},
+        data_defaults={"mpe": OMAR_MPE_SETTINGS, **OMAR_MAMUJOCO_RECIPE},
     ),
     "diffusion-ql": Algorithm(
         DiffusionQLConfig,
         f"{_BASELINES}.diffusion_ql:DiffusionQLLearner",
         f"{_BASELINES}.diffusion_policy:DiffusionQLPolicy",
+        data_defaults=DIFFUSION_QL_GRADIENT_NORMS,
     ),
 }
 

@@ -80,8 +80,9 @@ def test_train_help_names_the_algorithms_of_each_option_and_their_defaults():
     notes = _algorithm_default_notes()
     assert notes["q_weight"] == "default: 0.1 (mcgd), 1.0 (diffusion-ql)"
     assert notes["diffusion_steps"] == "mcgd, diffusion-ql; default: 5"
-    assert notes["cql_alpha"] == "omar; default: 1.0"
+    assert notes["cql_alpha"].startswith("omar; default: 1.0; omar on mamujoco/good data: 5.0;")
+    assert "diffusion-ql on mamujoco/medium-replay data: 2.0" in notes["grad_clip"]
     assert notes["gamma"] == (
-        "mcgd, matd3bc, omar, diffusion-ql; default: 0.99; omar on mpe tasks: 0.95"
+        "mcgd, matd3bc, omar, diffusion-ql; default: 0.99; omar on mpe data: 0.95"
     )
-    assert notes["actor_lr"] == "bc, matd3bc, omar; default: 0.0003; omar on mpe tasks: 0.01"
+    assert notes["actor_lr"] == "bc, matd3bc, omar; default: 0.0003; omar on mpe data: 0.01"

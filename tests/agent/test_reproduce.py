@@ -257,5 +257,5 @@ def test_a_suites_omar_on_particle_tasks_starts_from_its_authors_settings_and_sa
     assert config["critic_hidden_dim"] == 16
     report = format_report(results, "mcgd reproduce --suite omar.json")
     assert "omar-narrow: omar with `critic_hidden_dim` 16" in report
-    assert "On the mpe tasks omar's defaults are its authors' for that family: " in report
+    assert "On the mpe data omar's defaults are its authors' for that kind: " in report
     assert "`actor_lr` 0.01" in report

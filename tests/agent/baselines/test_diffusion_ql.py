@@ -102,3 +102,19 @@ def test_a_run_stored_before_the_authors_settings_loads_as_it_trained():
     linear = [name for name in learner.denoisers.state_dict() if name.endswith("weight")]
     assert len(linear) == 3 + 2 and not learner.denoisers.predicts_noise  # 3 MLP + 2 step MLP
     assert DiffusionQLConfig().hidden_layers == 3 and DiffusionQLConfig().prediction == "noise"
+
+
+@pytest.mark.parametrize(
+    ("env_id", "quality", "grad_clip"),
+    [
+        ("mcgd/HalfCheetah-2x3-v0", "medium", 9.0),
+        ("mcgd/HalfCheetah-2x3-v0", "good", 7.0),
+        ("mcgd/Ant-2x4-v0", "medium-replay", 2.0),
+        ("mcgd/Spread-v0", "medium-replay", 9.0),
+    ],
+)
+def test_diffusion_ql_takes_its_authors_gradient_norm_by_dataset(env_id, quality, grad_clip):
+    from mcgd_agent.training.algorithms import algorithm
+
+    config = algorithm("diffusion-ql").default_config(env_id, quality)
+    assert config == dataclasses.replace(DiffusionQLConfig(), grad_clip=grad_clip)

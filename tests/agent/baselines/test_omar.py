@@ -145,6 +145,24 @@ def test_omar_takes_its_authors_particle_settings_on_mpe_tasks_and_its_own_elsew
         config = algorithm("omar").default_config(env_id)
         assert config == dataclasses.replace(OMARConfig(), **OMAR_MPE_SETTINGS)
         assert (config.critic_hidden_dim, config.critic_lr, config.gamma) == (64, 0.01, 0.95)
-    assert algorithm("omar").default_config("mcgd/HalfCheetah-2x3-v0") == OMARConfig()
     assert OMARConfig().critic_hidden_dim == 256
     assert algorithm("bc").default_config("mcgd/Spread-v0") == BCConfig()
+
+
+@pytest.mark.parametrize(
+    ("quality", "cql_alpha", "imitation_weight"),
+    [("good", 5.0, 0.5), ("medium", 1.0, 0.7), ("poor", 1.0, 1.0), ("random", 1.0, 1.0)],
+)
+def test_omar_takes_its_authors_mamujoco_recipe_by_dataset_quality(
+    quality, cql_alpha, imitation_weight
+):
+    from mcgd_agent.baselines.config import OMARConfig
+    from mcgd_agent.training.algorithms import algorithm
+
+    config = algorithm("omar").default_config("mcgd/HalfCheetah-2x3-v0", quality)
+    recipe = dict(grad_clip=0.5, cql_policy_samples=10, cem_iterations=2, cem_samples=20)
+    expected = dict(recipe, cem_elites=5, cql_alpha=cql_alpha, imitation_weight=imitation_weight)
+    assert config == dataclasses.replace(OMARConfig(), **expected)
+    assert config.critic_hidden_dim == 256 and config.actor_lr == 3e-4  # OMAR's MaMuJoCo block
+    unknown_quality = algorithm("omar").default_config("mcgd/Ant-4x2-v0", "custom")
+    assert unknown_quality == dataclasses.replace(OMARConfig(), **recipe, cem_elites=5)
