@@ -52,15 +52,15 @@ def worker_command(algo: str, steps: int, repeats: int, *options: str) -> list[s
     return command + ["--steps", str(algo_steps), "--repeats", str(repeats), *options]
 
 
-def measure_in(tree: Path, algo: str, steps: int, repeats: int) -> dict:
+def measure_in(tree: Path, algo: str, steps: int, repeats: int, *options: str) -> dict:
     """:func:`benchmarks.training_step.measure` of ``algo`` in a process importing the
-    packages of ``tree``.
+    packages of ``tree`` (``options``: more of its command-line options).
 
     Raises:
         RuntimeError: the process failed, or imported the packages from elsewhere.
     """
     environment = dict(os.environ, PYTHONPATH=str(REPOSITORY))
-    command = worker_command(algo, steps, repeats)
+    command = worker_command(algo, steps, repeats, *options)
     done = subprocess.run(command, cwd=tree, env=environment, capture_output=True, text=True)
     if done.returncode != 0:
         raise RuntimeError(f"timing {algo} in '{tree}' failed:\n{done.stderr[-2000:]}")
@@ -103,9 +103,12 @@ def compare_training_steps(
     baseline: str | None, steps: int, repeats: int, rounds: int, algorithms=ALGORITHMS
 ) -> dict[str, dict[str, dict]]:
     """Times every algorithm today and at ``baseline`` (``None``: today only), prints the
-    tables and returns ``{algorithm: {"today": ..., "baseline": ...}}``."""
+    tables and returns ``{algorithm: {"today": ..., "baseline": ...}}``. Beside a baseline,
+    today's step runs at the baseline's config (``--earlier-defaults``): the same algorithm
+    and networks, so the ratio is the step's alone."""
     with tempfile.TemporaryDirectory() as folder:
         trees = {"today": REPOSITORY}
+        options = {"today": ("--earlier-defaults",) if baseline else (), "baseline": ()}
         if baseline is not None:
             trees["baseline"] = extract_revision(baseline, Path(folder))
         results: dict[str, dict[str, list[dict]]] = {}
@@ -115,7 +118,8 @@ def compare_training_steps(
             for round_index in range(rounds):
                 first = round_index % len(names)
                 for version in names[first:] + names[:first]:
-                    runs[version].append(measure_in(trees[version], algo, steps, repeats))
+                    figures = measure_in(trees[version], algo, steps, repeats, *options[version])
+                    runs[version].append(figures)
             results[algo] = runs
             print(f"timed {algo}", file=sys.stderr, flush=True)
     medians = {

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import dataclasses
 import json
 import statistics
 import time
@@ -38,8 +39,11 @@ MATRIX_PRODUCTS = frozenset(
 TOP_OPERATIONS = 5
 
 
-def make_learner(name: str):
-    """The learner of algorithm ``name`` at its defaults on a Spread-sized task, seed 0."""
+def make_learner(name: str, earlier: bool = False):
+    """The learner of algorithm ``name`` at its defaults on a Spread-sized task, seed 0; with
+    ``earlier``, at the values of the fields its config gained since the baseline revision
+    (the config class's ``EARLIER_DEFAULTS``: Diffusion-QL's x0, ReLU, two-layer networks), so
+    that both revisions time the same networks."""
     from mcgd_agent.training.algorithms import algorithm
     from mcgd_envs.policies import EnvInfo
 
@@ -47,6 +51,8 @@ def make_learner(name: str):
     task = EnvInfo(ENV_ID, agents, OBS_DIM, ACT_DIM, NUM_AGENTS * OBS_DIM)
     entry = algorithm(name)
     config = entry.default_config(ENV_ID)
+    if earlier:
+        config = dataclasses.replace(config, **getattr(config, "EARLIER_DEFAULTS", {}))
     return entry.learner_class(config, task, torch.zeros(OBS_DIM), torch.ones(OBS_DIM), seed=0)
 
 
@@ -178,17 +184,19 @@ def measure(
     profiled_updates: int,
     as_trainer: bool = True,
     compiled: bool = False,
+    earlier: bool = False,
 ) -> dict[str, object]:
     """Every figure of the module docstring for algorithm ``name``, on one thread; with
     ``as_trainer`` the process is set up as the version's trainer sets it up (today: freed
     memory kept, :func:`prepare_like_the_trainer`); with ``compiled`` the update runs under
-    ``torch.compile`` (its compile time is reported as ``compile_seconds``)."""
+    ``torch.compile`` (its compile time is reported as ``compile_seconds``); ``earlier`` as
+    :func:`make_learner`."""
     import mcgd_agent
 
     if as_trainer:
         prepare_like_the_trainer()
     torch.set_num_threads(1)
-    learner = make_learner(name)
+    learner = make_learner(name, earlier)
     batch = random_batch()
     step = torch.compile(learner.update) if compiled else learner.update
 
@@ -248,6 +256,11 @@ def main() -> None:
         "--compiled", action="store_true", help="time the update under torch.compile"
     )
     parser.add_argument(
+        "--earlier-defaults",
+        action="store_true",
+        help="time the config the baseline revision had (make_learner's earlier)",
+    )
+    parser.add_argument(
         "--stacking-ceiling",
         type=int,
         metavar="SEEDS",
@@ -261,7 +274,10 @@ def main() -> None:
         print(stacking_ceiling(args.algo, seeds, args.steps, args.repeats, as_trainer))
         return
     steps, repeats, profiled = args.steps, args.repeats, args.profiled_updates
-    print(json.dumps(measure(args.algo, steps, repeats, profiled, as_trainer, args.compiled)))
+    figures = measure(
+        args.algo, steps, repeats, profiled, as_trainer, args.compiled, args.earlier_defaults
+    )
+    print(json.dumps(figures))
 
 
 if __name__ == "__main__":

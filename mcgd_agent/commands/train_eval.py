@@ -42,11 +42,23 @@ from mcgd_agent.training.algorithms import ALGORITHMS, algorithm
 from mcgd_agent.training.config import TrainConfig, split_config
 from mcgd_envs.evaluation import MAX_EPISODES, SHIFTS
 
+DATA_DEFAULTS_NOTE = (
+    "A default 'on <kind> data' is the algorithm's authors' setting for that kind of data, "
+    "picked by the environment family and quality the dataset records: OMAR's code "
+    "(ling-pan/OMAR, main.py) on mpe data and per MaMuJoCo dataset, Diffusion-QL's "
+    "(Zhendong-Wang/Diffusion-Policies-for-Offline-RL, main.py) gradient norm per dataset; "
+    "the suite's 'good' level takes their expert settings. An option or --config sets any "
+    "field, and each run's config.json records what it used (docs/agent.md, section 12)."
+)
+"""The epilog of ``mcgd train --help``: where the per-data defaults come from."""
+
 
 def add_commands(subparsers: argparse._SubParsersAction) -> None:
     """Mounts ``mcgd train`` and ``mcgd eval`` on the ``mcgd`` command."""
     train = subparsers.add_parser(
-        "train", help="train an agent on an offline dataset (checkpoints, evaluation, resume)"
+        "train",
+        help="train an agent on an offline dataset (checkpoints, evaluation, resume)",
+        epilog=DATA_DEFAULTS_NOTE,
     )
     train.add_argument(
         "--dataset", required=True, type=input_file, help="the .h5 dataset to learn from"
