@@ -62,7 +62,8 @@ class Suite:
     """Tasks, methods and seeds of one reproduction.
 
     Attributes:
-        name: ``"quick"``, ``"standard"``, ``"full"``, or a suite file's own name.
+        name: ``"quick"``, ``"standard"``, ``"full"``, ``"mixed"``, or a suite file's own
+            name.
         tasks: the tasks, in report order.
         methods: names of algorithms (:data:`mcgd_agent.training.algorithms.ALGORITHMS`) or of
             ``variants``, MCGD first; each names its run folders and its rows in the report.
@@ -130,10 +131,24 @@ SUITES = {
         METHODS,
         (0, 1, 2, 3, 4),
     ),
+    "mixed": Suite(
+        "mixed",
+        (
+            TaskPlan("mcgd/Spread-v0", "medium-replay", 1000, 10_000, 50, eval_every=1000),
+            TaskPlan("mcgd/Tag-v0", "medium-replay", 1000, 10_000, 50, eval_every=1000),
+            TaskPlan("mcgd/World-v0", "medium-replay", 1000, 10_000, 50, eval_every=1000),
+            TaskPlan("mcgd/HalfCheetah-2x3-v0", "medium", 200, 20_000, 10, eval_every=2000),
+        ),
+        METHODS,
+        (0, 1, 2),
+    ),
 }
 """The quick suite finishes within an hour on 2 cores; the standard one is the paper's Table 2
 (its MPE tasks on expert data, HalfCheetah 2x3 on good data), and every run logs its learning
-curve (an evaluation every 1,000 steps); the full one covers the six tasks."""
+curve (an evaluation every 1,000 steps); the full one covers the six tasks. The mixed one is
+the paper's Tables 7 and 8 with the shifts: imperfect data (MPE medium-replay, HalfCheetah 2x3
+medium), where offline RL has something to improve on; HalfCheetah trains for 20,000 steps,
+where MATD3+BC's curve has settled (docs/agent.md, "On imperfect data")."""
 
 
 def load_suite(path: Path) -> Suite:

@@ -259,3 +259,20 @@ def test_a_suites_omar_on_particle_tasks_starts_from_its_authors_settings_and_sa
     assert "omar-narrow: omar with `critic_hidden_dim` 16" in report
     assert "On the mpe data omar's defaults are its authors' for that kind: " in report
     assert "`actor_lr` 0.01" in report
+
+
+def test_the_mixed_suite_is_the_papers_imperfect_data_with_every_method_and_shift():
+    from data_tools.behavior.levels import levels_of
+    from mcgd_agent.experiments.suites import METHODS, SUITES
+
+    mixed = SUITES["mixed"]
+    tasks = {(plan.env_id, plan.quality) for plan in mixed.tasks}
+    assert tasks == {
+        ("mcgd/Spread-v0", "medium-replay"),
+        ("mcgd/Tag-v0", "medium-replay"),
+        ("mcgd/World-v0", "medium-replay"),
+        ("mcgd/HalfCheetah-2x3-v0", "medium"),
+    }
+    assert all(plan.quality in levels_of(plan.env_id) for plan in mixed.tasks)
+    assert all(plan.train_steps >= 10_000 and plan.eval_every > 0 for plan in mixed.tasks)
+    assert mixed.methods == METHODS and len(mixed.seeds) >= 3 and mixed.shifts == SHIFTS
