@@ -44,6 +44,7 @@ from mcgd_agent.baselines.diffusion_policy import (
     reverse_chain,
 )
 from mcgd_agent.baselines.learner import BaselineLearner, td_critic_loss
+from mcgd_agent.diffusion.value_checks import trusted_values
 from mcgd_agent.networks.normalization import ObservationNormalizer
 
 
@@ -85,8 +86,9 @@ class DiffusionQLLearner(BaselineLearner):
         """
         config = self.config
         inputs = self.critics.inputs(batch["observations"])
-        losses = self._update_critics(batch, inputs)
-        losses |= self._update_denoisers(batch["observations"], batch["actions"], inputs)
+        with trusted_values():  # steps the learner drew itself: no value read back
+            losses = self._update_critics(batch, inputs)
+            losses |= self._update_denoisers(batch["observations"], batch["actions"], inputs)
         if self.updates < config.ema_start:
             polyak_update(self.ema_denoisers, self.denoisers, 1.0)
         elif self.updates % config.ema_every == 0:

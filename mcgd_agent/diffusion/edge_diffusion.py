@@ -32,6 +32,7 @@ import torch
 from mcgd_agent.diffusion.graph import select_agents
 from mcgd_agent.diffusion.heat_kernel import HeatKernel
 from mcgd_agent.diffusion.schedule import NoiseSchedule, Steps
+from mcgd_agent.diffusion.value_checks import refuse_where
 
 DEFAULT_UNIFORM_TOLERANCE = 1e-3
 """Largest ``|Qbar_K - 1 1^T / n|`` entry allowed at the last step."""
@@ -64,12 +65,12 @@ class EdgeDiffusion:
                 f"n = {num_agents}, got {uniform_tolerance}."
             )
         gap = self.kernel.spectral_gap
-        if bool((gap <= 1e-6 * generator.abs().amax()).any()):
-            raise ValueError(
-                "a similarity graph is disconnected (spectral gap of D - C is 0), so its edges "
-                "never reach the uniform distribution; floor the similarities "
-                "(similarity_matrix(floor=...))."
-            )
+        refuse_where(
+            gap <= 1e-6 * generator.abs().amax(),
+            "a similarity graph is disconnected (spectral gap of D - C is 0), so its edges "
+            "never reach the uniform distribution; floor the similarities "
+            "(similarity_matrix(floor=...)).",
+        )
         # max |Qbar - 1 1^T / n| <= exp(-gap * t) * (1 - 1/n) (Cauchy-Schwarz on the eigenvectors
         # beyond the constant one), so this total time meets the tolerance for every graph. It aims
         # 1 % inside, as the bound is tight for n = 2 and rounding must not cross it.
@@ -112,11 +113,13 @@ class EdgeDiffusion:
         """
         start = self.schedule.step_tensor(from_steps, self.batch_size, name="from_steps")
         end = self.schedule.step_tensor(to_steps, self.batch_size, name="to_steps")
-        if bool((start > end).any()):
-            raise ValueError(
+        refuse_where(
+            start > end,
+            lambda: (
                 "the forward transition goes from step s to a later step k >= s; got "
                 f"s = {start.tolist()} and k = {end.tolist()}. Use posterior() to go back."
-            )
+            ),
+        )
         return self.kernel(self.diffusion_time(end) - self.diffusion_time(start))
 
     def q_probabilities(self, clean_slots: torch.Tensor, steps: Steps) -> torch.Tensor:
@@ -201,8 +204,10 @@ class EdgeDiffusion:
         """
         steps = list(steps)
         table = self.schedule.step_tensor(torch.as_tensor(steps), len(steps))  # ints in 0..K
-        if len(steps) < 2 or bool((table[1:] >= table[:-1]).any()):
-            raise ValueError(f"steps must decrease strictly, at least two; got {steps}.")
+        message = f"steps must decrease strictly, at least two; got {steps}."
+        if len(steps) < 2:
+            raise ValueError(message)
+        refuse_where(table[1:] >= table[:-1], message)
         times = self._taus[table].unsqueeze(1) * self.time_scale  # (m + 1, B)
         return ReverseKernels(
             transitions=self.kernel(times[:-1] - times[1:]),
@@ -230,8 +235,10 @@ class EdgeDiffusion:
             )
         if slots.dtype != torch.long:
             raise ValueError(f"slots must be long (agent indices), got dtype {slots.dtype}.")
-        if bool(((slots < 0) | (slots >= self.num_agents)).any()):
-            raise ValueError(f"slot values must lie in 0..{self.num_agents - 1}.")
+        refuse_where(
+            (slots < 0) | (slots >= self.num_agents),
+            f"slot values must lie in 0..{self.num_agents - 1}.",
+        )
 
     def _check_clean_probabilities(self, probabilities: torch.Tensor) -> None:
         expected = (self.batch_size, self.num_agents, self.num_agents)
@@ -239,12 +246,14 @@ class EdgeDiffusion:
             raise ValueError(
                 f"clean_probabilities must have shape {expected}, got {tuple(probabilities.shape)}."
             )
-        row_error = (probabilities.sum(-1) - 1).abs().max().item()
-        if bool((probabilities < 0).any()) or row_error > 1e-4:
-            raise ValueError(
-                "clean_probabilities must be row-stochastic (softmax the edge logits over the last "
-                f"dimension); got rows off by {row_error:.2e} or negative entries."
-            )
+        row_error = (probabilities.sum(-1) - 1).abs().amax()
+        refuse_where(
+            (probabilities < 0).any() | (row_error > 1e-4),
+            lambda: (
+                "clean_probabilities must be row-stochastic (softmax the edge logits over the "
+                f"last dimension); got rows off by {float(row_error):.2e} or negative entries."
+            ),
+        )
 
 
 class ReverseKernels(NamedTuple):

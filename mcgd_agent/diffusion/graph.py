@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import torch
 
+from mcgd_agent.diffusion.value_checks import refuse_where
+
 DEFAULT_SIMILARITY_FLOOR = 1e-2
 """The least off-diagonal similarity; the spectral gap of ``D - C`` is then ``>= n * floor``."""
 
@@ -179,5 +181,4 @@ def _check_observations(observations: torch.Tensor) -> None:
         )
     if not observations.is_floating_point():
         raise ValueError(f"observations must be floating point, got dtype {observations.dtype}.")
-    if not bool(torch.isfinite(observations).all()):
-        raise ValueError("observations contain NaN or infinite values.")
+    refuse_where(~torch.isfinite(observations), "observations contain NaN or infinite values.")

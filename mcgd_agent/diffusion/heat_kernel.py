@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import torch
 
+from mcgd_agent.diffusion.value_checks import checking_values, refuse_where
+
 _SYMMETRY_TOLERANCE = 1e-5
 """Largest ``|L - L^T|`` and ``|L 1|`` accepted, relative to ``max |L|``."""
 
@@ -66,8 +68,7 @@ class HeatKernel:
                 f"time must be one value, one per graph ({graphs},) or a table (S, {graphs}), "
                 f"got shape {tuple(time.shape)}."
             )
-        if bool((time < 0).any()):
-            raise ValueError(f"diffusion time must be >= 0, got {time.min().item():.4g}.")
+        refuse_where(time < 0, lambda: f"diffusion time must be >= 0, got {float(time.min()):.4g}.")
         leading = time.shape[:-1] if time.ndim == 2 else ()
         decay = torch.exp(self.eigenvalues * time.reshape(*leading, -1, 1))
         kernel = (self.eigenvectors * decay.unsqueeze(-2)) @ self.eigenvectors.transpose(-1, -2)
@@ -82,18 +83,25 @@ def _check_generator(generator: torch.Tensor) -> None:
         raise ValueError(f"the generator needs at least 2 agents, got n = {generator.shape[-1]}.")
     if not generator.is_floating_point():
         raise ValueError(f"the generator must be floating point, got dtype {generator.dtype}.")
+    if not checking_values():
+        return
     scale = generator.abs().amax().clamp_min(torch.finfo(generator.dtype).tiny)
     asymmetry = (generator - generator.transpose(-1, -2)).abs().amax() / scale
     row_sum = generator.sum(-1).abs().amax() / scale
     off_diagonal = generator - torch.diag_embed(generator.diagonal(dim1=-2, dim2=-1))
-    if asymmetry > _SYMMETRY_TOLERANCE or row_sum > _SYMMETRY_TOLERANCE:
-        raise ValueError(
-            "the generator must be symmetric with rows summing to 0 (L = C - D with symmetric C); "
-            f"got relative asymmetry {asymmetry:.2e} and row sum {row_sum:.2e}."
-        )
-    if bool((off_diagonal < 0).any()):
-        raise ValueError(
+    refuse_where(
+        (asymmetry > _SYMMETRY_TOLERANCE) | (row_sum > _SYMMETRY_TOLERANCE),
+        lambda: (
+            "the generator must be symmetric with rows summing to 0 (L = C - D with "
+            f"symmetric C); got relative asymmetry {float(asymmetry):.2e} and row sum "
+            f"{float(row_sum):.2e}."
+        ),
+    )
+    refuse_where(
+        off_diagonal < 0,
+        lambda: (
             "the generator's off-diagonal entries must be >= 0 (similarities); "
-            f"got {off_diagonal.min().item():.4g}. "
+            f"got {float(off_diagonal.min()):.4g}. "
             "Use mcgd_agent.diffusion.graph.similarity_matrix."
-        )
+        ),
+    )

@@ -28,6 +28,7 @@ import torch
 
 from mcgd_agent.diffusion.graph import select_agents
 from mcgd_agent.diffusion.schedule import NoiseSchedule, Steps
+from mcgd_agent.diffusion.value_checks import refuse_where
 
 DEFAULT_SHRINKAGE = 0.5
 """``rho``: the share of the noise variance that stays isotropic."""
@@ -266,8 +267,10 @@ def one_hot_actions(action_indices: torch.Tensor, num_actions: int) -> torch.Ten
         raise ValueError(
             f"discrete actions must be long indices, got dtype {action_indices.dtype}."
         )
-    if bool(((action_indices < 0) | (action_indices >= num_actions)).any()):
-        raise ValueError(f"discrete actions must lie in 0..{num_actions - 1}.")
+    refuse_where(
+        (action_indices < 0) | (action_indices >= num_actions),
+        f"discrete actions must lie in 0..{num_actions - 1}.",
+    )
     return torch.nn.functional.one_hot(action_indices, num_actions).float()
 
 

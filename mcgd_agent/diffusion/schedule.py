@@ -14,10 +14,13 @@ iterations, so every cumulative quantity has ``K + 1`` entries indexed by the st
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import torch
+
+from mcgd_agent.diffusion.value_checks import refuse_where
 
 NOISE_SCHEDULES = ("linear", "cosine", "vp")
 """The schedules a config may name: the constructors :meth:`NoiseSchedule.linear`,
@@ -151,11 +154,13 @@ class NoiseSchedule:
                 f"{name} must be an int or a tensor of shape ({batch_size},), "
                 f"got shape {tuple(tensor.shape)}."
             )
-        if bool(((tensor < 0) | (tensor > self.num_steps)).any()):
-            raise ValueError(
+        refuse_where(
+            (tensor < 0) | (tensor > self.num_steps),
+            lambda: (
                 f"{name} must lie in 0..{self.num_steps} (K = {self.num_steps}), "
-                f"got values {tensor.min().item()}..{tensor.max().item()}."
-            )
+                f"got values {int(tensor.min())}..{int(tensor.max())}."
+            ),
+        )
         return tensor.long()
 
     def stride(
@@ -183,11 +188,13 @@ class NoiseSchedule:
         later = self.step_tensor(steps, batch_size)
         earlier = later - 1 if earlier_steps is None else earlier_steps
         earlier = self.step_tensor(earlier, batch_size, name="earlier_steps")
-        if bool((earlier >= later).any()):
-            raise ValueError(
+        refuse_where(
+            earlier >= later,
+            lambda: (
                 "a reverse step goes from step k to an earlier step s < k; got "
                 f"k = {later.tolist()} and s = {earlier.tolist()}."
-            )
+            ),
+        )
         return later, earlier
 
     def sampling_steps(self, num_sampling_steps: int) -> list[int]:
@@ -203,8 +210,15 @@ class NoiseSchedule:
             raise ValueError(
                 f"num_sampling_steps must lie in 1..{self.num_steps}, got {num_sampling_steps}."
             )
-        grid = torch.linspace(self.num_steps, 0, num_sampling_steps + 1, dtype=torch.float64)
-        return [int(step) for step in grid.round().long()]
+        return list(_evenly_spaced_steps(self.num_steps, num_sampling_steps))
+
+
+@functools.cache
+def _evenly_spaced_steps(num_steps: int, count: int) -> tuple[int, ...]:
+    """``K = k_0 > ... > k_count = 0`` evenly spaced and rounded, computed once per pair (a
+    reverse chain asks at every update, and this reads the grid back from a tensor)."""
+    grid = torch.linspace(num_steps, 0, count + 1, dtype=torch.float64)
+    return tuple(int(step) for step in grid.round().long())
 
 
 def _check_num_steps(num_steps: int) -> None:

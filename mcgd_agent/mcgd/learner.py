@@ -42,6 +42,7 @@ from mcgd_agent.base.learning import (
 )
 from mcgd_agent.diffusion.edge_diffusion import edge_cross_entropy
 from mcgd_agent.diffusion.graph import CoordinationGraph
+from mcgd_agent.diffusion.value_checks import trusted_values
 from mcgd_agent.mcgd.config import MCGDConfig
 from mcgd_agent.mcgd.policy import MCGDPolicy, build_networks
 from mcgd_agent.mcgd.processes import GraphDiffusion, slot_adjacency
@@ -130,10 +131,11 @@ class MCGDLearner:
             actions), ``q_gap = q_policy - q_mean``, ``critic_grad_norm`` and
             ``policy_grad_norm`` (before clipping).
         """
-        graph = self.processes.coordination_graph(batch["observations"])
-        critic_inputs = self.critics.inputs(batch["observations"], graph.neighbours)
-        losses = self._update_critics(batch, critic_inputs)
-        losses |= self._update_denoiser(batch, graph, critic_inputs)
+        with trusted_values():  # the batch is the validated dataset's: no value read back
+            graph = self.processes.coordination_graph(batch["observations"])
+            critic_inputs = self.critics.inputs(batch["observations"], graph.neighbours)
+            losses = self._update_critics(batch, critic_inputs)
+            losses |= self._update_denoiser(batch, graph, critic_inputs)
         ema_rate = 1.0 if self.updates < self.config.ema_start else 1.0 - self.config.ema_decay
         polyak_update(self.ema_denoiser, self.denoiser, ema_rate)
         polyak_update(self.target_critics, self.critics, self.config.tau)
