@@ -31,6 +31,11 @@ key                              dtype, shape    value
                                                  -1 if no joint drops
 ``shift/dropout_step``           int64 ``()``    step from which the agent or joint is
                                                  dropped; -1 if none
+``shift/dropout_agents``         bool ``(N,)``   every agent that drops out (or one of whose
+                                                 joints drops): one, or ``k`` at a dropout
+                                                 severity ``k >= 2``
+``shift/dropout_joints``         bool ``(N, J)`` worlds with joints only: every dropped joint,
+                                                 by agent and action entry
 ===============================  ==============  ============================================
 
 >>> import mcgd_envs
@@ -118,7 +123,16 @@ class FlatInfoLayout:
         """The ``shift/...`` entries of an episode's shift report (``None``: unshifted)."""
         report = {"name": SHIFT_NAMES[0]} if report is None else report
         masks = [f"{name}_agents" for name in self._per_agent_attributes]
-        known = {"name", "from_step", "dropout_step", "dropout_agent", "dropout_joint", *masks}
+        known = {
+            "name",
+            "from_step",
+            "dropout_step",
+            "dropout_agent",
+            "dropout_joint",
+            "dropout_agents",
+            "dropout_joints",
+            *masks,
+        }
         unknown = set(report) - known
         if unknown:
             raise ValueError(f"shift report entries {sorted(unknown)} have no flat form.")
@@ -133,12 +147,27 @@ class FlatInfoLayout:
         }
         for mask in masks:
             flat[f"shift/{mask}"] = np.isin(self.agents, report.get(mask, ()))
+        dropped_joints = report.get("dropout_joints")
+        if dropped_joints is None and report.get("dropout_joint") is not None:
+            dropped_joints = [[agent, report["dropout_joint"]]]
+        dropped = report.get("dropout_agents", [] if agent is None else [agent])
+        dropped = [*dropped, *(owner for owner, _ in dropped_joints or ())]
+        flat["shift/dropout_agents"] = np.isin(self.agents, dropped)
         if self.agent_joints is not None:
             joint = report.get("dropout_joint")
             flat["shift/dropout_joint_index"] = _integer(
                 NO_INDEX if joint is None else list(self.agent_joints[agent]).index(joint)
             )
+            flat["shift/dropout_joints"] = self._joint_mask(dropped_joints or ())
         return flat
+
+    def _joint_mask(self, dropped: Sequence[Sequence[str]]) -> np.ndarray:
+        """bool ``(N, J)``: the ``[agent, joint]`` pairs of ``dropped``."""
+        width = max(len(names) for names in self.agent_joints.values())
+        mask = np.zeros((len(self.agents), width), dtype=bool)
+        for owner, joint in dropped:
+            mask[self.agents.index(owner), list(self.agent_joints[owner]).index(joint)] = True
+        return mask
 
     @property
     def _per_agent_attributes(self) -> list[str]:

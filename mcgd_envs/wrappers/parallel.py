@@ -55,7 +55,7 @@ class ShiftWrapper(BaseParallelWrapper):
         return observations, rewards, terminations, truncations, self._annotate(infos)
 
     def _apply_if_due(self) -> None:
-        if self._step == self._plan.step:
+        if self._step == self._plan.step and self._plan.values:  # severity 0: nothing to set
             self.env.unwrapped.set_attributes(**self._plan.values)
 
     def _annotate(self, infos: dict) -> dict:
@@ -71,7 +71,9 @@ class AttributeShift(ShiftWrapper):
 
     MPE: one random agent's speed from U[0.3, 1.0], the others keep the standard U[0.8, 1.0].
     MuJoCo: every agent's power from U[0.8, 1.2], density and friction from Table 5's ranges
-    as multipliers (see :data:`~mcgd_envs.wrappers.rules.TABLE5_RANGES`).
+    as multipliers (see :data:`~mcgd_envs.wrappers.rules.TABLE5_RANGES`). ``severity`` grades
+    the shift from the standard world (0) through these draws (1) and beyond
+    (:class:`~mcgd_envs.wrappers.rules.AttributeShiftRule`).
     """
 
     def __init__(
@@ -80,15 +82,17 @@ class AttributeShift(ShiftWrapper):
         ranges: Mapping[str, tuple[float, float]] | None = None,
         agents: str | Sequence[str] | None = None,
         resample: bool = True,
+        severity: float = 1.0,
     ):
-        super().__init__(env, AttributeShiftRule(ranges, agents, resample))
+        super().__init__(env, AttributeShiftRule(ranges, agents, resample, severity))
 
 
 class AgentDropout(ShiftWrapper):
     """One agent, or in MuJoCo one joint (``unit``, see
     :class:`~mcgd_envs.wrappers.rules.DropoutRule`), random or of ``agent``, stops acting on
     the world from ``dropout_step`` (``0``: from the start; ``(low, high)``: a step drawn from
-    that range)."""
+    that range); ``severity`` grades it: 0 nothing, below 1 one unit late, ``k`` units at once
+    (:class:`~mcgd_envs.wrappers.rules.DropoutRule`)."""
 
     def __init__(
         self,
@@ -96,5 +100,6 @@ class AgentDropout(ShiftWrapper):
         agent: str | None = None,
         dropout_step: int | tuple[int, int] = 0,
         unit: str | None = None,
+        severity: float = 1.0,
     ):
-        super().__init__(env, DropoutRule(agent, dropout_step, unit))
+        super().__init__(env, DropoutRule(agent, dropout_step, unit, severity))

@@ -35,6 +35,15 @@ DEFAULT_SHIFTED_AGENTS: dict[str, str] = {"speed": "one", "power": "all"}
 """Which agents a per-agent attribute shift touches by default: MPE lowers one random agent's
 speed (paper §5.2); MuJoCo redraws every agent's power."""
 
+MAX_ATTRIBUTE_SEVERITY = 4.0
+"""The largest severity of the attribute shift: at 4 the Table 5 draws' distance from the
+standard values is four times theirs (MuJoCo power in [0.2, 1.8], friction floored at 0)."""
+
+ATTRIBUTE_FLOORS: dict[str, float] = {"speed": 0.0, "power": 0.0, "density": 0.05, "friction": 0.0}
+"""The physical limit of each attribute under severities above 1: no negative speed, power or
+friction (0: an agent that cannot move, a joint that cannot push, ice), and a density of at
+least 5 % of the standard (a body keeps its mass)."""
+
 DROPOUT_ATTRIBUTES = ("speed", "power")
 """The attribute that zeroes a dropped agent, whichever of these the world has."""
 JOINT_DROPOUT_ATTRIBUTE = "joint_power"
@@ -96,6 +105,10 @@ class AttributeShiftRule:
             :data:`DEFAULT_SHIFTED_AGENTS`.
         resample: draw new values every episode (default); ``False`` draws once, on the first
             episode, and keeps them.
+        severity: ``s`` in ``[0, MAX_ATTRIBUTE_SEVERITY]``: every shifted value is
+            ``(1 - s) x + s d``, the standard value ``x`` moved towards the range's draw ``d``
+            (clipped at :data:`ATTRIBUTE_FLOORS`). ``0`` is the standard world (nothing is drawn),
+            ``1`` (the default) the draws themselves, above 1 further in the same direction.
     """
 
     name = "attribute"
@@ -105,6 +118,7 @@ class AttributeShiftRule:
         ranges: Mapping[str, tuple[float, float]] | None = None,
         agents: str | Sequence[str] | None = None,
         resample: bool = True,
+        severity: float = 1.0,
     ):
         self.ranges = dict(ranges) if ranges is not None else None
         for attribute, bounds in (self.ranges or {}).items():
@@ -124,8 +138,15 @@ class AttributeShiftRule:
             )
         if not isinstance(resample, (bool, np.bool_)):
             raise ValueError(f"resample must be true or false, got {resample!r}.")
+        if not (_is_real(severity) and 0.0 <= severity <= MAX_ATTRIBUTE_SEVERITY):
+            raise ValueError(
+                f"severity of the attribute shift must be a number in "
+                f"[0, {MAX_ATTRIBUTE_SEVERITY:g}] (0: the standard world, 1: Table 5's ranges), "
+                f"got {severity!r}."
+            )
         self.agents = agents
         self.resample = bool(resample)
+        self.severity = float(severity)
         self._kept: ShiftPlan | None = None
 
     def check(self, attribute_names: Sequence[str], max_cycles: int | None = None) -> None:
@@ -147,6 +168,8 @@ class AttributeShiftRule:
         if self._kept is not None and not self.resample:
             return self._kept
         self.check(list(attributes))
+        if self.severity == 0.0:
+            return ShiftPlan(0, {}, {})
         ranges = self.ranges or {
             name: TABLE5_RANGES[name] for name in attributes if name in TABLE5_RANGES
         }
@@ -154,16 +177,25 @@ class AttributeShiftRule:
         for name, (low, high) in ranges.items():
             current = np.array(attributes[name], dtype=np.float64)
             if current.ndim == 0:
-                current = np.asarray(rng.uniform(low, high))
+                current = self._graded(name, current, np.asarray(rng.uniform(low, high)))
             else:
                 shifted = self._shifted_agents(name, agents, rng)
-                current[shifted] = rng.uniform(low, high, size=current[shifted].shape)
+                drawn = rng.uniform(low, high, size=current[shifted].shape)
+                current[shifted] = self._graded(name, current[shifted], drawn)
                 info[f"{name}_agents"] = [agents[i] for i in shifted]
             values[name] = current
         plan = ShiftPlan(0, values, info)
         if not self.resample:
             self._kept = plan
         return plan
+
+    def _graded(self, name: str, standard: np.ndarray, drawn: np.ndarray) -> np.ndarray:
+        """``(1 - s) standard + s drawn`` at this rule's severity ``s``: exactly ``drawn`` at
+        ``s = 1``, floored at :data:`ATTRIBUTE_FLOORS` above it."""
+        if self.severity == 1.0:
+            return drawn
+        graded = (1.0 - self.severity) * standard + self.severity * drawn
+        return np.maximum(graded, ATTRIBUTE_FLOORS.get(name, 0.0))
 
     def _shifted_agents(
         self, attribute: str, agents: Sequence[str], rng: np.random.Generator
@@ -194,6 +226,11 @@ class DropoutRule:
         unit: ``"agent"``: the agent's speed (MPE) or power (MuJoCo) becomes 0; ``"joint"``
             (MuJoCo only): one actuated joint's power becomes 0, the agent's other joints act
             as usual; ``None``: ``"joint"`` in MuJoCo worlds, ``"agent"`` in MPE worlds.
+        severity: ``0``: the standard world (nothing drops, nothing is drawn); in ``(0, 1)``:
+            one unit drops late, at step ``round((1 - s) T)`` of a ``T``-step episode (never,
+            as ``s`` nears 0); ``1`` (the default): one unit at ``dropout_step``; a whole
+            number ``k >= 2``: ``k`` distinct units (agents, or joints among all joints) at
+            ``dropout_step``, up to all but one.
     """
 
     name = "dropout"
@@ -203,6 +240,7 @@ class DropoutRule:
         agent: str | None = None,
         dropout_step: int | tuple[int, int] = 0,
         unit: str | None = None,
+        severity: float = 1.0,
     ):
         steps = (dropout_step, dropout_step) if _is_int(dropout_step) else dropout_step
         if not (_is_pair(steps) and all(_is_int(step) for step in steps)):
@@ -220,15 +258,38 @@ class DropoutRule:
             raise ValueError(f"agent must be an agent's name (or None), got {agent!r}.")
         if unit not in (None, *DROPOUT_UNITS):
             raise ValueError(f"unit must be one of {DROPOUT_UNITS} (or None), got {unit!r}.")
+        if not (_is_real(severity) and severity >= 0 and (severity < 1 or severity % 1 == 0)):
+            raise ValueError(
+                "severity of the dropout must be 0, a fraction of the episode in (0, 1) (how "
+                f"late one unit drops) or a whole number of units >= 1, got {severity!r}."
+            )
+        if 0 < severity < 1 and steps != (0, 0):
+            raise ValueError(
+                f"a dropout severity below 1 ({severity}) sets the step at which the unit drops; "
+                "leave dropout_step at 0."
+            )
+        if severity > 1 and agent is not None:
+            raise ValueError(
+                f"agent names the one unit that drops; a severity of {severity:g} drops several "
+                "units, drawn at random: leave agent unset."
+            )
         self.agent = agent
         self.step_range = (int(low), int(high))
         self.unit = unit
+        self.severity = float(severity)
+        self._episode_steps: int | None = None
 
     def check(self, attribute_names: Sequence[str], max_cycles: int | None = None) -> None:
         """Raises ValueError where a world with ``attribute_names`` cannot carry the rule, or
         where the dropout would come after the last of its ``max_cycles`` steps (it would never
         happen, and the dropout world would score as the standard one)."""
         self._attribute(attribute_names)
+        self._episode_steps = max_cycles
+        if 0 < self.severity < 1 and max_cycles is None:
+            raise ValueError(
+                "a dropout severity below 1 needs the episode's length to place the dropout; "
+                "this world has none (max_cycles)."
+            )
         if max_cycles is not None and self.step_range[1] >= max_cycles:
             raise ValueError(
                 f"dropout_step {self.step_range[1]} is past the episode's last step "
@@ -243,7 +304,11 @@ class DropoutRule:
         joints: Mapping[str, Sequence[str]] | None = None,
     ) -> ShiftPlan:
         name = self._attribute(list(attributes))
+        if self.severity == 0.0:
+            return ShiftPlan(0, {}, {})
         values = np.array(attributes[name], dtype=np.float64)
+        if self.severity > 1:
+            return self._several_units(rng, name, values, agents, joints)
         if name == JOINT_DROPOUT_ATTRIBUTE:
             index, joint = self._joint(rng, agents, values.shape[1])
             values[index, joint] = 0.0
@@ -252,10 +317,55 @@ class DropoutRule:
             index = _agent_index(self.agent, agents, rng)
             values[index] = 0.0
             info = {}
-        low, high = self.step_range
-        step = low if low == high else int(rng.integers(low, high + 1))
+        step = self._step(rng)
         info = {"dropout_agent": agents[index], **info, "dropout_step": step}
         return ShiftPlan(step, {name: values}, info)
+
+    def _step(self, rng: np.random.Generator) -> int:
+        """The step the units drop at: ``dropout_step`` (a draw from its range), or where a
+        severity below 1 places it."""
+        if self.severity < 1:
+            return round((1 - self.severity) * self._episode_steps)
+        low, high = self.step_range
+        return low if low == high else int(rng.integers(low, high + 1))
+
+    def _several_units(
+        self,
+        rng: np.random.Generator,
+        name: str,
+        values: np.ndarray,
+        agents: Sequence[str],
+        joints: Mapping[str, Sequence[str]] | None,
+    ) -> ShiftPlan:
+        """The plan of a whole severity ``k >= 2``: ``k`` distinct agents, or joints among all
+        joints, drawn uniformly and zeroed together."""
+        count = int(self.severity)
+        units = values.size if name == JOINT_DROPOUT_ATTRIBUTE else len(agents)
+        if count > units - 1:
+            kind = "joints" if name == JOINT_DROPOUT_ATTRIBUTE else "agents"
+            raise ValueError(
+                f"a dropout severity of {count} drops {count} {kind}, but this world has "
+                f"{units}: at most {units - 1} (all but one) may drop."
+            )
+        chosen = sorted(int(unit) for unit in rng.choice(units, size=count, replace=False))
+        if name == JOINT_DROPOUT_ATTRIBUTE:
+            pairs = [divmod(unit, values.shape[1]) for unit in chosen]
+            for index, joint in pairs:
+                values[index, joint] = 0.0
+            names = [joints[agents[i]][j] if joints else j for i, j in pairs]
+            info = {
+                "dropout_agent": agents[pairs[0][0]],
+                "dropout_joint": names[0],
+                "dropout_joints": [[agents[i], name] for (i, _), name in zip(pairs, names)],
+            }
+        else:
+            values[chosen] = 0.0
+            info = {
+                "dropout_agent": agents[chosen[0]],
+                "dropout_agents": [agents[i] for i in chosen],
+            }
+        step = self._step(rng)
+        return ShiftPlan(step, {name: values}, {**info, "dropout_step": step})
 
     def _attribute(self, attribute_names: Sequence[str]) -> str:
         """The attribute this rule zeroes in a world that has ``attribute_names``."""

@@ -93,7 +93,7 @@ class ShiftedVectorEnv(WritableWhenUnpickled):
         self._apply(worlds[self._plan_steps[worlds] == 0])
 
     def _apply(self, worlds: np.ndarray) -> None:
-        if len(worlds) == 0:
+        if len(worlds) == 0 or not self._plans[worlds[0]].values:  # severity 0: nothing to set
             return
         names = self._plans[worlds[0]].values
         self.env.set_attributes(
