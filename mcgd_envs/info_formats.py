@@ -31,6 +31,8 @@ key                              dtype, shape    value
                                                  -1 if no joint drops
 ``shift/dropout_step``           int64 ``()``    step from which the agent or joint is
                                                  dropped; -1 if none
+``shift/late_dropout_step``      int64 ``()``    step at which a dropout severity with a
+                                                 fraction drops its last unit; -1 if none
 ``shift/dropout_agents``         bool ``(N,)``   every agent that drops out (or one of whose
                                                  joints drops): one, or ``k`` at a dropout
                                                  severity ``k >= 2``
@@ -131,6 +133,7 @@ class FlatInfoLayout:
             "dropout_joint",
             "dropout_agents",
             "dropout_joints",
+            "late_dropout_step",
             *masks,
         }
         unknown = set(report) - known
@@ -144,6 +147,7 @@ class FlatInfoLayout:
                 NO_INDEX if agent is None else self.agents.index(agent)
             ),
             "shift/dropout_step": _integer(report.get("dropout_step", NO_INDEX)),
+            "shift/late_dropout_step": _integer(report.get("late_dropout_step", NO_INDEX)),
         }
         for mask in masks:
             flat[f"shift/{mask}"] = np.isin(self.agents, report.get(mask, ()))

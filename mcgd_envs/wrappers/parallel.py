@@ -55,8 +55,11 @@ class ShiftWrapper(BaseParallelWrapper):
         return observations, rewards, terminations, truncations, self._annotate(infos)
 
     def _apply_if_due(self) -> None:
-        if self._step == self._plan.step and self._plan.values:  # severity 0: nothing to set
-            self.env.unwrapped.set_attributes(**self._plan.values)
+        plan = self._plan
+        if self._step == plan.step and plan.values:  # severity 0: nothing to set
+            self.env.unwrapped.set_attributes(**plan.values)
+        if self._step == plan.later_step:
+            self.env.unwrapped.set_attributes(**plan.later_values)
 
     def _annotate(self, infos: dict) -> dict:
         attributes = self.env.unwrapped.attributes

@@ -56,13 +56,19 @@ class ShiftPlan:
 
     Attributes:
         step: the environment step (0-based) from which ``values`` hold; 0 is from the start.
-        values: attribute name -> new value (``(N,)`` per agent, ``()`` per world).
+        values: attribute name -> new value (``(N,)`` per agent, ``()`` per world); empty: the
+            plan changes nothing (a severity of 0).
         info: what ``infos["shift"]`` reports for the episode (JSON-friendly scalars).
+        later_step, later_values: a second change, from ``later_step >= step`` on (``None``:
+            none), its values holding everything in force from then (a dropout severity
+            between two whole numbers drops its last unit late).
     """
 
     step: int
     values: dict[str, np.ndarray]
     info: dict[str, Any] = field(default_factory=dict)
+    later_step: int | None = None
+    later_values: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 class ShiftRule(Protocol):
@@ -226,11 +232,11 @@ class DropoutRule:
         unit: ``"agent"``: the agent's speed (MPE) or power (MuJoCo) becomes 0; ``"joint"``
             (MuJoCo only): one actuated joint's power becomes 0, the agent's other joints act
             as usual; ``None``: ``"joint"`` in MuJoCo worlds, ``"agent"`` in MPE worlds.
-        severity: ``0``: the standard world (nothing drops, nothing is drawn); in ``(0, 1)``:
-            one unit drops late, at step ``round((1 - s) T)`` of a ``T``-step episode (never,
-            as ``s`` nears 0); ``1`` (the default): one unit at ``dropout_step``; a whole
-            number ``k >= 2``: ``k`` distinct units (agents, or joints among all joints) at
-            ``dropout_step``, up to all but one.
+        severity: ``s = k + f`` (``k`` whole, ``f`` in ``[0, 1)``): ``k`` distinct units
+            (agents, or joints among all joints, up to all but one) drop at ``dropout_step``,
+            and where ``f > 0`` one more drops late, at step ``round((1 - f) T)`` of a
+            ``T``-step episode (never, as ``f`` nears 0). ``0`` is the standard world (nothing
+            drops, nothing is drawn), ``1`` (the default) one unit at ``dropout_step``.
     """
 
     name = "dropout"
@@ -258,10 +264,10 @@ class DropoutRule:
             raise ValueError(f"agent must be an agent's name (or None), got {agent!r}.")
         if unit not in (None, *DROPOUT_UNITS):
             raise ValueError(f"unit must be one of {DROPOUT_UNITS} (or None), got {unit!r}.")
-        if not (_is_real(severity) and severity >= 0 and (severity < 1 or severity % 1 == 0)):
+        if not (_is_real(severity) and 0 <= severity < np.inf):
             raise ValueError(
-                "severity of the dropout must be 0, a fraction of the episode in (0, 1) (how "
-                f"late one unit drops) or a whole number of units >= 1, got {severity!r}."
+                "severity of the dropout must be a number >= 0: whole units drop at "
+                f"dropout_step, a fraction drops one more late; got {severity!r}."
             )
         if 0 < severity < 1 and steps != (0, 0):
             raise ValueError(
@@ -285,10 +291,10 @@ class DropoutRule:
         happen, and the dropout world would score as the standard one)."""
         self._attribute(attribute_names)
         self._episode_steps = max_cycles
-        if 0 < self.severity < 1 and max_cycles is None:
+        if self.severity % 1 and max_cycles is None:
             raise ValueError(
-                "a dropout severity below 1 needs the episode's length to place the dropout; "
-                "this world has none (max_cycles)."
+                f"a dropout severity of {self.severity:g} drops a unit late and needs the "
+                "episode's length to place it; this world has none (max_cycles)."
             )
         if max_cycles is not None and self.step_range[1] >= max_cycles:
             raise ValueError(
@@ -325,9 +331,13 @@ class DropoutRule:
         """The step the units drop at: ``dropout_step`` (a draw from its range), or where a
         severity below 1 places it."""
         if self.severity < 1:
-            return round((1 - self.severity) * self._episode_steps)
+            return self._late_step()
         low, high = self.step_range
         return low if low == high else int(rng.integers(low, high + 1))
+
+    def _late_step(self) -> int:
+        """``round((1 - f) T)``: where the fraction ``f`` of the severity drops its unit."""
+        return round((1 - self.severity % 1) * self._episode_steps)
 
     def _several_units(
         self,
@@ -337,9 +347,10 @@ class DropoutRule:
         agents: Sequence[str],
         joints: Mapping[str, Sequence[str]] | None,
     ) -> ShiftPlan:
-        """The plan of a whole severity ``k >= 2``: ``k`` distinct agents, or joints among all
-        joints, drawn uniformly and zeroed together."""
-        count = int(self.severity)
+        """The plan of a severity ``s > 1``: ``ceil(s)`` distinct agents, or joints among all
+        joints, drawn uniformly; the first ``floor(s)`` drop at ``dropout_step``, and the last
+        one late where ``s`` has a fraction."""
+        count = int(np.ceil(self.severity))
         units = values.size if name == JOINT_DROPOUT_ATTRIBUTE else len(agents)
         if count > units - 1:
             kind = "joints" if name == JOINT_DROPOUT_ATTRIBUTE else "agents"
@@ -347,25 +358,36 @@ class DropoutRule:
                 f"a dropout severity of {count} drops {count} {kind}, but this world has "
                 f"{units}: at most {units - 1} (all but one) may drop."
             )
-        chosen = sorted(int(unit) for unit in rng.choice(units, size=count, replace=False))
+        drawn = [int(unit) for unit in rng.choice(units, size=count, replace=False)]
+        late = bool(self.severity % 1)
+        chosen = sorted(drawn[:-1]) + drawn[-1:] if late else sorted(drawn)
         if name == JOINT_DROPOUT_ATTRIBUTE:
             pairs = [divmod(unit, values.shape[1]) for unit in chosen]
-            for index, joint in pairs:
-                values[index, joint] = 0.0
             names = [joints[agents[i]][j] if joints else j for i, j in pairs]
             info = {
                 "dropout_agent": agents[pairs[0][0]],
                 "dropout_joint": names[0],
                 "dropout_joints": [[agents[i], name] for (i, _), name in zip(pairs, names)],
             }
+            cells = [tuple(pair) for pair in pairs]
         else:
-            values[chosen] = 0.0
             info = {
                 "dropout_agent": agents[chosen[0]],
                 "dropout_agents": [agents[i] for i in chosen],
             }
+            cells = [(unit,) for unit in chosen]
         step = self._step(rng)
-        return ShiftPlan(step, {name: values}, {**info, "dropout_step": step})
+        info["dropout_step"] = step
+        early = values.copy()
+        for cell in cells[:-1] if late else cells:
+            early[cell] = 0.0
+        if not late:
+            return ShiftPlan(step, {name: early}, info)
+        for cell in cells:
+            values[cell] = 0.0
+        late_step = max(self._late_step(), step)
+        info["late_dropout_step"] = late_step
+        return ShiftPlan(step, {name: early}, info, late_step, {name: values})
 
     def _attribute(self, attribute_names: Sequence[str]) -> str:
         """The attribute this rule zeroes in a world that has ``attribute_names``."""

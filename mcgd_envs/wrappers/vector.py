@@ -41,6 +41,7 @@ class ShiftedVectorEnv(WritableWhenUnpickled):
         self._plans: list[ShiftPlan | None] = [None] * env.num_envs
         self._reports: list[dict] = [{} for _ in range(env.num_envs)]
         self._plan_steps = np.zeros(env.num_envs, dtype=np.int64)
+        self._later_steps = np.full(env.num_envs, -1, dtype=np.int64)  # -1: no second change
         self._steps = np.zeros(env.num_envs, dtype=np.int64)
 
     def __getattr__(self, name: str) -> Any:
@@ -64,6 +65,7 @@ class ShiftedVectorEnv(WritableWhenUnpickled):
         self._steps += 1
         ended_mask = terminated | truncated
         self._apply(np.flatnonzero((self._steps == self._plan_steps) & ~ended_mask))
+        self._apply(np.flatnonzero((self._steps == self._later_steps) & ~ended_mask), later=True)
         ended = np.flatnonzero(ended_mask)
         final_reports = [
             self._reports[b] if b in set(ended) else None for b in range(self.env.num_envs)
@@ -89,14 +91,17 @@ class ShiftedVectorEnv(WritableWhenUnpickled):
             self._plans[b] = plan
             self._reports[b] = shift_report(self.rule, plan)
             self._plan_steps[b] = plan.step
+            self._later_steps[b] = -1 if plan.later_step is None else plan.later_step
         self._steps[worlds] = 0
         self._apply(worlds[self._plan_steps[worlds] == 0])
+        self._apply(worlds[self._later_steps[worlds] == 0], later=True)
 
-    def _apply(self, worlds: np.ndarray) -> None:
-        if len(worlds) == 0 or not self._plans[worlds[0]].values:  # severity 0: nothing to set
+    def _apply(self, worlds: np.ndarray, later: bool = False) -> None:
+        """Puts the plans' values (their ``later_values`` with ``later``) of ``worlds`` in
+        force."""
+        stage = [self._plans[b].later_values if later else self._plans[b].values for b in worlds]
+        if len(worlds) == 0 or not stage[0]:  # severity 0: nothing to set
             return
-        names = self._plans[worlds[0]].values
         self.env.set_attributes(
-            worlds,
-            **{name: np.stack([self._plans[b].values[name] for b in worlds]) for name in names},
+            worlds, **{name: np.stack([values[name] for values in stage]) for name in stage[0]}
         )

@@ -150,8 +150,8 @@ def test_a_dropout_below_severity_1_drops_one_unit_later_in_the_episode():
 @pytest.mark.parametrize(
     ("rule", "options", "message"),
     [
-        ("dropout", {"severity": 1.5}, "a whole number of units"),
-        ("dropout", {"severity": -1.0}, "severity of the dropout must be"),
+        ("dropout", {"severity": float("inf")}, "severity of the dropout must be a number >= 0"),
+        ("dropout", {"severity": -1.0}, "severity of the dropout must be a number >= 0"),
         ("dropout", {"severity": 0.5, "dropout_step": 3}, "leave dropout_step at 0"),
         ("dropout", {"severity": 2.0, "agent": "agent_0"}, "leave agent unset"),
         ("attribute", {"severity": 4.5}, r"a number in \[0, 4\]"),
@@ -214,3 +214,28 @@ def test_the_wrappers_take_the_severity_as_the_ids_do():
     wrapped = mcgd_envs.make_parallel("mcgd/Tag-v0")
     assert AttributeShift(wrapped, severity=0.5).rule.severity == 0.5
     assert_differ(by_id, parallel_trajectory("mcgd/Tag-v0", shift="dropout"))
+
+
+@pytest.mark.parametrize("face", ["parallel", "vector"])
+def test_a_fraction_above_1_drops_one_more_unit_late(face):
+    options = {"shift": "dropout", "shift_options": {"severity": 1.5}}
+    if face == "parallel":
+        env = mcgd_envs.make_parallel("mcgd/Spread-v0", **options)
+        _, infos = env.reset(seed=4)
+        speeds = lambda: env.unwrapped.attributes["speed"]  # noqa: E731
+        report = infos["agent_0"]["shift"]
+        step = lambda: env.step({a: np.zeros(2, np.float32) for a in env.agents})  # noqa: E731
+    else:
+        env = mcgd_envs.vector_env("mcgd/Spread-v0", 1, seed=4, **options)
+        _, infos = env.reset(seed=4)
+        speeds = lambda: env.attributes["speed"][0]  # noqa: E731
+        report = infos["shift"][0]
+        step = lambda: env.step(np.zeros((1, 3, 2), np.float32))  # noqa: E731
+    assert report["dropout_step"] == 0 and report["late_dropout_step"] == round(0.5 * 25) == 12
+    first, second = (env_agents := report["dropout_agents"])[0], env_agents[1]
+    assert first != second
+    zero_counts = []
+    for _ in range(20):
+        zero_counts.append(int((speeds() == 0).sum()))
+        step()
+    assert zero_counts == [1] * 12 + [2] * 8  # the second agent stops from step 12 on
