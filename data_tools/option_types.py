@@ -67,6 +67,16 @@ def non_negative_float(text: str) -> float:
     return value
 
 
+def severity_list(text: str) -> list[float]:
+    """``text``, a comma list of severities, as floats of at least 0 in increasing order."""
+    values = [non_negative_float(part.strip()) for part in text.split(",") if part.strip()]
+    if not values or any(later <= earlier for earlier, later in zip(values, values[1:])):
+        raise argparse.ArgumentTypeError(
+            f"{{option}} must be increasing severities >= 0, e.g. 0,0.5,1,2; got {text!r}."
+        )
+    return values
+
+
 def thread_count(text: str) -> int:
     """``text`` as a number of torch CPU threads: 1 to
     :data:`~data_tools.config_checks.MAX_THREADS`."""

@@ -35,6 +35,7 @@ from data_tools.option_types import (
     output_dir,
     output_file,
     positive_int,
+    severity_list,
     thread_count,
 )
 from mcgd_agent.experiments.exit_codes import stop_outcome
@@ -103,6 +104,14 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
         "--shift", default=",".join(SHIFTS), help=f"comma list (default {','.join(SHIFTS)})"
     )
     evaluate.add_argument(
+        "--severity",
+        type=severity_list,
+        default=None,
+        help="comma list of severities, e.g. 0,0.25,0.5,0.75,1,1.5: score each shift of "
+        "--shift along them (0: the standard world, 1: the shifted world) and print its "
+        "robustness curve and score (docs/shifts.md)",
+    )
+    evaluate.add_argument(
         "--shift-options",
         type=shift_options_json,
         default=None,
@@ -128,7 +137,9 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
         "--markdown", type=output_file, help="write a Markdown report to this file"
     )
     evaluate.add_argument(
-        "--plot", type=image_file, help="write a bar chart to this image file (e.g. scores.png)"
+        "--plot",
+        type=image_file,
+        help="write a bar chart (with --severity: the curves) to this image file (e.g. scores.png)",
     )
     add_overwrite_option(evaluate, "json", "markdown", "plot")
     evaluate.add_argument(
@@ -302,12 +313,15 @@ def _check_resume_matches(
 def _evaluate(args: argparse.Namespace) -> int:
     seeds = parse_seeds(args.seeds, limit=MAX_EPISODES // args.episodes)
     shifts = [shift.strip() for shift in args.shift.split(",") if shift.strip()]
+    if args.severity is not None:
+        shifts = [shift for shift in shifts if shift != "none"]  # severity 0 is the standard
 
     import torch
 
     from mcgd_agent.base.device import resolve_device
     from mcgd_agent.experiments.evaluation import evaluate_policy, write_reports
     from mcgd_envs.evaluation import describe_scores, format_table
+    from mcgd_envs.robustness import format_robustness
 
     device = resolve_device(args.device)
     torch.set_num_threads(args.torch_threads)
@@ -321,10 +335,14 @@ def _evaluate(args: argparse.Namespace) -> int:
         shift_options=args.shift_options,
         device=device,
         acting=args.acting,
+        severities=args.severity,
     )
     metadata = results["metadata"]
-    table = format_table(metadata["env_id"], {metadata["policy"]: results})
-    print(f"{table}\n\n{describe_scores(metadata)}")
+    if args.severity is not None:
+        print(format_robustness({metadata["policy"]: results}), end="")
+    else:
+        table = format_table(metadata["env_id"], {metadata["policy"]: results})
+        print(f"{table}\n\n{describe_scores(metadata)}")
     write_reports(results, args.json, args.markdown, args.plot, overwrite=args.overwrite)
     return 0
 

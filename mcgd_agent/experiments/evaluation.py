@@ -21,6 +21,7 @@ from typing import Any
 from data_tools.atomic import write_atomically
 from mcgd_envs.evaluation import evaluate_under_shifts, format_markdown
 from mcgd_envs.policies import RANDOM_POLICY, BatchedPolicy, EnvInfo, Policy, resolve_policy
+from mcgd_envs.robustness import evaluate_severities, format_robustness, plot_robustness
 
 TRAINED_LEVELS = ("expert", "medium", "good", "poor")
 """Names of the shipped behaviour levels with a policy file (MPE: expert, medium; MuJoCo: good,
@@ -37,8 +38,10 @@ def evaluate_policy(
     shift_options: dict[str, dict[str, Any]] | None = None,
     device: Any = "cpu",
     acting: dict[str, Any] | None = None,
+    severities: Sequence[float] | None = None,
 ) -> dict[str, dict[str, Any]]:
-    """The results of :func:`mcgd_envs.evaluation.evaluate_under_shifts` for ``spec``.
+    """The results of :func:`mcgd_envs.evaluation.evaluate_under_shifts` for ``spec``, or with
+    ``severities`` those of :func:`mcgd_envs.robustness.evaluate_severities` along them.
 
     Args:
         spec: a run directory, a shipped level, ``"random"`` or ``"module:factory"``.
@@ -54,12 +57,17 @@ def evaluate_policy(
         FileNotFoundError, ValueError: see :func:`resolve_agent_policy`, and bad arguments.
     """
     policy, env = resolve_agent_policy(spec, env_id, device, acting)
-    results = evaluate_under_shifts(
+    if severities is None:
+        evaluate, grid = evaluate_under_shifts, ()
+    else:
+        evaluate, grid = evaluate_severities, (severities,)
+    results = evaluate(
         env.env_id,
         policy,
-        shifts,
-        episodes,
-        seeds,
+        *grid,
+        shifts=shifts,
+        episodes=episodes,
+        seeds=seeds,
         reference_returns=known_reference_returns(env.env_id),
         policy_name=spec,
         env_kwargs=env.env_kwargs,
@@ -166,21 +174,21 @@ def write_reports(
         TargetExistsError: a file is at one of the paths and ``overwrite`` is false.
     """
     name = results["metadata"]["policy"]
+    graded = "curves" in results  # robustness curves (evaluate_severities)
     if json_path:
         text = json.dumps(results, indent=2) + "\n"
         write_atomically(
             json_path, lambda temporary: temporary.write_text(text), overwrite=overwrite
         )
     if markdown_path:
-        markdown = format_markdown({name: results})
+        markdown = (format_robustness if graded else format_markdown)({name: results})
         write_atomically(
             markdown_path, lambda temporary: temporary.write_text(markdown), overwrite=overwrite
         )
     if plot_path:
         from mcgd_envs.score_plot import plot_shift_scores
 
+        draw = plot_robustness if graded else plot_shift_scores
         write_atomically(
-            plot_path,
-            lambda temporary: plot_shift_scores({name: results}, temporary),
-            overwrite=overwrite,
+            plot_path, lambda temporary: draw({name: results}, temporary), overwrite=overwrite
         )

@@ -256,3 +256,28 @@ def test_acting_is_refused_for_a_policy_that_is_not_a_run(capsys):
     arguments = ["eval", "--policy", "random", "--env", "mcgd/Spread-v0", "--episodes", "1"]
     assert main([*arguments, "--acting", '{"num_candidates": 5}']) == 2
     assert "is not a run directory of 'mcgd train'" in capsys.readouterr().err
+
+
+def test_eval_along_severities_prints_the_curves_and_writes_every_point(tmp_path, capsys):
+    out = {name: tmp_path / f"r.{suffix}" for name, suffix in [("json", "json"), ("md", "md")]}
+    picture = tmp_path / "curves.png"
+    arguments = ["eval", "--policy", "random", "--env", "mcgd/Spread-v0", "--severity", "0.5,2"]
+    arguments += ["--episodes", "2", "--seeds", "0,1", "--no-progress", "--json", str(out["json"])]
+    arguments += ["--markdown", str(out["md"]), "--plot", str(picture)]
+    assert main(arguments) == 0
+    printed = capsys.readouterr().out
+    assert "## attribute" in printed and "## dropout" in printed and "robustness (%)" in printed
+    results = json.loads(out["json"].read_text())
+    assert results["severities"] == [0.0, 0.5, 2.0]
+    for shift in ("attribute", "dropout"):
+        assert [len(entry["per_seed"]) for entry in results["curves"][shift]] == [2, 2, 2]
+        assert "normalized" in results["curves"][shift][0]  # the task's reference returns
+        assert len(results["robustness"][shift]["per_seed"]) == 2
+    assert out["md"].read_text().startswith("# mcgd/Spread-v0: robustness curves")
+    assert picture.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_eval_refuses_severities_out_of_order(capsys):
+    arguments = ["eval", "--policy", "random", "--env", "mcgd/Spread-v0", "--severity", "1,0.5"]
+    assert main(arguments) == 2
+    assert "--severity must be increasing severities >= 0" in capsys.readouterr().err
