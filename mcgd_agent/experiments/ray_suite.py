@@ -24,6 +24,7 @@ from tqdm import tqdm
 
 from mcgd_agent.experiments.suite_jobs import (
     EVAL_NAME,
+    ROBUSTNESS_NAME,
     dataset_path,
     local_dataset,
     local_evaluate,
@@ -147,11 +148,11 @@ class _Submitter:
 
     def _submit_run(self, plan: TaskPlan, method: str, seed: int) -> tuple[Any, Any]:
         variant, dataset, device = self.suite.variant(method), self.datasets[plan], self.device
-        shifts = self.suite.shifts
+        shifts, severities = self.suite.shifts, self.suite.severities
         if self.here:
             trained = self.run_job.remote(local_train, plan, method, seed, dataset, variant, device)
             return trained, self.run_job.remote(
-                local_evaluate, plan, method, seed, trained, device, shifts
+                local_evaluate, plan, method, seed, trained, device, shifts, severities
             )
         run_dir = run_path(plan, method, seed, self.out)
         run = read_files(self.out, [run_dir]) if run_dir.is_dir() else {}
@@ -159,7 +160,7 @@ class _Submitter:
             portable_train, plan, method, seed, variant, dataset, run, device
         )
         return trained, self.run_job.remote(
-            portable_evaluate, plan, method, seed, trained, device, shifts
+            portable_evaluate, plan, method, seed, trained, device, shifts, severities
         )
 
 
@@ -174,11 +175,12 @@ def _finished(suite: Suite, out: Path) -> Evaluations:
 
 
 def _unfinished(suite: Suite, out: Path) -> list[tuple[TaskPlan, str, int]]:
-    """``(plan, method, seed)`` of every run without its evaluation under ``out``."""
+    """``(plan, method, seed)`` of every run without its evaluations under ``out``."""
+    names = (EVAL_NAME, ROBUSTNESS_NAME) if suite.severities else (EVAL_NAME,)
     return [
         (plan, method, seed)
         for plan, method, seed in suite.runs()
-        if not (run_path(plan, method, seed, out) / EVAL_NAME).exists()
+        if not all((run_path(plan, method, seed, out) / name).exists() for name in names)
     ]
 
 

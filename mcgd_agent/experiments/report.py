@@ -161,6 +161,7 @@ def format_report(results: Mapping[str, Any], command: str) -> str:
                 shifts,
             ),
             "",
+            *robustness_lines(task, results.get("severities", [])),
         ]
     lines += aggregate_lines(results["aggregates"])
     lines += ["## Where MCGD does and does not beat the baselines", ""]
@@ -334,6 +335,48 @@ def _rows(
         ]
         for name in names
     }
+
+
+def robustness_lines(task: Mapping[str, Any], severities: Sequence[float]) -> list[str]:
+    """A task's robustness table (none where the suite grades no severities): per method and
+    shift, the mean return at each severity and the robustness score's IQM and interval over
+    seeds; then MCGD's probability of being more robust than each baseline."""
+    robustness = task.get("robustness")
+    if not robustness:
+        return []
+    grid = ", ".join(f"{severity:g}" for severity in severities)
+    lines = [
+        f"Robustness along severities {grid} (0: the standard world, 1: the shifted one): the "
+        "area under each seed's return normalised by its standard world's, in percent "
+        "(100: the shift costs nothing), IQM [95 % interval] over seeds; the returns are the "
+        "seeds' mean at each severity.",
+        "",
+    ]
+    shifts = list(next(iter(robustness.values())))
+    rows = {
+        method: [
+            " / ".join(f"{value:.0f}" for value in scores[shift]["curve"])
+            + f": {scores[shift]['iqm']:.1f} [{scores[shift]['ci95'][0]:.1f}, "
+            f"{scores[shift]['ci95'][1]:.1f}]"
+            for shift in shifts
+        ]
+        for method, scores in robustness.items()
+    }
+    lines += [*_table("method", rows, shifts), ""]
+    if "mcgd" in robustness:
+        for method, scores in robustness.items():
+            if method == "mcgd":
+                continue
+            for shift in shifts:
+                value, (low, high) = probability_of_improvement_interval(
+                    [robustness["mcgd"][shift]["per_seed"]], [scores[shift]["per_seed"]]
+                )
+                lines.append(
+                    f"- {shift}: P(MCGD more robust than {method}) = {value:.2f} "
+                    f"[{low:.2f}, {high:.2f}]"
+                )
+        lines.append("")
+    return lines
 
 
 def _table(corner: str, rows: Mapping[str, Sequence[str]], shifts: Sequence[str]) -> list[str]:

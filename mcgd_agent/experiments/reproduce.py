@@ -48,6 +48,7 @@ from mcgd_agent.experiments.suite_jobs import (
     dataset_path,
     evaluate,
     make_dataset,
+    robustness_of_runs,
     run_path,
     train,
 )
@@ -114,9 +115,12 @@ def run_suite(
             "reference_returns": list(reference_returns(plan.env_id)),
             "methods": methods,
         }
+        if suite.severities:
+            tasks[plan.env_id]["robustness"] = robustness_of_runs(plan, suite, out)
     results = {
         "suite": suite.name,
         "shifts": list(suite.shifts),
+        **({"severities": list(suite.severities)} if suite.severities else {}),
         "configs": {method: dataclasses.asdict(suite.variant(method)) for method in suite.methods},
         "seeds": list(suite.seeds),
         "package_version": package_version(),
@@ -147,7 +151,7 @@ def _run_here(
         if not (run_path(plan, method, seed, out) / EVAL_NAME).exists():
             train(plan, method, seed, out, suite.variant(method), device)
         scores = evaluations.setdefault((plan.env_id, method), {})
-        scores[seed] = evaluate(plan, method, seed, out, device, suite.shifts)
+        scores[seed] = evaluate(plan, method, seed, out, device, suite.shifts, suite.severities)
     return evaluations
 
 

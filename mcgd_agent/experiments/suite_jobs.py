@@ -21,10 +21,13 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from mcgd_agent.experiments.suites import TaskPlan, Variant
+from mcgd_agent.experiments.suites import Suite, TaskPlan, Variant
 from mcgd_envs.evaluation import SHIFTS
 
 EVAL_NAME = "shift-eval.json"
+ROBUSTNESS_NAME = "robustness.json"
+"""A run's robustness curves (:func:`mcgd_envs.robustness.evaluate_severities`), where its
+suite grades severities."""
 Files = dict[str, bytes]
 
 
@@ -92,31 +95,79 @@ def evaluate(
     root: Path,
     device: str = "cpu",
     shifts: tuple[str, ...] = SHIFTS,
+    severities: tuple[float, ...] = (),
 ) -> dict[str, Any]:
     """The run's :func:`~mcgd_envs.evaluation.evaluate_under_shifts` results under ``shifts``
     (evaluation seed = training seed, the policy acting on ``device``), read from
-    ``shift-eval.json`` beside the run or made and written there."""
-    from data_tools.atomic import write_atomically
+    ``shift-eval.json`` beside the run or made and written there; with ``severities``, its
+    robustness curves along them too (``robustness.json``, made once the same way)."""
     from mcgd_agent.experiments.evaluation import known_reference_returns
     from mcgd_agent.training.algorithms import load_policy
     from mcgd_envs.evaluation import evaluate_under_shifts
+    from mcgd_envs.robustness import evaluate_severities
 
     run_dir = run_path(plan, method, seed, root)
-    path = run_dir / EVAL_NAME
-    if path.exists():
-        return json.loads(path.read_text())
-    results = evaluate_under_shifts(
-        plan.env_id,
-        load_policy(run_dir, seed=seed, device=device),
-        shifts=shifts,
+    scoring = dict(
         episodes=plan.eval_episodes,
         seeds=(seed,),
         reference_returns=known_reference_returns(plan.env_id),
         policy_name=f"{method} ({run_dir.relative_to(root)})",
     )
+    if severities:
+        graded = tuple(shift for shift in shifts if shift != "none")
+        _made_once(
+            run_dir / ROBUSTNESS_NAME,
+            lambda: evaluate_severities(
+                plan.env_id,
+                load_policy(run_dir, seed=seed, device=device),
+                severities,
+                shifts=graded,
+                **scoring,
+            ),
+        )
+    return _made_once(
+        run_dir / EVAL_NAME,
+        lambda: evaluate_under_shifts(
+            plan.env_id, load_policy(run_dir, seed=seed, device=device), shifts=shifts, **scoring
+        ),
+    )
+
+
+def _made_once(path: Path, make: Any) -> dict[str, Any]:
+    """The JSON at ``path``, or ``make()``'s results written there atomically."""
+    from data_tools.atomic import write_atomically
+
+    if path.exists():
+        return json.loads(path.read_text())
+    results = make()
     text = json.dumps(results, indent=2) + "\n"
     write_atomically(path, lambda temporary: Path(temporary).write_text(text))
     return results
+
+
+def robustness_of_runs(plan: TaskPlan, suite: Suite, root: Path) -> dict[str, dict[str, Any]]:
+    """``{method: {shift: summary}}``: the robustness scores of every run of ``plan``'s task
+    under ``root`` that has its ``robustness.json``, summarised over the method's seeds as the
+    suite's scores are (:func:`mcgd_envs.evaluation.summarize`), with ``"curve"``: the mean
+    over those runs of the return at each severity."""
+    from mcgd_envs.evaluation import summarize
+
+    by_method: dict[str, dict[str, Any]] = {}
+    for method in suite.methods:
+        paths = [run_path(plan, method, seed, root) / ROBUSTNESS_NAME for seed in suite.seeds]
+        runs = [json.loads(path.read_text()) for path in paths if path.exists()]
+        if runs:
+            by_method[method] = {
+                shift: summarize([run["robustness"][shift]["per_seed"][0] for run in runs])
+                | {"curve": _mean_curve([run["curves"][shift] for run in runs])}
+                for shift in runs[0]["robustness"]
+            }
+    return by_method
+
+
+def _mean_curve(curves: list[list[Mapping[str, Any]]]) -> list[float]:
+    """The mean over runs of each severity's mean return."""
+    return [sum(point["mean"] for point in points) / len(points) for points in zip(*curves)]
 
 
 def read_files(root: Path, paths: list[Path]) -> Files:
@@ -164,12 +215,15 @@ def local_evaluate(
     root: Path,
     device: str = "cpu",
     shifts: tuple[str, ...] = SHIFTS,
+    severities: tuple[float, ...] = (),
 ) -> Files:
-    """:func:`evaluate` in ``root`` itself, logged; ``shift-eval.json`` as ``Files``."""
+    """:func:`evaluate` in ``root`` itself, logged; ``shift-eval.json`` (and
+    ``robustness.json``) as ``Files``."""
     run_dir = run_path(plan, method, seed, root)
     with _logged(root, run_dir.relative_to(root).as_posix(), "evaluate"):
-        evaluate(plan, method, seed, root, device, shifts)
-    return read_files(root, [run_dir / EVAL_NAME])
+        evaluate(plan, method, seed, root, device, shifts, severities)
+    made = [run_dir / name for name in (EVAL_NAME, ROBUSTNESS_NAME) if (run_dir / name).exists()]
+    return read_files(root, made)
 
 
 def portable_dataset(plan: TaskPlan) -> Files:
@@ -204,13 +258,14 @@ def portable_evaluate(
     run: Files,
     device: str = "cpu",
     shifts: tuple[str, ...] = SHIFTS,
+    severities: tuple[float, ...] = (),
 ) -> Files:
-    """:func:`local_evaluate` in a temporary folder holding the run; ``shift-eval.json`` and
+    """:func:`local_evaluate` in a temporary folder holding the run; its evaluations and
     log."""
     with tempfile.TemporaryDirectory() as folder:
         root = Path(folder)
         write_files(root, run)
-        files = local_evaluate(plan, method, seed, root, device, shifts)
+        files = local_evaluate(plan, method, seed, root, device, shifts, severities)
         log = run_path(plan, method, seed, root) / "evaluate.log"
         return {**files, **read_files(root, [log])}
 

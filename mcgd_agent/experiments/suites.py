@@ -69,6 +69,9 @@ class Suite:
             ``variants``, MCGD first; each names its run folders and its rows in the report.
         seeds: training (and evaluation) seeds.
         variants: methods that are an algorithm with a changed config (a sweep's points).
+        severities: where given, every finished run is also scored along this severity grid
+            of each shift of ``shifts`` (its robustness curve and score,
+            :mod:`mcgd_envs.robustness`; ``robustness.json`` beside the run).
         shifts: the worlds every run is scored in (a sweep that chooses hyper-parameters
             scores the standard world only, ``("none",)``).
     """
@@ -79,6 +82,7 @@ class Suite:
     seeds: tuple[int, ...]
     variants: Mapping[str, Variant] = field(default_factory=dict)
     shifts: tuple[str, ...] = SHIFTS
+    severities: tuple[float, ...] = ()
 
     def variant(self, method: str) -> Variant:
         """How ``method`` trains: its variant, or the algorithm of that name with its
@@ -155,7 +159,8 @@ def load_suite(path: Path) -> Suite:
     """The suite a JSON file describes: ``{"name", "methods", "seeds", "tasks": [{"env_id",
     "quality", "dataset_episodes", "train_steps", "eval_episodes", "eval_every"?,
     "checkpoint_every"?}, ...],
-    "variants"?: {name: {"algo", "config"}}, "shifts"?: [...]}`` (``?``: optional).
+    "variants"?: {name: {"algo", "config"}}, "shifts"?: [...], "severities"?: [...]}``
+    (``?``: optional).
 
     Raises:
         ValueError: one line naming the file and the field that is missing, unknown or of the
@@ -172,7 +177,7 @@ def load_suite(path: Path) -> Suite:
         "the suite",
         values,
         {"name": str, "methods": list, "seeds": list, "tasks": list},
-        optional={"variants": dict, "shifts": list},
+        optional={"variants": dict, "shifts": list, "severities": list},
     )
     _check_name(path, "name", values["name"])
     for name in values.get("variants", {}):
@@ -187,6 +192,17 @@ def load_suite(path: Path) -> Suite:
     if not shifts or not set(shifts) <= set(SHIFTS) or len(set(shifts)) < len(shifts):
         raise ValueError(
             f"suite file '{path}': shifts {list(shifts)} must be distinct names of {list(SHIFTS)}."
+        )
+    severities = values.get("severities", [])
+    valid = all(type(s) in (int, float) and 0 <= s < float("inf") for s in severities)
+    if not valid or any(b <= a for a, b in zip(severities, severities[1:])):
+        raise ValueError(
+            f"suite file '{path}': severities {severities} must be increasing numbers >= 0."
+        )
+    if severities and set(shifts) <= {"none"}:
+        raise ValueError(
+            f"suite file '{path}': severities grade the shifted worlds, but shifts is "
+            f"{list(shifts)}; add 'attribute' or 'dropout'."
         )
     plans = []
     for index, task in enumerate(values["tasks"]):
@@ -219,6 +235,7 @@ def load_suite(path: Path) -> Suite:
         tuple(values["seeds"]),
         variants,
         shifts,
+        tuple(float(severity) for severity in severities),
     )
 
 

@@ -276,3 +276,63 @@ def test_the_mixed_suite_is_the_papers_imperfect_data_with_every_method_and_shif
     assert all(plan.quality in levels_of(plan.env_id) for plan in mixed.tasks)
     assert all(plan.train_steps >= 10_000 and plan.eval_every > 0 for plan in mixed.tasks)
     assert mixed.methods == METHODS and len(mixed.seeds) >= 3 and mixed.shifts == SHIFTS
+
+
+def test_a_suite_with_severities_scores_every_run_along_them_and_reports_the_robustness(
+    tmp_path,
+):
+    import dataclasses
+
+    from mcgd_agent.experiments.suite_jobs import ROBUSTNESS_NAME, run_path
+
+    suite = dataclasses.replace(TINY, shifts=("none", "dropout"), severities=(0.5, 1.0))
+    results = run_suite(suite, tmp_path, progress=False)
+    assert results["severities"] == [0.5, 1.0]
+    plan = suite.tasks[0]
+    robustness = results["tasks"][plan.env_id]["robustness"]
+    for method in suite.methods:
+        for seed in suite.seeds:
+            curves = json.loads(
+                (run_path(plan, method, seed, tmp_path) / ROBUSTNESS_NAME).read_text()
+            )
+            assert curves["severities"] == [0.0, 0.5, 1.0] and list(curves["curves"]) == ["dropout"]
+            standard = json.loads(
+                (run_path(plan, method, seed, tmp_path) / "shift-eval.json").read_text()
+            )
+            assert curves["curves"]["dropout"][0]["per_seed"] == standard["none"]["per_seed"]
+            assert curves["curves"]["dropout"][2]["per_seed"] == standard["dropout"]["per_seed"]
+        assert len(robustness[method]["dropout"]["per_seed"]) == 2
+        assert len(robustness[method]["dropout"]["curve"]) == 3
+    report = format_report(results, "mcgd reproduce --suite tiny")
+    assert "Robustness along severities 0.5, 1" in report
+    assert "- dropout: P(MCGD more robust than bc) = " in report
+
+
+@pytest.mark.parametrize(
+    ("severities", "shifts", "message"),
+    [([1, 0.5], None, "must be increasing numbers >= 0"), ([1], ["none"], "add 'attribute'")],
+)
+def test_a_suite_file_refuses_bad_severities(tmp_path, severities, shifts, message):
+    from mcgd_agent.experiments.suites import load_suite
+
+    values = {
+        "name": "graded",
+        "methods": ["bc"],
+        "seeds": [0],
+        "severities": severities,
+        "tasks": [
+            {
+                "env_id": "mcgd/Spread-v0",
+                "quality": "expert",
+                "dataset_episodes": 2,
+                "train_steps": 2,
+                "eval_episodes": 1,
+            }
+        ],
+    }
+    if shifts is not None:
+        values["shifts"] = shifts
+    path = tmp_path / "suite.json"
+    path.write_text(json.dumps(values))
+    with pytest.raises(ValueError, match=message):
+        load_suite(path)
