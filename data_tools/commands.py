@@ -18,6 +18,7 @@ from data_tools.omar import import_omar
 from data_tools.option_types import (
     finite_float,
     input_dir,
+    json_object,
     non_negative_int,
     output_file,
     positive_int,
@@ -63,6 +64,7 @@ def _generate(args: argparse.Namespace) -> int:
         args.seed,
         Path(args.output),
         shift=args.shift,
+        shift_options=args.shift_options,
         num_envs=args.num_envs,
         progress=not args.quiet,
         overwrite=args.overwrite,
@@ -152,6 +154,12 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
         "-o", "--output", required=True, type=output_file, help="dataset file to write (.h5)"
     )
     generate.add_argument("--shift", choices=["attribute", "dropout"], help="record shifted data")
+    generate.add_argument(
+        "--shift-options",
+        type=json_object,
+        help="JSON object of the shift's options, recorded in the file, e.g. '{\"severity\": 2}' "
+        "(docs/shifts.md); needs --shift",
+    )
     generate.add_argument(
         "--num-envs", type=positive_int, default=256, help="worlds stepped together"
     )

@@ -10,6 +10,7 @@ only when every episode is in, so an interrupted run leaves no file that looks c
 
 from __future__ import annotations
 
+import json
 import math
 import shlex
 from collections.abc import Callable
@@ -143,6 +144,10 @@ def shift_arrays(
     dropped joint as its index among its agent's action entries (``agent_joints``: per agent,
     its joint names in action order)."""
     arrays = {"from_step": np.array([r["from_step"] for r in reports], np.int64)}
+    if "dropout_agents" in reports[0] or "dropout_joints" in reports[0]:
+        arrays["dropout_agents"] = np.array([_dropped_agent_indices(r) for r in reports])
+    if "late_dropout_step" in reports[0]:
+        arrays["late_dropout_step"] = np.array([r["late_dropout_step"] for r in reports], np.int64)
     if "dropout_agent" in reports[0]:
         arrays["dropout_agent_index"] = np.array(
             [int(r["dropout_agent"].rsplit("_", 1)[1]) for r in reports], np.int64
@@ -155,12 +160,27 @@ def shift_arrays(
     return arrays
 
 
+def _dropped_agent_indices(report: dict) -> list[int]:
+    """The agent indices a report of several dropped units names, in drop order (the late
+    unit last): ``dropout_agents``, or the owners of ``dropout_joints``."""
+    names = report.get("dropout_agents") or [owner for owner, _ in report["dropout_joints"]]
+    return [int(name.rsplit("_", 1)[1]) for name in names]
+
+
 def generate_command(
-    env_id: str, quality: str, episodes: int, seed: int, out: Path, shift: str | None = None
+    env_id: str,
+    quality: str,
+    episodes: int,
+    seed: int,
+    out: Path,
+    shift: str | None = None,
+    shift_options: dict | None = None,
 ) -> str:
     """The ``mcgd data generate`` command that writes the same file as :func:`generate` with
     these arguments (and the default ``num_envs``), the output by its file name."""
     shifted = [] if shift is None else ["--shift", shift]
+    if shift_options:
+        shifted += ["--shift-options", json.dumps(shift_options, sort_keys=True)]
     arguments = ["--quality", quality, "--episodes", str(episodes), "--seed", str(seed)]
     return shlex.join(["mcgd", "data", "generate", env_id, *arguments, *shifted, "-o", out.name])
 
@@ -172,12 +192,15 @@ def generate(
     seed: int,
     out: Path,
     shift: str | None = None,
+    shift_options: dict | None = None,
     num_envs: int = 256,
     progress: bool = True,
     overwrite: bool = False,
     created_by: str | None = None,
 ) -> Path:
-    """Writes ``episodes`` episodes of ``quality`` in ``env_id`` (optionally shifted) to ``out``.
+    """Writes ``episodes`` episodes of ``quality`` in ``env_id`` (optionally shifted, with the
+    shift's ``shift_options``, e.g. its severity: both recorded as the file's env kwargs) to
+    ``out``.
 
     Medium-replay splits the episodes evenly over its snapshots, in training order. The file
     records ``created_by`` as the command that made it (default: this process's command line;
@@ -189,7 +212,11 @@ def generate(
     # (thread hand-offs dominate), and leaves the other core to the environments.
     torch.set_num_threads(1)
     level = load_level(env_id, quality)
+    if shift_options and shift is None:
+        raise ValueError("--shift-options are the options of a shift; give --shift too.")
     env_kwargs = {} if shift is None else {"shift": shift}
+    if shift_options:
+        env_kwargs["shift_options"] = dict(shift_options)
     probe = mcgd_envs.vector_env(env_id, 1, **env_kwargs)
     sources = level.action_sources(probe.act_dim)
     rng = np.random.default_rng(seed)

@@ -77,6 +77,22 @@ def severity_list(text: str) -> list[float]:
     return values
 
 
+def json_object(text: str) -> dict:
+    """``text`` as a JSON object (``{"severity": 2}``)."""
+    import json
+
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise argparse.ArgumentTypeError(f"{{option}} is not JSON ({error}): {text!r}.") from None
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(
+            f"{{option}} must be a JSON object of option -> value, e.g. '{{\"severity\": 2}}'; "
+            f"got {text!r}."
+        )
+    return value
+
+
 def thread_count(text: str) -> int:
     """``text`` as a number of torch CPU threads: 1 to
     :data:`~data_tools.config_checks.MAX_THREADS`."""

@@ -112,3 +112,46 @@ def test_interrupted_generation_leaves_no_file(tmp_path, monkeypatch):
 def test_unknown_quality_is_a_clear_error(tmp_path):
     with pytest.raises(ValueError, match="unknown quality 'legendary'"):
         generate("mcgd/Spread-v0", "legendary", 5, 0, tmp_path / "x.h5", progress=False)
+
+
+def test_data_at_a_dropout_severity_records_it_and_replays(tmp_path):
+    options = {"severity": 1.5}
+    path = generate(
+        "mcgd/Spread-v0", "random", 6, 2, tmp_path / "s.h5", "dropout", options, progress=False
+    )
+    dataset = data_tools.load(path)
+    assert dataset.env_kwargs == {"shift": "dropout", "shift_options": options}
+    shift = dataset.episodes.shift
+    assert shift["dropout_agents"].shape == (6, 2)
+    assert np.all(shift["dropout_agents"][:, 0] != shift["dropout_agents"][:, 1])
+    assert np.all(shift["late_dropout_step"] == 12)
+    speed, starts = dataset.attributes["speed"], dataset.episodes.start
+    assert np.all((speed[starts] == 0).sum(axis=1) == 1)  # one agent from the start
+    assert np.all((speed[starts + 12] == 0).sum(axis=1) == 2)  # the second from step 12
+    assert replay_all(dataset) == 0.0
+    command = generation.generate_command(
+        "mcgd/Spread-v0", "random", 6, 2, path, "dropout", options
+    )
+    assert command.endswith("""--shift dropout --shift-options '{"severity": 1.5}' -o s.h5""")
+
+
+def test_data_at_severity_0_is_the_standard_worlds(tmp_path):
+    standard = generate("mcgd/Spread-v0", "random", 4, 1, tmp_path / "a.h5", progress=False)
+    graded = generate(
+        "mcgd/Spread-v0",
+        "random",
+        4,
+        1,
+        tmp_path / "b.h5",
+        "attribute",
+        {"severity": 0},
+        progress=False,
+    )
+    first, second = data_tools.load(standard), data_tools.load(graded)
+    for name in ("observations", "actions", "rewards"):
+        assert np.array_equal(getattr(first, name), getattr(second, name)), name
+
+
+def test_shift_options_need_a_shift(tmp_path):
+    with pytest.raises(ValueError, match="give --shift too"):
+        generate("mcgd/Spread-v0", "random", 1, 0, tmp_path / "x.h5", None, {"severity": 1})
