@@ -29,6 +29,12 @@ class UnknownEnvironmentError(ValueError):
     """Raised for an environment id that is not registered."""
 
 
+class UnknownKeywordError(TypeError, ValueError):
+    """Raised for a keyword an environment does not take: a ``TypeError``, as Python raises
+    for an unexpected keyword argument (clients such as TorchRL's ``GymEnv`` catch it to drop
+    the keyword), and a ``ValueError``, as this suite raised before."""
+
+
 @dataclass(frozen=True)
 class EnvSpec:
     """One registered environment id.
@@ -108,17 +114,9 @@ def _resolve(env_id: str, kwargs: Mapping[str, Any]):
             f"use {base_id!r} with shift={kwargs['shift']!r}."
         )
     merged = {**env_spec.kwargs, **kwargs}
-    shift = merged.pop("shift", None)
-    options = merged.pop("shift_options", None)
-    rule = None
-    if shift not in (None, "none"):
-        from mcgd_envs.wrappers.rules import make_rule
+    from mcgd_envs.wrappers.rules import shift_rule
 
-        rule = make_rule(shift, options)
-    elif options:
-        raise ValueError(
-            "shift_options were given without a shift; pass shift='attribute' or shift='dropout'."
-        )
+    rule = shift_rule(merged.pop("shift", None), merged.pop("shift_options", None))
     return importlib.import_module(env_spec.module), merged, rule
 
 
@@ -140,7 +138,9 @@ def _construct(env_id: str, constructor, *arguments: Any, **kwargs: Any):
         if shifts
         else f"help({spec(env_id).module}) lists the keywords this environment takes"
     )
-    raise ValueError(f"{env_id!r} takes no keyword {name!r}; {route}.") from None
+    raise UnknownKeywordError(
+        f"{env_id!r} got an unexpected keyword argument {name!r}; {route}."
+    ) from None
 
 
 def make_parallel(env_id: str, info_format: str = "nested", **kwargs: Any):

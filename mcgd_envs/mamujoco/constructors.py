@@ -20,7 +20,9 @@ def task_constructors(
 
     ``raw_env`` is the task's parallel-environment class; ``parallel_env(**kwargs)`` builds
     one, ``env(**kwargs)`` wraps one in PettingZoo's AEC conversion, and
-    ``vector_env(num_envs, seed=None, **kwargs)`` builds a :class:`MaMuJoCoVectorEnv`.
+    ``vector_env(num_envs, seed=None, **kwargs)`` builds a :class:`MaMuJoCoVectorEnv`; the two
+    PettingZoo ones take ``shift=`` and ``shift_options=`` as the registered ids do
+    (:mod:`mcgd_envs.wrappers.task_keywords`; ``mcgd_envs.vector_env`` shifts a batch).
     """
     raw_env = type(
         "raw_env",
@@ -34,11 +36,15 @@ def task_constructors(
         },
     )
 
-    def parallel_env(**kwargs: Any) -> MaMuJoCoParallelEnv:
-        return raw_env(**kwargs)
+    def parallel_env(
+        shift: str | None = None, shift_options: dict | None = None, **kwargs: Any
+    ) -> MaMuJoCoParallelEnv:
+        from mcgd_envs.wrappers.task_keywords import shifted_parallel
+
+        return shifted_parallel(raw_env(**kwargs), shift, shift_options)
 
     def env(**kwargs: Any) -> AECEnv:
-        return parallel_to_aec(raw_env(**kwargs))
+        return parallel_to_aec(parallel_env(**kwargs))
 
     def vector_env(num_envs: int, seed: int | None = None, **kwargs: Any) -> MaMuJoCoVectorEnv:
         return MaMuJoCoVectorEnv(task, num_envs, seed=seed, **kwargs)

@@ -208,14 +208,19 @@ def pettingzoo_constructors(
     raw_env: type[MPEParallelEnv],
 ) -> tuple[Callable[..., AECEnv], Callable[..., MPEParallelEnv]]:
     """The module-level ``env(**kwargs)`` (AEC, order-enforced) and ``parallel_env(**kwargs)``
-    of a task whose parallel class is ``raw_env``."""
+    of a task whose parallel class is ``raw_env``; both take ``shift=`` and ``shift_options=``
+    as the registered ids do (:mod:`mcgd_envs.wrappers.task_keywords`)."""
 
     def env(**kwargs: Any) -> AECEnv:
         """The task through PettingZoo's AEC API (``parallel_to_aec`` of the parallel env)."""
-        return parallel_to_aec(raw_env(**kwargs))
+        return parallel_to_aec(parallel_env(**kwargs))
 
-    def parallel_env(**kwargs: Any) -> MPEParallelEnv:
-        """The task through PettingZoo's parallel API."""
-        return raw_env(**kwargs)
+    def parallel_env(
+        shift: str | None = None, shift_options: dict | None = None, **kwargs: Any
+    ) -> MPEParallelEnv:
+        """The task through PettingZoo's parallel API, under ``shift`` where one is named."""
+        from mcgd_envs.wrappers.task_keywords import shifted_parallel
+
+        return shifted_parallel(raw_env(**kwargs), shift, shift_options)
 
     return env, parallel_env

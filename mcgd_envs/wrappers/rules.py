@@ -449,6 +449,22 @@ def rule_options(shift: str) -> list[str]:
     return list(inspect.signature(RULES[shift]).parameters)
 
 
+def shift_rule(shift: str | None, options: Mapping[str, Any] | None = None) -> ShiftRule | None:
+    """The rule of the ``shift=`` and ``shift_options=`` keywords an environment takes;
+    ``None`` for no shift (``None`` or ``"none"``).
+
+    Raises:
+        ValueError: options without a shift, or what :func:`make_rule` refuses.
+    """
+    if shift not in (None, "none"):
+        return make_rule(shift, options)
+    if options:
+        raise ValueError(
+            "shift_options were given without a shift; pass shift='attribute' or shift='dropout'."
+        )
+    return None
+
+
 def make_rule(shift: str, options: Mapping[str, Any] | None = None) -> ShiftRule:
     """The rule called ``shift`` (``"attribute"`` or ``"dropout"``) with ``options``.
 

@@ -65,7 +65,9 @@ def test_an_unknown_env_keyword_is_named(build) -> None:
         "aec": lambda: mcgd_envs.make_aec("mcgd/HalfCheetah-2x3-v0", speed=2),
         "vector": lambda: mcgd_envs.vector_env("mcgd/Spread-v0", 2, speed=2),
     }
-    with pytest.raises(ValueError, match="takes no keyword 'speed'; help"):
+    with pytest.raises(ValueError, match="got an unexpected keyword argument 'speed'; help"):
+        makers[build]()
+    with pytest.raises(TypeError, match="unexpected keyword argument 'speed'"):  # Python's form
         makers[build]()
 
 

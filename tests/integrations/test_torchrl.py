@@ -67,3 +67,11 @@ def test_the_aec_face_passes_the_spec_check(env_id):
     for group in env.group_map:
         name_index = rollout[group, "info", "shift/name_index"]
         assert (name_index == SHIFT_NAMES.index(_shift_name(env_id))).all()
+
+
+@pytest.mark.parametrize("env_id", ["mcgd/Spread-v0", "mcgd/HalfCheetah-2x3-Dropout-v0"])
+def test_gym_env_builds_an_id_as_torchrl_documents_it(env_id):
+    # GymEnv passes frameskip and drops it on Python's "unexpected keyword argument" TypeError
+    env = torchrl_envs.GymEnv(env_id)
+    rollout = env.rollout(4)
+    assert rollout.batch_size == (4,)
