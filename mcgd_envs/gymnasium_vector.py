@@ -58,6 +58,12 @@ class JointVectorEnv(VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
 
+    @property
+    def autoreset_mode(self) -> AutoresetMode:
+        """``AutoresetMode.SAME_STEP``, as ``metadata["autoreset_mode"]`` says (clients such as
+        TorchRL's ``GymWrapper`` read the attribute)."""
+        return self.metadata["autoreset_mode"]
+
     def __init__(self, env_id: str, num_envs: int, render_mode: str | None = None, **kwargs: Any):
         if render_mode is not None:
             raise ValueError(

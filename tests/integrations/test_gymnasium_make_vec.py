@@ -185,3 +185,11 @@ def test_copies_continue_like_the_original(env_id, copier):
     assert copied.spec.id == env_id
     copied.close()
     envs.close()
+
+
+def test_the_vector_env_names_its_autoreset_mode_as_an_attribute():
+    from gymnasium.vector import AutoresetMode
+
+    envs = gymnasium.make_vec("mcgd/Spread-v0", num_envs=2)
+    assert envs.autoreset_mode is AutoresetMode.SAME_STEP
+    assert envs.metadata["autoreset_mode"] is envs.autoreset_mode
