@@ -20,6 +20,10 @@ from data_tools.errors import (
 from data_tools.omar import import_omar
 from data_tools.validation import ValidationReport, validate
 from data_tools.writer import DatasetWriter, write_dataset
+from mcgd_envs.package_version import package_version as _package_version
+
+__version__ = _package_version()
+"""The installed mcgd-suite version (the three packages share it)."""
 
 __all__ = [
     "CorruptDatasetError",

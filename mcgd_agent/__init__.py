@@ -5,6 +5,11 @@
 >>> actions = policy.act(observations)  # (B, N, obs_dim) -> (B, N, act_dim)  # doctest: +SKIP
 """
 
+from mcgd_envs.package_version import package_version as _package_version
+
+__version__ = _package_version()
+"""The installed mcgd-suite version (the three packages share it)."""
+
 
 def __getattr__(name: str):
     # The policy imports torch; `import mcgd_agent` (the `mcgd` command) does not need it.

@@ -10,6 +10,7 @@ gives the joint view) and with this package's own constructors:
 
 from mcgd_envs import registration as _registration  # noqa: F401  (registers the ids)
 from mcgd_envs.actions import InvalidActionError
+from mcgd_envs.package_version import package_version as _package_version
 from mcgd_envs.registry import (
     EnvSpec,
     UnknownEnvironmentError,
@@ -19,6 +20,9 @@ from mcgd_envs.registry import (
     spec,
     vector_env,
 )
+
+__version__ = _package_version()
+"""The installed mcgd-suite version (the three packages share it)."""
 
 __all__ = [
     "EnvSpec",

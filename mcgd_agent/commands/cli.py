@@ -72,10 +72,12 @@ def build_parser() -> argparse.ArgumentParser:
     from mcgd_agent.commands import train_eval as agent_commands
     from mcgd_agent.experiments import demo, reproduce
     from mcgd_envs import commands as env_commands
+    from mcgd_envs.package_version import PACKAGE, package_version
 
     parser = OneLineParser(
         prog="mcgd", description="Robust offline multi-agent RL: environments, data, agents."
     )
+    parser.add_argument("--version", action="version", version=f"{PACKAGE} {package_version()}")
     subparsers = parser.add_subparsers(dest="command", required=True)
     for package in (env_commands, data_commands, agent_commands, demo, reproduce, plot_commands):
         package.add_commands(subparsers)
