@@ -193,3 +193,19 @@ def test_the_vector_env_names_its_autoreset_mode_as_an_attribute():
     envs = gymnasium.make_vec("mcgd/Spread-v0", num_envs=2)
     assert envs.autoreset_mode is AutoresetMode.SAME_STEP
     assert envs.metadata["autoreset_mode"] is envs.autoreset_mode
+
+
+def test_a_fresh_process_makes_the_module_prefixed_ids():
+    import subprocess
+    import sys
+
+    script = (
+        "import gymnasium, sys\n"
+        "assert 'mcgd_envs' not in sys.modules\n"
+        "env = gymnasium.make('mcgd_envs:mcgd/Spread-Dropout-v0')\n"
+        "envs = gymnasium.make_vec('mcgd_envs:mcgd/HalfCheetah-2x3-v0', 2)\n"
+        "print(type(env.unwrapped).__name__, envs.num_envs)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["JointEnv", "2"]
