@@ -146,3 +146,13 @@ def test_one_training_iteration_runs(task, algorithm_config, tmp_path):
     experiment.run()
     assert experiment.n_iters_performed == 1
     assert experiment.total_frames == config.off_policy_collected_frames_per_batch
+
+
+def test_a_shifted_task_carries_its_shift_in_the_names_benchmarl_writes():
+    assert McgdTask.SPREAD.get_task().name == "SPREAD"
+    assert McgdTask.for_env_id("mcgd/Spread-Dropout-v0").name == "SPREAD_DROPOUT"
+    graded = McgdTask.ANT_4X2.get_task({"shift": "dropout", "shift_options": {"severity": 2}})
+    assert graded.name == "ANT_4X2_DROPOUT_SEVERITY2" and graded.env_id == "mcgd/Ant-4x2-v0"
+    attribute = McgdTask.for_env_id("mcgd/HalfCheetah-2x3-AttributeShift-v0")
+    assert attribute.name == "HALFCHEETAH_2X3_ATTRIBUTESHIFT"
+    assert built_env(graded).rollout(2).batch_size == (2,)

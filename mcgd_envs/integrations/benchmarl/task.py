@@ -29,6 +29,20 @@ BASE_ENV_IDS: dict[str, str] = {member_name(spec.env_id): spec.env_id for spec i
 """``McgdTask`` member name -> the base id it trains on."""
 
 
+SHIFT_SUFFIXES = {"attribute": "ATTRIBUTESHIFT", "dropout": "DROPOUT"}
+"""What a task's name gains under each shift, as the ids (``-AttributeShift-v0``,
+``-Dropout-v0``)."""
+
+
+def shifted_name(member: str, config: McgdTaskConfig) -> str:
+    """``member`` with the shift of ``config`` and its severity, e.g. ``SPREAD_DROPOUT``."""
+    if config.shift in (None, "none"):
+        return member
+    name = f"{member}_{SHIFT_SUFFIXES.get(config.shift, str(config.shift).upper())}"
+    severity = (config.shift_options or {}).get("severity")
+    return name if severity is None else f"{name}_SEVERITY{severity:g}"
+
+
 class McgdTaskClass(PettingZooClass):
     """One suite task with its config, as BenchMARL's ``Experiment`` takes it.
 
@@ -37,18 +51,24 @@ class McgdTaskClass(PettingZooClass):
     (:func:`~mcgd_envs.integrations.benchmarl.environment.torchrl_env`) and what it supports:
     continuous actions only, a global state, no rendering during evaluation.
 
+    Its ``name``, which BenchMARL writes into its folders and JSON, carries the shift and its
+    severity as the ids do: ``SPREAD``, ``SPREAD_DROPOUT``, ``SPREAD_DROPOUT_SEVERITY2``,
+    ``HALFCHEETAH_2X3_ATTRIBUTESHIFT``.
+
     Args:
         name: the ``McgdTask`` member's name, e.g. ``"SPREAD"``.
         config: entries of :class:`McgdTaskConfig`; missing ones take their defaults.
     """
 
     def __init__(self, name: str, config: Mapping[str, Any] | None):
-        super().__init__(name=name, config=asdict(McgdTaskConfig(**(config or {}))))
+        task_config = McgdTaskConfig(**(config or {}))
+        super().__init__(name=shifted_name(name, task_config), config=asdict(task_config))
+        self.member = name
 
     @property
     def env_id(self) -> str:
         """The base id this task builds, e.g. ``"mcgd/Spread-v0"``."""
-        return BASE_ENV_IDS[self.name]
+        return BASE_ENV_IDS[self.member]
 
     def get_env_fun(
         self,
