@@ -30,8 +30,9 @@ import gymnasium
 
 from data_tools.dataset import OfflineDataset, load
 from data_tools.minari_episodes import episode_buffers
+from mcgd_envs.package_version import install_line
 
-INSTALL_HINT = "pip install 'mcgd-suite[minari]'"
+INSTALL_HINT = install_line("minari")
 EPISODES_PER_WRITE = 1024
 """Episodes converted and written at a time, which bounds the memory of the conversion."""
 

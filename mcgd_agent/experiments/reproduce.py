@@ -53,7 +53,7 @@ from mcgd_agent.experiments.suite_jobs import (
     train,
 )
 from mcgd_agent.experiments.suites import SUITES, Suite, load_suite
-from mcgd_envs.package_version import package_version
+from mcgd_envs.package_version import install_line, package_version
 
 
 def run_suite(
@@ -89,7 +89,7 @@ def run_suite(
     if (workers > 1 or address is not None) and importlib.util.find_spec("ray") is None:
         raise ValueError(
             "--workers above 1 and --ray-address run the suite on Ray, which is not installed; "
-            "pip install 'mcgd-suite[ray]', or run with --workers 1."
+            f"{install_line('ray')}, or run with --workers 1."
         )
     resolve_device(device)  # CUDA asked for where there is none: one line, before any work
     if gpus_per_run < 0:
@@ -238,7 +238,7 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
         type=positive_int,
         default=1,
         help="1 (default): one job after another in this process; N: a local Ray with N CPUs "
-        "(pip install 'mcgd-suite[ray]')",
+        f"({install_line('ray')})",
     )
     where.add_argument(
         "--ray-address",

@@ -113,7 +113,7 @@ def test_workers_without_ray_is_one_line_naming_the_extra(monkeypatch, tmp_path,
     )
     arguments = ["reproduce", "--out", str(tmp_path), "--workers", "2", "--no-progress"]
     assert main([*arguments, "--report", str(tmp_path / "r.md")]) == 2
-    assert "pip install 'mcgd-suite[ray]'" in capsys.readouterr().err
+    assert "pip install -e '.[ray]' in the mcgd-suite checkout" in capsys.readouterr().err
 
 
 _SWEEP = {

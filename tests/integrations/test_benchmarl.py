@@ -7,7 +7,7 @@ import pytest
 
 pytest.importorskip(
     "benchmarl",
-    reason="BenchMARL is not installed: pip install 'mcgd-suite[benchmarl]' "
+    reason="BenchMARL is not installed: pip install -e '.[benchmarl]' in the checkout "
     "(docs/integrations.md keeps the CPU torch)",
 )
 

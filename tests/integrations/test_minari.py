@@ -20,7 +20,7 @@ from mcgd_envs.info_formats import SHIFT_NAMES
 from mcgd_envs.wrappers import ShiftWrapper
 
 minari = pytest.importorskip(
-    "minari", reason="Minari is not installed: pip install 'mcgd-suite[minari]'"
+    "minari", reason="Minari is not installed: pip install -e '.[minari]' in the checkout"
 )
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*is set to None:UserWarning")
@@ -229,7 +229,8 @@ def test_a_failed_export_leaves_no_dataset_and_keeps_the_one_it_would_replace(
 def test_a_missing_minari_names_the_install_line(spread_file, monkeypatch):
     monkeypatch.setitem(sys.modules, "minari", None)
     with pytest.raises(
-        minari_export.MinariExportError, match=r"pip install 'mcgd-suite\[minari\]'"
+        minari_export.MinariExportError,
+        match=r"pip install -e '\.\[minari\]' in the mcgd-suite checkout",
     ):
         minari_export.export_minari(spread_file, "spread-v0")
 

@@ -8,7 +8,7 @@ import mcgd_envs
 from mcgd_envs.info_formats import SHIFT_NAMES
 
 torchrl_envs = pytest.importorskip(
-    "torchrl.envs", reason="TorchRL is not installed: pip install 'mcgd-suite[torchrl]'"
+    "torchrl.envs", reason="TorchRL is not installed: pip install -e '.[torchrl]' in the checkout"
 )
 from torchrl.envs.utils import check_env_specs  # noqa: E402
 

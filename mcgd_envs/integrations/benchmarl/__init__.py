@@ -21,11 +21,13 @@ BenchMARL's own calls take them as they take its built-in tasks:
 world of ``mcgd/Spread-Dropout-v0`` (:class:`McgdTaskConfig` lists what a config sets).
 """
 
+from mcgd_envs.package_version import install_line
+
 try:
     import benchmarl  # noqa: F401
 except ImportError as error:
     raise ImportError(
-        "mcgd_envs.integrations.benchmarl needs BenchMARL: pip install 'mcgd-suite[benchmarl]'"
+        f"mcgd_envs.integrations.benchmarl needs BenchMARL: {install_line('benchmarl')}"
     ) from error
 
 from mcgd_envs.integrations.benchmarl.config import McgdTaskConfig
