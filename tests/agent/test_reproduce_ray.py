@@ -22,7 +22,9 @@ from mcgd_agent.experiments.reproduce import run_suite
 from ..processes import running
 from .agent_testing import TINY_SUITE as TINY
 
-ray = pytest.importorskip("ray", reason="the Ray pipeline needs the 'ray' extra")
+ray = pytest.importorskip(
+    "ray", reason="the Ray pipeline needs Ray: pip install -e '.[ray]' in the checkout"
+)
 
 
 @pytest.fixture(scope="module")

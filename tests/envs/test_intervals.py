@@ -16,6 +16,8 @@ SCORES = np.random.default_rng(3).normal(size=(5, 3))
 
 OTHER = np.random.default_rng(4).normal(0.5, size=(5, 3))
 
+RLIABLE_MISSING = "rliable is not installed: pip install -e '.[rliable]' in the checkout"
+
 
 def tasks(scores: np.ndarray) -> list[np.ndarray]:
     return list(scores.T)
@@ -65,7 +67,7 @@ def test_a_task_without_runs_is_an_error():
 
 
 def test_point_estimates_equal_rliables():
-    metrics = pytest.importorskip("rliable.metrics")
+    metrics = pytest.importorskip("rliable.metrics", reason=RLIABLE_MISSING)
     assert iqm(tasks(SCORES)) == pytest.approx(metrics.aggregate_iqm(SCORES), abs=1e-12)
     assert probability_of_improvement(tasks(SCORES), tasks(OTHER)) == pytest.approx(
         metrics.probability_of_improvement(SCORES, OTHER), abs=1e-12
@@ -73,8 +75,8 @@ def test_point_estimates_equal_rliables():
 
 
 def test_iqm_interval_matches_rliables_stratified_bootstrap():
-    library = pytest.importorskip("rliable.library")
-    metrics = pytest.importorskip("rliable.metrics")
+    library = pytest.importorskip("rliable.library", reason=RLIABLE_MISSING)
+    metrics = pytest.importorskip("rliable.metrics", reason=RLIABLE_MISSING)
     np.random.seed(0)  # rliable resamples with numpy's global generator
     _, intervals = library.get_interval_estimates(
         {"x": SCORES}, lambda scores: np.array([metrics.aggregate_iqm(scores)]), reps=4000
@@ -85,8 +87,8 @@ def test_iqm_interval_matches_rliables_stratified_bootstrap():
 
 
 def test_improvement_interval_matches_rliables_independent_stratified_bootstrap():
-    library = pytest.importorskip("rliable.library")
-    metrics = pytest.importorskip("rliable.metrics")
+    library = pytest.importorskip("rliable.library", reason=RLIABLE_MISSING)
+    metrics = pytest.importorskip("rliable.metrics", reason=RLIABLE_MISSING)
     np.random.seed(0)
     x, y = SCORES[:, :2], OTHER[:, :2]
     _, intervals = library.get_interval_estimates(
