@@ -81,12 +81,12 @@ def evaluate_under_shifts(
             envs, e.g. ``{"dropout": {"unit": "agent"}}`` to drop whole MuJoCo agents.
 
     Returns:
-        ``{shift: {"mean", "std", "iqm", "ci95": [low, high], "per_seed": [one per seed]}}``
-        (:func:`summarize`; plus ``"normalized"`` with the same keys when ``reference_returns``
-        is given) and ``"metadata"``: env id and
-        keyword arguments, policy name, shifts and their options, episodes, seeds, reference
-        returns, package version and UTC date. Plain floats, ints and strings (ready for
-        ``json.dumps``).
+        ``{shift: {"mean", "std", "iqm", "ci95": [low, high], "per_seed": [one per seed],
+        "per_episode": [per seed, its episodes' team returns]}}`` (:func:`summarize`; plus
+        ``"normalized"`` with the keys of :func:`summarize` when ``reference_returns`` is
+        given) and ``"metadata"``: env id and keyword arguments, policy name, shifts and
+        their options, episodes, seeds, reference returns, package version and UTC date.
+        Plain floats, ints and strings (ready for ``json.dumps``).
 
     Raises:
         ValueError: an unknown shift, no seeds, a negative seed, fewer than one episode, more
@@ -109,7 +109,7 @@ def evaluate_under_shifts(
         disable=None if progress else True,
     ) as bar:
         for shift in shifts:
-            per_seed = []
+            per_seed, per_episode = [], []
             for seed in seeds:
                 call_policy(name, "reset", policy.reset, seed=int(seed))
                 shift_kwargs = {**env_kwargs, **shift_options.get(shift, {})}
@@ -117,7 +117,8 @@ def evaluate_under_shifts(
                     env_id, act, shift, int(seed), episodes, shift_kwargs, bar
                 )
                 per_seed.append(float(returns.mean()))
-            results[shift] = summarize(per_seed)
+                per_episode.append(returns.astype(float).tolist())
+            results[shift] = summarize(per_seed) | {"per_episode": per_episode}
             if reference_returns is not None:
                 normalized = normalized_scores(per_seed, reference_returns)
                 results[shift]["normalized"] = summarize(normalized)

@@ -30,11 +30,16 @@ def combine_seeds(evaluations: Sequence[Mapping[str, Any]]) -> dict[str, dict[st
     Returns:
         ``{shift: summary}`` for the shifts of the evaluations, each the
         :func:`mcgd_envs.evaluation.summarize` of the seeds' scores (``"normalized"`` too
-        where the evaluations have it).
+        where the evaluations have it, and ``"per_episode"``, one list of episode returns per
+        seed, where every evaluation recorded them).
     """
     combined = {}
     for shift in [shift for shift in SHIFTS if shift in evaluations[0]]:
         summary = summarize([value for entry in evaluations for value in entry[shift]["per_seed"]])
+        if all("per_episode" in entry[shift] for entry in evaluations):
+            summary["per_episode"] = [
+                runs for entry in evaluations for runs in entry[shift]["per_episode"]
+            ]
         if "normalized" in evaluations[0][shift]:
             summary["normalized"] = summarize(
                 [value for entry in evaluations for value in entry[shift]["normalized"]["per_seed"]]

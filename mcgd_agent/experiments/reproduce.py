@@ -37,6 +37,7 @@ from data_tools.option_types import (
 )
 from mcgd_agent.base.device import DEVICES, resolve_device
 from mcgd_agent.experiments.exit_codes import Terminated, stop_outcome
+from mcgd_agent.experiments.marl_eval import marl_eval_layout
 from mcgd_agent.experiments.report import (
     aggregates,
     combine_seeds,
@@ -54,6 +55,10 @@ from mcgd_agent.experiments.suite_jobs import (
 )
 from mcgd_agent.experiments.suites import SUITES, Suite, load_suite
 from mcgd_envs.package_version import install_line, package_version
+
+MARL_EVAL_NAME = "marl-eval.json"
+"""The suite's per-episode returns in MARL-eval's layout, beside ``results.json`` in ``--out``
+(:mod:`mcgd_agent.experiments.marl_eval`)."""
 
 
 def run_suite(
@@ -186,12 +191,19 @@ def _reproduce(args: argparse.Namespace) -> int:
     write_atomically(
         json_path, lambda temporary: Path(temporary).write_text(json_text), overwrite=updates_out
     )
+    marl_eval_text = json.dumps(marl_eval_layout(results), indent=1) + "\n"
+    write_atomically(
+        out / MARL_EVAL_NAME, lambda temporary: Path(temporary).write_text(marl_eval_text)
+    )
     report_path = Path(args.report)
     write_atomically(
         report_path, lambda temporary: Path(temporary).write_text(report), overwrite=args.overwrite
     )
     print(report)
-    print(f"mcgd reproduce: report in '{report_path}', raw results in '{json_path}'.")
+    print(
+        f"mcgd reproduce: report in '{report_path}', raw results in '{json_path}', every "
+        f"episode's return in MARL-eval's layout in '{out / MARL_EVAL_NAME}'."
+    )
     for error in results["errors"]:
         print(f"mcgd reproduce: failed: {failure_text(error)}", file=sys.stderr)
     return 1 if results["errors"] else 0

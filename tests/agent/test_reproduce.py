@@ -336,3 +336,59 @@ def test_a_suite_file_refuses_bad_severities(tmp_path, severities, shifts, messa
     path.write_text(json.dumps(values))
     with pytest.raises(ValueError, match=message):
         load_suite(path)
+
+
+def test_the_command_writes_every_episode_in_marl_evals_layout(tmp_path, capsys):
+    from mcgd_agent.commands.cli import main
+
+    suite = {
+        "name": "tiny-file",
+        "methods": ["mcgd", "bc"],
+        "seeds": [0, 1],
+        "shifts": ["none", "dropout"],
+        "tasks": [
+            {
+                "env_id": "mcgd/Spread-v0",
+                "quality": "expert",
+                "dataset_episodes": 8,
+                "train_steps": 6,
+                "eval_episodes": 3,
+            }
+        ],
+    }
+    path = tmp_path / "suite.json"
+    path.write_text(json.dumps(suite))
+    out, report = tmp_path / "out", tmp_path / "report.md"
+    arguments = ["reproduce", "--suite", str(path), "--out", str(out), "--report", str(report)]
+    assert main([*arguments, "--no-progress"]) == 0
+    assert "MARL-eval's layout" in capsys.readouterr().out
+    layout = json.loads((out / "marl-eval.json").read_text())
+    results = json.loads((out / "results.json").read_text())
+    assert list(layout) == ["mcgd"] and sorted(layout["mcgd"]) == ["spread", "spread_dropout"]
+    for task, shift in (("spread", "none"), ("spread_dropout", "dropout")):
+        for method in ("mcgd", "bc"):
+            runs = layout["mcgd"][task][method]
+            assert sorted(runs) == ["run_0", "run_1"]
+            episodes = results["tasks"]["mcgd/Spread-v0"]["methods"][method][shift]["per_episode"]
+            for seed, returns in enumerate(episodes):
+                run = runs[f"run_{seed}"]
+                assert run["absolute_metrics"]["return"] == returns and len(returns) == 3
+                assert run["step_0"] == {"step_count": 6, "return": returns}
+    metrics = pytest.importorskip("rliable.metrics", reason="rliable: pip install -e '.[rliable]'")
+    scores = np.array(  # (runs, tasks): each run's mean return, as rliable takes them
+        [
+            [
+                np.mean(layout["mcgd"][task]["bc"][f"run_{seed}"]["absolute_metrics"]["return"])
+                for task in ("spread", "spread_dropout")
+            ]
+            for seed in (0, 1)
+        ]
+    )
+    ours = [
+        results["tasks"]["mcgd/Spread-v0"]["methods"]["bc"][s]["per_seed"]
+        for s in ("none", "dropout")
+    ]
+    np.testing.assert_allclose(scores, np.array(ours).T, rtol=1e-12)
+    from mcgd_envs.intervals import iqm
+
+    assert metrics.aggregate_iqm(scores) == pytest.approx(iqm(list(scores.T)), rel=1e-12)

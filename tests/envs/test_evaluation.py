@@ -62,8 +62,11 @@ def test_results_have_mean_std_one_score_per_seed_and_metadata():
     results = evaluate_under_shifts(SPREAD, LandmarkSeeker(), episodes=8, seeds=[0, 1, 2])
     assert list(results) == [*SHIFTS, "metadata"]
     for shift in SHIFTS:
-        assert set(results[shift]) == {"mean", "std", "iqm", "ci95", "per_seed"}
+        assert set(results[shift]) == {"mean", "std", "iqm", "ci95", "per_seed", "per_episode"}
         assert len(results[shift]["per_seed"]) == 3
+        episodes = np.array(results[shift]["per_episode"])  # (seeds, episodes)
+        assert episodes.shape == (3, 8)
+        np.testing.assert_allclose(episodes.mean(axis=1), results[shift]["per_seed"], rtol=1e-12)
         assert results[shift]["mean"] == pytest.approx(np.mean(results[shift]["per_seed"]))
         assert results[shift]["std"] == pytest.approx(np.std(results[shift]["per_seed"]))
     metadata = results["metadata"]
