@@ -76,7 +76,13 @@ def _generate(args: argparse.Namespace) -> int:
 def _export(args: argparse.Namespace) -> int:
     from data_tools.minari_export import export_minari
 
-    folder = export_minari(args.file, args.dataset_id, overwrite=args.overwrite)
+    folder = export_minari(
+        args.file,
+        args.dataset_id,
+        overwrite=args.overwrite,
+        author=args.author,
+        code_permalink=args.code_permalink,
+    )
     print(f"OK {args.dataset_id}: Minari dataset in '{folder}'")
     return 0
 
@@ -174,6 +180,14 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     )
     export.add_argument(
         "--dataset-id", required=True, help="Minari dataset id, e.g. mcgd/spread-expert-v0"
+    )
+    export.add_argument(
+        "--author", help="the Minari dataset's author (default: the package that wrote the file)"
+    )
+    export.add_argument(
+        "--code-permalink",
+        help="the Minari dataset's code_permalink: where the code that made the data lives "
+        "(default: the package's Source URL, where its metadata names one)",
     )
     export.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
     export.set_defaults(handler=_export)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import importlib.metadata
 import math
 import os
 import shutil
@@ -30,7 +31,7 @@ import gymnasium
 
 from data_tools.dataset import OfflineDataset, load
 from data_tools.minari_episodes import episode_buffers
-from mcgd_envs.package_version import install_line
+from mcgd_envs.package_version import PACKAGE, install_line, package_version
 
 INSTALL_HINT = install_line("minari")
 EPISODES_PER_WRITE = 1024
@@ -41,13 +42,24 @@ class MinariExportError(ValueError):
     """The export cannot run: Minari is missing, or the dataset id is malformed or taken."""
 
 
-def export_minari(path: str | os.PathLike, dataset_id: str, *, overwrite: bool = False) -> Path:
+def export_minari(
+    path: str | os.PathLike,
+    dataset_id: str,
+    *,
+    overwrite: bool = False,
+    author: str | None = None,
+    code_permalink: str | None = None,
+) -> Path:
     """Writes the dataset file ``path`` as the local Minari dataset ``dataset_id``.
 
     Args:
         path: the ``.h5`` file, checked as :func:`data_tools.load` checks it.
         dataset_id: Minari's ``(namespace/)name-v<version>``, e.g. ``"mcgd/spread-expert-v0"``.
         overwrite: replace an existing dataset of that id.
+        author: Minari's ``author``; default: the package and version that wrote the file.
+        code_permalink: Minari's ``code_permalink``, where the code that made the data lives;
+            default: the installed package's ``Source`` project URL, where its metadata names
+            one (none else).
 
     Returns:
         The dataset's folder.
@@ -77,7 +89,7 @@ def export_minari(path: str | os.PathLike, dataset_id: str, *, overwrite: bool =
     try:
         with _staging_root(get_dataset_path()) as staging:
             with _datasets_root(staging):
-                _write(dataset, dataset_id, env)
+                _write(dataset, dataset_id, env, author, code_permalink)
             _publish(staging / dataset_id, target, staging / ".replaced", dataset_id, overwrite)
     finally:
         env.close()
@@ -108,7 +120,13 @@ def _env_spec(dataset: OfflineDataset) -> gymnasium.envs.registration.EnvSpec:
     return dataclasses.replace(spec, kwargs={**spec.kwargs, **dataset.env_kwargs})
 
 
-def _write(dataset: OfflineDataset, dataset_id: str, env: gymnasium.Env) -> None:
+def _write(
+    dataset: OfflineDataset,
+    dataset_id: str,
+    env: gymnasium.Env,
+    author: str | None,
+    code_permalink: str | None,
+) -> None:
     """Creates the Minari dataset in the current datasets root, a batch of episodes at a time."""
     from minari import create_dataset_from_buffers
 
@@ -127,11 +145,9 @@ def _write(dataset: OfflineDataset, dataset_id: str, env: gymnasium.Env) -> None
             episode_buffers(dataset, env.observation_space, first),
             env=env,
             algorithm_name=str(policy.get("algorithm", policy.get("name", "unknown"))),
-            description=(
-                f"{dataset.env_id} {dataset.quality} data in the joint view of "
-                f"gymnasium.make({dataset.env_id!r}), exported from '{dataset.path}' "
-                f"({total} episodes, {dataset.num_transitions} steps)."
-            ),
+            description=_description(dataset, dataset_id),
+            author=author or _default_author(dataset),
+            code_permalink=code_permalink or source_url(),
             ref_min_score=references[0] if known else None,
             ref_max_score=references[1] if known else None,
         )
@@ -139,6 +155,34 @@ def _write(dataset: OfflineDataset, dataset_id: str, env: gymnasium.Env) -> None
         created.update_dataset_from_buffer(
             episode_buffers(dataset, env.observation_space, episodes)
         )
+
+
+def _description(dataset: OfflineDataset, dataset_id: str) -> str:
+    """What the data are and how to make them again: the file's own command (no dataset hub
+    holds them), then the export."""
+    made_by = dataset.metadata.created_by or "mcgd data generate (the file records no command)"
+    return (
+        f"{dataset.env_id} {dataset.quality} data in the joint view of "
+        f"gymnasium.make({dataset.env_id!r}) ({dataset.num_episodes} episodes, "
+        f"{dataset.num_transitions} steps). Regenerate it with the mcgd-suite: `{made_by}`, "
+        f"then `mcgd data export FILE.h5 --format minari --dataset-id {dataset_id}`."
+    )
+
+
+def _default_author(dataset: OfflineDataset) -> str:
+    version = dataset.metadata.package_version or package_version()
+    return f"{PACKAGE} {version}"
+
+
+def source_url() -> str | None:
+    """The installed package's ``Source`` project URL (``Project-URL: Source, ...``), if its
+    metadata names one."""
+    try:
+        urls = importlib.metadata.metadata(PACKAGE).get_all("Project-URL") or []
+    except importlib.metadata.PackageNotFoundError:
+        return None
+    named = dict(entry.split(", ", 1) for entry in urls if ", " in entry)
+    return named.get("Source")
 
 
 @contextlib.contextmanager

@@ -265,3 +265,25 @@ def test_the_command_exports_and_reports_errors_as_one_line(spread_file, capsys)
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # Minari's warnings of unset metadata are not shown
         assert main([*arguments, "--dataset-id", "mcgd/spread-expert-v0", "--overwrite"]) == 0
+
+
+def test_an_export_names_its_author_its_code_and_how_to_regenerate_it(spread_file):
+    from mcgd_envs.package_version import package_version
+
+    minari_export.export_minari(spread_file, "spread-expert-v0")
+    dataset = minari.load_dataset("spread-expert-v0")
+    metadata = dataset.storage.metadata
+    assert metadata["author"] == {f"mcgd-suite {package_version()}"}
+    description = metadata["description"]
+    assert "Regenerate it with the mcgd-suite: `" in description
+    assert data_tools.load(spread_file).metadata.created_by in description
+    assert "minari download" not in description
+    minari_export.export_minari(
+        spread_file,
+        "spread-expert-v1",
+        author="A. Researcher",
+        code_permalink="https://example.org/mcgd-suite/tree/v0.1.0",
+    )
+    named = minari.load_dataset("spread-expert-v1").storage.metadata
+    assert named["author"] == {"A. Researcher"}
+    assert named["code_permalink"] == "https://example.org/mcgd-suite/tree/v0.1.0"
