@@ -62,8 +62,9 @@ def validate(path: str | os.PathLike, *, env_id: str | None = None) -> Validatio
 
     Raises:
         FileNotFoundError: no file at ``path``.
-        CorruptDatasetError, MissingKeyError, UnsupportedFormatVersionError, EnvMismatchError,
-            SchemaError: the first problem found (see :mod:`data_tools.errors`).
+        DatasetError: the first problem found, as one of its kinds (``CorruptDatasetError``,
+            ``MissingKeyError``, ``UnsupportedFormatVersionError``, ``EnvMismatchError``,
+            ``SchemaError``: see :mod:`data_tools.errors`).
     """
     with load(path, in_memory=False, env_id=env_id) as dataset:
         keys = (*STORED_KEYS, "attributes")

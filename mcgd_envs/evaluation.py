@@ -10,11 +10,12 @@ interquartile mean and its 95 % bootstrap interval (:mod:`mcgd_envs.intervals`),
 reference returns are given, the same of the normalised scores
 ``100 * (score - random) / (expert - random)``.
 
->>> from mcgd_envs.policies import EnvInfo, RandomPolicy
->>> policy = RandomPolicy(EnvInfo.of("mcgd/Spread-v0"))
->>> results = evaluate_under_shifts("mcgd/Spread-v0", policy, episodes=2, seeds=[0, 1])
->>> [len(results[shift]["per_seed"]) for shift in SHIFTS]
-[2, 2, 2]
+Examples:
+    >>> from mcgd_envs.policies import EnvInfo, RandomPolicy
+    >>> policy = RandomPolicy(EnvInfo.of("mcgd/Spread-v0"))
+    >>> results = evaluate_under_shifts("mcgd/Spread-v0", policy, episodes=2, seeds=[0, 1])
+    >>> [len(results[shift]["per_seed"]) for shift in SHIFTS]
+    [2, 2, 2]
 """
 
 from __future__ import annotations

@@ -40,11 +40,12 @@ key                              dtype, shape    value
                                                  by agent and action entry
 ===============================  ==============  ============================================
 
->>> import mcgd_envs
->>> env = mcgd_envs.make_parallel("mcgd/Spread-Dropout-v0", info_format="flat")
->>> _, infos = env.reset(seed=0)
->>> int(infos["agent_0"]["shift/dropout_agent_index"])
-2
+Examples:
+    >>> import mcgd_envs
+    >>> env = mcgd_envs.make_parallel("mcgd/Spread-Dropout-v0", info_format="flat")
+    >>> _, infos = env.reset(seed=0)
+    >>> int(infos["agent_0"]["shift/dropout_agent_index"])
+    2
 """
 
 from __future__ import annotations

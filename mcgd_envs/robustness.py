@@ -49,8 +49,8 @@ def evaluate_severities(
     """Scores ``policy`` along every shift's severity grid.
 
     Args:
-        env_id, policy, episodes, seeds, reference_returns, policy_name, env_kwargs,
-            progress: as :func:`mcgd_envs.evaluation.evaluate_under_shifts`.
+        env_id, policy, episodes, seeds: as :func:`mcgd_envs.evaluation.evaluate_under_shifts`.
+        reference_returns, policy_name, env_kwargs, progress: as there too.
         severities: the grid, each ``>= 0``, increasing; 0 is added where missing (the
             normalised curve starts from the standard world).
         shifts: any of :data:`SHIFTED`.

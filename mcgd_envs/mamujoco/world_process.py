@@ -109,7 +109,8 @@ class WorldProcess:
             what the job returned (``None`` but for :meth:`data_copies`).
 
         Raises:
-            the job's exception, or RuntimeError where the child died.
+            Exception: the job's own exception, raised again here.
+            RuntimeError: the child process died.
         """
         _poll(self._connection, SPIN_SECONDS)
         try:

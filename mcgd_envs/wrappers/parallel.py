@@ -1,7 +1,9 @@
 """Shift wrappers for PettingZoo parallel environments.
 
->>> env = AgentDropout(mcgd_envs.make_parallel("mcgd/Spread-v0"), dropout_step=(5, 15))
->>> observations, infos = env.reset(seed=0)   # infos[agent]["shift"] says who drops when
+Examples:
+    >>> import mcgd_envs
+    >>> env = AgentDropout(mcgd_envs.make_parallel("mcgd/Spread-v0"), dropout_step=(5, 15))
+    >>> observations, infos = env.reset(seed=0)  # infos[agent]["shift"]: who drops when
 """
 
 from __future__ import annotations
