@@ -101,6 +101,11 @@ class Suite:
 
 METHODS = ("mcgd", "diffusion-ql", "omar", "matd3bc", "bc")
 
+ROBUSTNESS_SEVERITIES = (0.25, 0.5, 1.0, 1.5, 2.0)
+"""The severity grid a suite's runs are scored along where it grades them (the ``mixed``
+suite): below, at and beyond the shifted worlds, within every task's limits (MPE's three
+agents allow a dropout of two)."""
+
 SUITES = {
     "quick": Suite(
         "quick",
@@ -145,6 +150,7 @@ SUITES = {
         ),
         METHODS,
         (0, 1, 2),
+        severities=ROBUSTNESS_SEVERITIES,
     ),
 }
 """The quick suite finishes within an hour on 2 cores; the standard one is the paper's Table 2
@@ -152,7 +158,8 @@ SUITES = {
 curve (an evaluation every 1,000 steps); the full one covers the six tasks. The mixed one is
 the paper's Tables 7 and 8 with the shifts: imperfect data (MPE medium-replay, HalfCheetah 2x3
 medium), where offline RL has something to improve on; HalfCheetah trains for 20,000 steps,
-where MATD3+BC's curve has settled (docs/agent.md, "On imperfect data")."""
+where MATD3+BC's curve has settled (docs/agent.md, "On imperfect data"), and every run is
+also scored along :data:`ROBUSTNESS_SEVERITIES` (its robustness curves)."""
 
 
 def load_suite(path: Path) -> Suite:

@@ -276,6 +276,7 @@ def test_the_mixed_suite_is_the_papers_imperfect_data_with_every_method_and_shif
     assert all(plan.quality in levels_of(plan.env_id) for plan in mixed.tasks)
     assert all(plan.train_steps >= 10_000 and plan.eval_every > 0 for plan in mixed.tasks)
     assert mixed.methods == METHODS and len(mixed.seeds) >= 3 and mixed.shifts == SHIFTS
+    assert mixed.severities[0] > 0 and 1.0 in mixed.severities  # curves through today's shift
 
 
 def test_a_suite_with_severities_scores_every_run_along_them_and_reports_the_robustness(
