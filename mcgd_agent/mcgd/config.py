@@ -74,16 +74,14 @@ class MCGDConfig:
     differently from how the critics were trained."""
 
     diffusion_steps: int = 5
-    """K, the number of noising iterations. 5 (Diffusion-QL's), below the paper's 50-200: on
-    Spread expert data at 2,000 steps K = 5 scored 548 against 532 for K = 50 (2 seeds, the
-    standard world; docs/agent.md section 13), and acting runs 10x fewer denoiser calls."""
+    """K, the number of noising iterations: 5, Diffusion-QL's, below the paper's 50-200 (why:
+    docs/agent.md section 13)."""
     noise_schedule: str = "cosine"
     """Betas of both processes: 'cosine' (any K) or 'linear' (DDPM's, rescaled for K; its last
     beta is 20 / K, so it needs K > 20)."""
     num_neighbours: int = 1
     """k of the k-NN coordination graph (clipped to n - 1; k = n - 1 makes it complete, so
-    its edges carry no information). 1, the sparsest graph; on Spread expert data the complete
-    graph scored the same (557.5 against 557.0, 2 seeds; docs/agent.md section 13)."""
+    its edges carry no information); 1 is the sparsest graph."""
     shrinkage: float = 0.5
     """rho: the share of the node-noise variance that stays isotropic (0 < rho <= 1)."""
     isotropic: bool = False
@@ -109,24 +107,20 @@ class MCGDConfig:
     critic_own_observation: bool = True
     """Critics read the agent's own observation beside the neighbourhood mean o_bar_i."""
     denoiser_lr: float = 1e-3
-    """Adam learning rate of the denoiser. 1e-3: in runs of thousands of steps 3e-4 learns far
-    more slowly (514 against 532 at 2,000 steps on Spread expert, 2 seeds; the paper's 2e-4 is
-    for runs of 10^5 steps and more)."""
+    """Adam learning rate of the denoiser (the paper's 2e-4 is for runs of 10^5 steps and more;
+    why 1e-3 here: docs/agent.md section 13)."""
     critic_lr: float = 1e-3
     """Adam learning rate of the critics (1e-3, with the denoiser's; see denoiser_lr)."""
     q_weight: float = 0.1
-    """lambda, the weight of the normalised Q term in L_ad. 0.1, the low end of the paper's
-    0.1-20 ("small for expert data"): the term is normalised by |Q| while the x0 error it sits
-    beside is about 0.05, so lambda = 1 outweighs imitation; on Spread expert data at 2,000 steps
-    0.1 scored 551 against 532 for 1 (2 seeds; 557 with K = 5)."""
+    """lambda, the weight of the normalised Q term in L_ad: 0.1, the low end of the paper's
+    0.1-20 ("small for expert data"; measured in docs/agent.md sections 13 and 15)."""
     gamma: float = 0.99
     """Discount factor."""
     tau: float = 0.005
     """Polyak rate of the target critics."""
     ema_decay: float = 0.995
-    """Decay of the exponential moving average of the denoiser (the acting network).
-    Diffusion-QL's 0.995: on Spread expert data at 2,000 steps it scored 557.0 against 550.9
-    without an average (0; 2 seeds, docs/agent.md section 13)."""
+    """Decay of the exponential moving average of the denoiser (the acting network):
+    Diffusion-QL's 0.995 (0: no average)."""
     ema_start: int = 1_000
     """Steps during which the EMA denoiser is a plain copy (Diffusion-QL's step_start_ema)."""
     grad_clip: float = 10.0
