@@ -4,8 +4,9 @@ Episodes are played in waves of ``num_envs`` worlds; every wave resets with
 ``seed + first episode index``, so episode ``e`` is exactly the episode of a single env reset
 with ``seed + e`` under the stored actions (what :func:`data_tools.replay.replay_difference`
 checks). Worlds whose episode ended early (Ant) wait for the wave to finish; nothing after an
-episode's end is kept. The file is written through :class:`~data_tools.writer.DatasetWriter`: a temporary file renamed
-only when every episode is in, so an interrupted run leaves no file that looks complete.
+episode's end is kept. The file is written through :class:`~data_tools.writer.DatasetWriter`:
+a temporary file renamed only when every episode is in, so an interrupted run leaves no file
+that looks complete.
 """
 
 from __future__ import annotations
