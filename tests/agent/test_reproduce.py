@@ -309,6 +309,22 @@ def test_a_suite_with_severities_scores_every_run_along_them_and_reports_the_rob
     assert "- dropout: P(MCGD more robust than bc) = " in report
 
 
+def spread_suite_file(folder, eval_episodes=1, **fields):
+    """A suite file of seconds in ``folder``: MCGD and BC, seeds 0 and 1, 8 Spread expert
+    episodes, 6 training steps; ``fields`` replace the suite's own."""
+    task = {
+        "env_id": "mcgd/Spread-v0",
+        "quality": "expert",
+        "dataset_episodes": 8,
+        "train_steps": 6,
+        "eval_episodes": eval_episodes,
+    }
+    suite = {"name": "tiny-file", "methods": ["mcgd", "bc"], "seeds": [0, 1], "tasks": [task]}
+    path = folder / "suite.json"
+    path.write_text(json.dumps(suite | fields))
+    return path
+
+
 @pytest.mark.parametrize(
     ("severities", "shifts", "message"),
     [([1, 0.5], None, "must be increasing numbers >= 0"), ([1], ["none"], "add 'attribute'")],
@@ -316,49 +332,15 @@ def test_a_suite_with_severities_scores_every_run_along_them_and_reports_the_rob
 def test_a_suite_file_refuses_bad_severities(tmp_path, severities, shifts, message):
     from mcgd_agent.experiments.suites import load_suite
 
-    values = {
-        "name": "graded",
-        "methods": ["bc"],
-        "seeds": [0],
-        "severities": severities,
-        "tasks": [
-            {
-                "env_id": "mcgd/Spread-v0",
-                "quality": "expert",
-                "dataset_episodes": 2,
-                "train_steps": 2,
-                "eval_episodes": 1,
-            }
-        ],
-    }
-    if shifts is not None:
-        values["shifts"] = shifts
-    path = tmp_path / "suite.json"
-    path.write_text(json.dumps(values))
+    changes = {"severities": severities} | ({} if shifts is None else {"shifts": shifts})
     with pytest.raises(ValueError, match=message):
-        load_suite(path)
+        load_suite(spread_suite_file(tmp_path, methods=["bc"], seeds=[0], **changes))
 
 
 def test_the_command_writes_every_episode_in_marl_evals_layout(tmp_path, capsys):
     from mcgd_agent.commands.cli import main
 
-    suite = {
-        "name": "tiny-file",
-        "methods": ["mcgd", "bc"],
-        "seeds": [0, 1],
-        "shifts": ["none", "dropout"],
-        "tasks": [
-            {
-                "env_id": "mcgd/Spread-v0",
-                "quality": "expert",
-                "dataset_episodes": 8,
-                "train_steps": 6,
-                "eval_episodes": 3,
-            }
-        ],
-    }
-    path = tmp_path / "suite.json"
-    path.write_text(json.dumps(suite))
+    path = spread_suite_file(tmp_path, shifts=["none", "dropout"], eval_episodes=3)
     out, report = tmp_path / "out", tmp_path / "report.md"
     arguments = ["reproduce", "--suite", str(path), "--out", str(out), "--report", str(report)]
     assert main([*arguments, "--no-progress"]) == 0

@@ -6,16 +6,10 @@ import numpy as np
 import pytest
 
 import mcgd_envs
+from mcgd_envs.registration import BASE_TASKS
 from mcgd_envs.wrappers.rules import ATTRIBUTE_FLOORS, AttributeShiftRule, DropoutRule
 
-BASE_IDS = [
-    "mcgd/Spread-v0",
-    "mcgd/Tag-v0",
-    "mcgd/World-v0",
-    "mcgd/HalfCheetah-2x3-v0",
-    "mcgd/Ant-2x4-v0",
-    "mcgd/Ant-4x2-v0",
-]
+BASE_IDS = [task.env_id for task in BASE_TASKS]
 STEPS = 30
 WORLDS = 3
 
