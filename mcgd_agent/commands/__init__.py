@@ -1,1 +1,1 @@
-"""The ``mcgd`` command: its entry point and the agent package's subcommands (train, eval, plot)."""
+"""The ``mcgd`` command: its entry point and every subcommand the agent package mounts."""

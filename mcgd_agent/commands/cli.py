@@ -68,9 +68,9 @@ class OneLineParser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     """The ``mcgd`` parser with every package's subcommands."""
     from data_tools import commands as data_commands
+    from mcgd_agent.commands import demo, reproduce
     from mcgd_agent.commands import plot as plot_commands
     from mcgd_agent.commands import train_eval as agent_commands
-    from mcgd_agent.experiments import demo, reproduce
     from mcgd_envs import commands as env_commands
     from mcgd_envs.package_version import PACKAGE, package_version
 

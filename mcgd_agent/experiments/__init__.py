@@ -1,1 +1,1 @@
-"""Experiments: any policy scored under the shifts, the reproduction suite and the demo."""
+"""Experiments: the commands' work: any policy scored under the shifts, the suites, the demo."""

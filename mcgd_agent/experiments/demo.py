@@ -13,13 +13,11 @@ in the standard world the demo says so beside the table (:func:`budget_note`).
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from data_tools.option_types import non_negative_int, output_dir, positive_int
 from mcgd_agent.mcgd.config import MCGDConfig
 from mcgd_agent.training.config import TrainConfig
 from mcgd_envs.evaluation import evaluate_under_shifts, format_table
@@ -107,27 +105,3 @@ def budget_note(mcgd: dict[str, Any], bc: dict[str, Any], steps: int) -> str:
         f"shifts: on Spread expert data it needs about {FULL_BUDGET:,} steps to reach the data's "
         f"return (docs/agent.md, section 13); 'mcgd demo --steps {FULL_BUDGET}' shows it."
     )
-
-
-def _demo(args: argparse.Namespace) -> int:
-    print(run_demo(Path(args.out), args.episodes, args.steps, args.eval_episodes, args.seed))
-    return 0
-
-
-def add_commands(subparsers: argparse._SubParsersAction) -> None:
-    """Mounts ``mcgd demo``."""
-    demo = subparsers.add_parser(
-        "demo", help="dataset, MCGD and BC training, evaluation under shifts on Spread, in minutes"
-    )
-    demo.add_argument(
-        "--out", default="mcgd-demo", type=output_dir, help="folder for the dataset, run, picture"
-    )
-    demo.add_argument("--episodes", type=positive_int, default=400, help="episodes in the dataset")
-    demo.add_argument(
-        "--steps", type=positive_int, default=500, help="training steps of MCGD and of BC"
-    )
-    demo.add_argument(
-        "--eval-episodes", type=positive_int, default=20, help="episodes per seed and shift"
-    )
-    demo.add_argument("--seed", type=non_negative_int, default=0, help="seed of every stage")
-    demo.set_defaults(handler=_demo)

@@ -15,34 +15,21 @@ continues where it stopped.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import datetime
 import importlib.util
 import json
 import os
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
 from tqdm import tqdm
 
-from data_tools.option_types import (
-    add_overwrite_option,
-    non_negative_float,
-    output_dir,
-    output_file,
-    positive_int,
-)
-from mcgd_agent.base.device import DEVICES, resolve_device
-from mcgd_agent.experiments.exit_codes import Terminated, stop_outcome
-from mcgd_agent.experiments.marl_eval import marl_eval_layout
+from mcgd_agent.base.device import resolve_device
 from mcgd_agent.experiments.report import (
     aggregates,
     combine_seeds,
-    failure_text,
-    format_report,
 )
 from mcgd_agent.experiments.suite_jobs import (
     EVAL_NAME,
@@ -53,12 +40,8 @@ from mcgd_agent.experiments.suite_jobs import (
     run_path,
     train,
 )
-from mcgd_agent.experiments.suites import SUITES, Suite, load_suite
+from mcgd_agent.experiments.suites import Suite
 from mcgd_envs.package_version import install_line, package_version
-
-MARL_EVAL_NAME = "marl-eval.json"
-"""The suite's per-episode returns in MARL-eval's layout, beside ``results.json`` in ``--out``
-(:mod:`mcgd_agent.experiments.marl_eval`)."""
 
 
 def run_suite(
@@ -158,120 +141,6 @@ def _run_here(
         scores = evaluations.setdefault((plan.env_id, method), {})
         scores[seed] = evaluate(plan, method, seed, out, device, suite.shifts, suite.severities)
     return evaluations
-
-
-def _reproduce(args: argparse.Namespace) -> int:
-    from data_tools.atomic import write_atomically
-
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    try:
-        results = run_suite(
-            args.suite,
-            out,
-            not args.no_progress,
-            args.workers,
-            args.ray_address,
-            args.device,
-            args.gpus_per_run,
-        )
-    except KeyboardInterrupt as stop:
-        stopped, code = stop_outcome(isinstance(stop, Terminated))
-        print(
-            f"mcgd reproduce: {stopped}; what finished is kept in '{out}'. Run the same "
-            "command again to continue.",
-            file=sys.stderr,
-        )
-        return code
-    command = f"mcgd reproduce --suite {args.suite_name}"
-    report = format_report(results, command)
-    json_text = json.dumps(results, indent=2) + "\n"
-    json_path = Path(args.json) if args.json else out / "results.json"
-    updates_out = args.overwrite or not args.json  # OUT/results.json follows every run
-    write_atomically(
-        json_path, lambda temporary: Path(temporary).write_text(json_text), overwrite=updates_out
-    )
-    marl_eval_text = json.dumps(marl_eval_layout(results), indent=1) + "\n"
-    write_atomically(
-        out / MARL_EVAL_NAME, lambda temporary: Path(temporary).write_text(marl_eval_text)
-    )
-    report_path = Path(args.report)
-    write_atomically(
-        report_path, lambda temporary: Path(temporary).write_text(report), overwrite=args.overwrite
-    )
-    print(report)
-    print(
-        f"mcgd reproduce: report in '{report_path}', raw results in '{json_path}', every "
-        f"episode's return in MARL-eval's layout in '{out / MARL_EVAL_NAME}'."
-    )
-    for error in results["errors"]:
-        print(f"mcgd reproduce: failed: {failure_text(error)}", file=sys.stderr)
-    return 1 if results["errors"] else 0
-
-
-class _SuiteArgument(argparse.Action):
-    """``--suite``: a suite's name or a JSON file (:func:`load_suite`), checked as parsed."""
-
-    def __call__(self, parser, namespace, value, option_string=None) -> None:
-        try:
-            suite = SUITES[value] if value in SUITES else load_suite(Path(value))
-        except (ValueError, OSError) as error:
-            parser.error(str(error))
-        namespace.suite, namespace.suite_name = suite, value
-
-
-def add_commands(subparsers: argparse._SubParsersAction) -> None:
-    """Mounts ``mcgd reproduce``."""
-    parser = subparsers.add_parser(
-        "reproduce",
-        help="methods x tasks x shifts from generated datasets, written to docs/results.md",
-    )
-    parser.add_argument(
-        "--suite",
-        action=_SuiteArgument,
-        default=SUITES["quick"],
-        help=f"{', '.join(SUITES)} or a JSON file of a suite (docs/agent.md); default quick",
-    )
-    parser.add_argument(
-        "--out",
-        default="mcgd-reproduce",
-        type=output_dir,
-        help="folder for datasets, runs and evaluations",
-    )
-    parser.add_argument(
-        "--report", default="docs/results.md", type=output_file, help="the Markdown report"
-    )
-    parser.add_argument(
-        "--json", type=output_file, help="the results as JSON (default: OUT/results.json)"
-    )
-    where = parser.add_mutually_exclusive_group()
-    where.add_argument(
-        "--workers",
-        type=positive_int,
-        default=1,
-        help="1 (default): one job after another in this process; N: a local Ray with N CPUs "
-        f"({install_line('ray')})",
-    )
-    where.add_argument(
-        "--ray-address",
-        help="join a running Ray cluster ('auto', or the address 'ray start --head' printed)",
-    )
-    parser.add_argument(
-        "--device",
-        choices=DEVICES,
-        default="cpu",
-        help="where training runs and trained policies act (auto: CUDA where it exists)",
-    )
-    parser.add_argument(
-        "--gpus-per-run",
-        type=non_negative_float,
-        default=0.0,
-        help="on Ray, the share of a GPU each training run and evaluation asks for (e.g. 0.25 "
-        "with --device cuda puts four runs on a GPU)",
-    )
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    add_overwrite_option(parser, "report", "json")
-    parser.set_defaults(handler=_reproduce, suite_name="quick")
 
 
 def _train_seconds(suite: Suite, out: Path) -> float:
