@@ -27,7 +27,7 @@ from typing import NoReturn
 
 from data_tools.option_types import check_new_outputs
 from data_tools.terminal_text import printable
-from mcgd_agent.experiments.exit_codes import (
+from mcgd_agent.commands.exit_codes import (
     POLICY_CODE_EXIT_CODE,
     USER_ERROR_EXIT_CODE,
     Terminated,

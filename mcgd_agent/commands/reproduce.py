@@ -21,7 +21,7 @@ from data_tools.option_types import (
     positive_int,
 )
 from mcgd_agent.base.device import DEVICES
-from mcgd_agent.experiments.exit_codes import Terminated, stop_outcome
+from mcgd_agent.commands.exit_codes import Terminated, stop_outcome
 from mcgd_agent.experiments.marl_eval import marl_eval_layout
 from mcgd_agent.experiments.report import failure_text, format_report
 from mcgd_agent.experiments.reproduce import run_suite

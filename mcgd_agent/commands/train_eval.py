@@ -38,7 +38,7 @@ from data_tools.option_types import (
     severity_list,
     thread_count,
 )
-from mcgd_agent.experiments.exit_codes import stop_outcome
+from mcgd_agent.commands.exit_codes import stop_outcome
 from mcgd_agent.training.algorithms import ALGORITHMS, algorithm
 from mcgd_agent.training.config import TrainConfig, split_config
 from mcgd_envs.evaluation import MAX_EPISODES, SHIFTS
