@@ -31,13 +31,12 @@ def marl_eval_layout(results: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
         plan = task["plan"]
         slug = plan["env_id"].split("/")[-1].removesuffix("-v0").lower()
         for method, shifts in task["methods"].items():
-            seeds = results["seeds"][: len(next(iter(shifts.values()))["per_seed"])]
             for shift, summary in shifts.items():
                 if "per_episode" not in summary:
                     continue
                 name = slug if shift == "none" else f"{slug}_{shift}"
                 runs = tasks.setdefault(name, {}).setdefault(method, {})
-                for seed, returns in zip(seeds, summary["per_episode"]):
+                for seed, returns in zip(summary["seeds"], summary["per_episode"]):
                     runs[f"run_{seed}"] = {
                         "step_0": {"step_count": plan["train_steps"], METRIC: list(returns)},
                         "absolute_metrics": {METRIC: list(returns)},

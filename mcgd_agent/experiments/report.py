@@ -31,7 +31,7 @@ def combine_seeds(evaluations: Sequence[Mapping[str, Any]]) -> dict[str, dict[st
         ``{shift: summary}`` for the shifts of the evaluations, each the
         :func:`mcgd_envs.evaluation.summarize` of the seeds' scores (``"normalized"`` too
         where the evaluations have it, and ``"per_episode"``, one list of episode returns per
-        seed, where every evaluation recorded them).
+        seed, with those ``"seeds"``, where every evaluation recorded them).
     """
     combined = {}
     for shift in [shift for shift in SHIFTS if shift in evaluations[0]]:
@@ -39,6 +39,9 @@ def combine_seeds(evaluations: Sequence[Mapping[str, Any]]) -> dict[str, dict[st
         if all("per_episode" in entry[shift] for entry in evaluations):
             summary["per_episode"] = [
                 runs for entry in evaluations for runs in entry[shift]["per_episode"]
+            ]
+            summary["seeds"] = [
+                seed for entry in evaluations for seed in entry["metadata"]["seeds"]
             ]
         if "normalized" in evaluations[0][shift]:
             summary["normalized"] = summarize(

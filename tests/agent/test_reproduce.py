@@ -375,3 +375,26 @@ def test_the_command_writes_every_episode_in_marl_evals_layout(tmp_path, capsys)
     from mcgd_envs.intervals import iqm
 
     assert metrics.aggregate_iqm(scores) == pytest.approx(iqm(list(scores.T)), rel=1e-12)
+
+
+def test_marl_eval_names_each_run_by_its_own_training_seed():
+    from mcgd_agent.experiments.marl_eval import marl_eval_layout
+
+    summary = {"per_seed": [5.0], "per_episode": [[4.0, 6.0]], "seeds": [2]}  # seeds 0, 1 failed
+    task = {
+        "plan": {"env_id": "mcgd/Tag-v0", "train_steps": 10},
+        "methods": {"bc": {"none": summary}},
+    }
+    layout = marl_eval_layout({"seeds": [0, 1, 2], "tasks": {"mcgd/Tag-v0": task}})
+    assert layout == {
+        "mcgd": {
+            "tag": {
+                "bc": {
+                    "run_2": {
+                        "step_0": {"step_count": 10, "return": [4.0, 6.0]},
+                        "absolute_metrics": {"return": [4.0, 6.0]},
+                    }
+                }
+            }
+        }
+    }
