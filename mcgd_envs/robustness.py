@@ -242,3 +242,39 @@ def plot_robustness(results_by_policy: Mapping[str, Mapping[str, Any]], path: An
     figure.tight_layout()
     figure.savefig(path, format="png")
     plt.close(figure)
+
+
+def read_robustness(paths: Sequence[Any]) -> dict[str, dict[str, Any]]:
+    """``{policy name: results}`` of the JSON files of ``mcgd eval --severity --json``, in order
+    (a name repeated gets its file's name beside it).
+
+    Raises:
+        ValueError: a file that is not such results, or files of other tasks, grids or shifts
+            (one line naming the file and what differs).
+    """
+    import json
+    from pathlib import Path
+
+    by_policy: dict[str, dict[str, Any]] = {}
+    first = None
+    for path in paths:
+        try:
+            results = json.loads(Path(path).read_text())
+        except json.JSONDecodeError as error:
+            raise ValueError(f"'{path}' is not JSON ({error}).") from None
+        if not isinstance(results, dict) or not {"curves", "severities", METADATA} <= set(results):
+            raise ValueError(
+                f"'{path}' holds no robustness curves; write them with 'mcgd eval --severity "
+                "LIST --json FILE'."
+            )
+        key = (results[METADATA]["env_id"], results["severities"], sorted(results["curves"]))
+        if first is not None and key != first:
+            raise ValueError(
+                f"'{path}' scores {key[0]} along {key[1]} under {key[2]}, but the first file "
+                f"scores {first[0]} along {first[1]} under {first[2]}; compare curves of one "
+                "task, grid and set of shifts."
+            )
+        first = key
+        name = str(results[METADATA]["policy"])
+        by_policy[name if name not in by_policy else f"{name} ({Path(path).name})"] = results
+    return by_policy

@@ -9,6 +9,8 @@ paper's Figures 4 and 5, and learning curves.
   (:mod:`mcgd_agent.pictures.graph_plot`).
 - ``curves``: the standard-world evaluations training runs logged, one line per method, seeds
   averaged (:mod:`mcgd_agent.pictures.learning_curves`).
+- ``robustness``: several policies' robustness curves and scores side by side, from the JSON
+  files of ``mcgd eval --severity`` (:mod:`mcgd_envs.robustness`).
 
 An existing directory always counts as a run directory, even when its name is a level's. Torch
 and matplotlib are imported only when a command runs, so ``mcgd`` starts fast.
@@ -17,12 +19,15 @@ and matplotlib are imported only when a command runs, so ``mcgd`` starts fast.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
 from data_tools.option_types import (
     add_overwrite_option,
     image_file,
+    input_file,
     non_negative_int,
+    output_file,
     positive_int,
 )
 from mcgd_envs.evaluation import SHIFTS
@@ -84,6 +89,23 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
     add_overwrite_option(curves, "out")
     curves.set_defaults(handler=_curves)
 
+    robustness = commands.add_parser(
+        "robustness",
+        help="several policies' robustness curves side by side, from 'mcgd eval --severity "
+        "--json' files",
+    )
+    robustness.add_argument(
+        "results", nargs="+", type=input_file, help="JSON files of 'mcgd eval --severity'"
+    )
+    robustness.add_argument(
+        "-o", "--out", required=True, type=image_file, help="the picture to write (.png)"
+    )
+    robustness.add_argument(
+        "--markdown", type=output_file, help="also write the comparison report to this file"
+    )
+    add_overwrite_option(robustness, "out", "markdown")
+    robustness.set_defaults(handler=_robustness)
+
     for command in (trajectories, graph):
         command.add_argument(
             "--env", help="environment id (default: a run directory's training env)"
@@ -99,6 +121,25 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
             "-o", "--out", required=True, type=image_file, help="the picture to write (.png)"
         )
         add_overwrite_option(command, "out")
+
+
+def _robustness(args: argparse.Namespace) -> int:
+    from data_tools.atomic import write_atomically
+    from mcgd_envs.robustness import format_robustness, plot_robustness, read_robustness
+
+    by_policy = read_robustness(args.results)
+    report = format_robustness(by_policy)
+    write_atomically(
+        args.out, lambda temporary: plot_robustness(by_policy, temporary), overwrite=args.overwrite
+    )
+    if args.markdown:
+        write_atomically(
+            args.markdown,
+            lambda temporary: Path(temporary).write_text(report),
+            overwrite=args.overwrite,
+        )
+    print(f"{report}\nmcgd plot: wrote {args.out}")
+    return 0
 
 
 def _trajectories(args: argparse.Namespace) -> int:

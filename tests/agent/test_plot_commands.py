@@ -2,6 +2,7 @@
 every bad input."""
 
 import dataclasses
+import json
 import shutil
 import struct
 
@@ -11,7 +12,9 @@ import torch
 from mcgd_agent.base.checkpoint import load_checkpoint, save_checkpoint
 from mcgd_agent.commands.cli import main
 from mcgd_agent.training.trainer import Trainer
+from mcgd_envs.robustness import evaluate_severities
 
+from ..envs.test_evaluation import LandmarkSeeker, Zeros
 from .agent_testing import TINY, TINY_TRAIN, write_scripted_spread
 
 SPREAD = ["--env", "mcgd/Spread-v0"]
@@ -120,3 +123,28 @@ def test_graph_of_a_missing_run_is_one_error_line(tmp_path, capsys):
     missing = tmp_path / "nothing"
     assert main(["plot", "graph", "--policy", str(missing), "-o", str(tmp_path / "g.png")]) == 2
     assert "does not exist" in plot_error(capsys)
+
+
+def test_plot_robustness_compares_policies_from_their_eval_files(tmp_path, capsys):
+    files = []
+    for name, policy, grid in [("seeker", LandmarkSeeker(), [1]), ("zeros", Zeros(), [1])]:
+        results = evaluate_severities(
+            "mcgd/Spread-v0", policy, grid, episodes=2, seeds=[0, 1], policy_name=name
+        )
+        files.append(tmp_path / f"{name}.json")
+        files[-1].write_text(json.dumps(results))
+    picture, report = tmp_path / "cmp.png", tmp_path / "cmp.md"
+    arguments = ["plot", "robustness", *map(str, files), "-o", str(picture)]
+    assert main([*arguments, "--markdown", str(report)]) == 0
+    assert picture.read_bytes()[:4] == b"\x89PNG"
+    text = report.read_text()
+    assert "| seeker |" in text and "| zeros |" in text
+    assert "P(seeker more robust than zeros) = " in text
+    assert "mcgd plot: wrote" in capsys.readouterr().out
+
+    other = evaluate_severities("mcgd/Spread-v0", Zeros(), [2], episodes=1, seeds=[0])
+    files.append(tmp_path / "other.json")
+    files[-1].write_text(json.dumps(other))
+    overwrite = ["--overwrite"]
+    assert main(["plot", "robustness", *map(str, files), "-o", str(picture), *overwrite]) == 2
+    assert "compare curves of one task, grid and set of shifts" in capsys.readouterr().err
