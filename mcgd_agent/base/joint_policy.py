@@ -50,16 +50,18 @@ class JointPolicy(ABC):
         seed: int = 0,
         device: Device = "cpu",
         acting: Mapping[str, Any] | None = None,
+        checkpoint: Mapping[str, Any] | None = None,
     ) -> JointPolicy:
         """The policy of a run directory's checkpoint, on ``device``.
 
-        ``acting`` replaces fields of how the agent acts (see :func:`load_run`).
+        ``acting`` replaces fields of how the agent acts (see :func:`load_run`); ``checkpoint``
+        is the directory's checkpoint where the caller has read it already (it is read once).
 
         Raises:
             FileNotFoundError: no run directory or checkpoint there.
             ValueError: the run is not one of :attr:`RUN_CONFIGS`' algorithms.
         """
-        config, task, state = load_run(directory, cls.RUN_CONFIGS, acting)
+        config, task, state = load_run(directory, cls.RUN_CONFIGS, acting, checkpoint)
         with rebuilding_from(directory):
             return cls.from_run(config, task, state, resolve_device(device), seed)
 
@@ -138,6 +140,7 @@ def load_run(
     directory: str | os.PathLike,
     configs: Mapping[str, type],
     acting: Mapping[str, Any] | None = None,
+    checkpoint: Mapping[str, Any] | None = None,
 ) -> tuple[Any, EnvInfo, Mapping[str, Any]]:
     """The algorithm config, the task and the learner state of a run trained by one of the
     algorithms of ``configs`` (algorithm name -> its config class).
@@ -145,13 +148,14 @@ def load_run(
     Args:
         acting: config fields that change how the trained agent acts, not what it learned (the
             config class's ``ACTING_FIELDS``, e.g. MCGD's sampler), replacing the run's.
+        checkpoint: the directory's checkpoint, read already (``None``: read it here).
 
     Raises:
         FileNotFoundError: no run directory or checkpoint there.
         ValueError: the run was trained by another algorithm; ``acting`` holds a field that is
             not an acting field of the run's algorithm, or a value the config refuses.
     """
-    checkpoint = load_checkpoint(directory)
+    checkpoint = load_checkpoint(directory) if checkpoint is None else checkpoint
     algo = checkpoint.get("algo")
     if algo not in configs:
         raise ValueError(

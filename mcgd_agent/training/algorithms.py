@@ -144,7 +144,9 @@ def load_policy(
     checkpoint = load_checkpoint(directory)
     with rebuilding_from(directory):
         policy_class = algorithm(checkpoint["algo"]).policy_class
-    return policy_class.load(directory, seed=seed, device=device, acting=acting)
+    return policy_class.load(
+        directory, seed=seed, device=device, acting=acting, checkpoint=checkpoint
+    )
 
 
 def _import(dotted: str) -> type:

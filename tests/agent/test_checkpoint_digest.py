@@ -8,6 +8,7 @@ import torch
 from data_tools.digests import DigestMismatchError, digest_path, file_sha256
 from mcgd_agent import MCGDPolicy
 from mcgd_agent.base.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
+from mcgd_agent.training.algorithms import load_policy
 from mcgd_agent.training.trainer import Trainer
 
 from .agent_testing import TINY, TINY_TRAIN, write_scripted_spread
@@ -91,3 +92,19 @@ def test_evaluation_refuses_a_damaged_checkpoint(damaged_run):
     _, run = damaged_run
     with pytest.raises(DigestMismatchError, match=f"'{run / CHECKPOINT_NAME}' does not match"):
         MCGDPolicy.load(run, seed=0)
+
+
+def test_loading_a_runs_policy_reads_and_hashes_its_checkpoint_once(tmp_path, monkeypatch):
+    dataset, run = write_scripted_spread(tmp_path / "spread.h5", 4, seed=0), tmp_path / "run"
+    assert Trainer(dataset, run, "mcgd", TINY_TRAIN, TINY).train(progress=False)
+    reads = []
+    original = load_checkpoint
+
+    def counted(directory):
+        reads.append(directory)
+        return original(directory)
+
+    monkeypatch.setattr("mcgd_agent.base.checkpoint.load_checkpoint", counted)
+    monkeypatch.setattr("mcgd_agent.base.joint_policy.load_checkpoint", counted)
+    policy = load_policy(run, seed=0)
+    assert policy.task.num_agents == 3 and len(reads) == 1
