@@ -213,7 +213,9 @@ def _train(args: argparse.Namespace) -> int:
             stored_algo = stored_config(entry.config_class, checkpoint["algo_config"])
         train_config, algo_config = _requested_configs(args, entry, stored_train, stored_algo)
         _check_resume_matches((stored_train, stored_algo), (train_config, algo_config), args)
-        trainer = Trainer.resume(args.dataset, args.out, steps=train_config.steps, device=device)
+        trainer = Trainer.resume(
+            args.dataset, args.out, train_config.steps, device, checkpoint=checkpoint
+        )
     else:
         if (Path(args.out) / CHECKPOINT_NAME).exists():
             raise ValueError(

@@ -174,9 +174,11 @@ class Trainer:
         run_dir: str | os.PathLike,
         steps: int | None = None,
         device: Device = "cpu",
+        checkpoint: Mapping[str, Any] | None = None,
     ) -> Trainer:
         """The trainer of ``run_dir``'s checkpoint, ready to continue (up to ``steps`` if given)
-        on ``device``.
+        on ``device``; ``checkpoint`` is that checkpoint where the caller has read it already
+        (it is read and hashed once).
 
         Raises:
             FileNotFoundError: no checkpoint in ``run_dir``.
@@ -184,7 +186,7 @@ class Trainer:
                 ``device`` is CUDA where torch finds none.
         """
         resolve_device(device)
-        checkpoint = load_checkpoint(run_dir)
+        checkpoint = load_checkpoint(run_dir) if checkpoint is None else checkpoint
         fingerprint = file_fingerprint(dataset_path)
         with rebuilding_from(run_dir):
             stored = {key: str(checkpoint["dataset"][key]) for key in ("path", "sha256")}

@@ -8,6 +8,7 @@ import torch
 from data_tools.digests import DigestMismatchError, digest_path, file_sha256
 from mcgd_agent import MCGDPolicy
 from mcgd_agent.base.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
+from mcgd_agent.commands.cli import main
 from mcgd_agent.training.algorithms import load_policy
 from mcgd_agent.training.trainer import Trainer
 
@@ -108,3 +109,20 @@ def test_loading_a_runs_policy_reads_and_hashes_its_checkpoint_once(tmp_path, mo
     monkeypatch.setattr("mcgd_agent.base.joint_policy.load_checkpoint", counted)
     policy = load_policy(run, seed=0)
     assert policy.task.num_agents == 3 and len(reads) == 1
+
+
+def test_resuming_a_run_reads_and_hashes_its_checkpoint_once(tmp_path, monkeypatch):
+    dataset, run = write_scripted_spread(tmp_path / "spread.h5", 4, seed=0), tmp_path / "run"
+    assert Trainer(dataset, run, "mcgd", TINY_TRAIN, TINY).train(progress=False)
+    reads = []
+
+    def counted(directory):
+        reads.append(directory)
+        return load_checkpoint(directory)
+
+    monkeypatch.setattr("mcgd_agent.base.checkpoint.load_checkpoint", counted)
+    monkeypatch.setattr("mcgd_agent.training.trainer.load_checkpoint", counted)
+    more = str(TINY_TRAIN.steps + 2)
+    arguments = ["train", "--dataset", str(dataset), "--out", str(run), "--resume", "--steps", more]
+    assert main([*arguments, "--no-progress"]) == 0
+    assert len(reads) == 1
