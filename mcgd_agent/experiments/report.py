@@ -20,12 +20,15 @@ AHEAD, BEHIND, NO_DIFFERENCE = "MCGD ahead", "MCGD behind", "no difference shown
 """The verdicts of :func:`comparison_lines`."""
 
 
-def combine_seeds(evaluations: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+def combine_seeds(
+    evaluations: Sequence[Mapping[str, Any]], seeds: Sequence[int]
+) -> dict[str, dict[str, Any]]:
     """One summary per shift over training seeds, from each seed's one-seed evaluation.
 
     Args:
         evaluations: :func:`evaluate_under_shifts` results, each for one seed, all under the
             same shifts.
+        seeds: the training seed of each evaluation.
 
     Returns:
         ``{shift: summary}`` for the shifts of the evaluations, each the
@@ -40,9 +43,7 @@ def combine_seeds(evaluations: Sequence[Mapping[str, Any]]) -> dict[str, dict[st
             summary["per_episode"] = [
                 runs for entry in evaluations for runs in entry[shift]["per_episode"]
             ]
-            summary["seeds"] = [
-                seed for entry in evaluations for seed in entry["metadata"]["seeds"]
-            ]
+            summary["seeds"] = [int(seed) for seed in seeds]
         if "normalized" in evaluations[0][shift]:
             summary["normalized"] = summarize(
                 [value for entry in evaluations for value in entry[shift]["normalized"]["per_seed"]]
@@ -144,7 +145,8 @@ def format_report(results: Mapping[str, Any], command: str) -> str:
         f"{results['cpu_count']} CPU cores, {_count(results['workers'], 'worker')}, in "
         f"{results['seconds'] / 60:.0f} minutes{_training_time(results)}. Each cell is "
         f"the mean ± std over training seeds {results['seeds']} of the mean team return of the "
-        "evaluation episodes (evaluation seed = training seed), then the seeds' interquartile "
+        "evaluation episodes (evaluation seed = training seed + 1,000,000, so no episode starts "
+        "where a dataset episode did), then the seeds' interquartile "
         "mean (IQM) with its 95 % stratified-bootstrap interval [low, high]; the normalised "
         "score `100 * (return - random) / (behaviour - random)`, where the task's reference "
         "returns are known, follows as its IQM, `norm.`. With this few seeds the intervals are "

@@ -4,7 +4,8 @@ Markdown report (``docs/results.md``).
 For every task of a suite the command generates the dataset (the shipped behaviour level, seed
 0), trains every method on it once per seed (``mcgd train`` with that seed), and scores each
 trained policy with :func:`mcgd_envs.evaluation.evaluate_under_shifts` in the standard, the
-attribute-shifted and the dropout worlds (evaluation seed = training seed). A cell of the report
+attribute-shifted and the dropout worlds (evaluation seed = training seed + 1,000,000: start
+states the dataset never visited, ``suite_jobs.EVALUATION_SEED_OFFSET``). A cell of the report
 is the mean and standard deviation over the training seeds of the per-seed mean team return.
 
 Everything lands in ``--out``: ``<task>/<quality>.h5``, ``<task>/<method>-seed<s>/`` (the run
@@ -96,7 +97,9 @@ def run_suite(
         for method in suite.methods:
             by_seed = evaluations.get((plan.env_id, method), {})
             if by_seed:
-                methods[method] = combine_seeds([by_seed[seed] for seed in sorted(by_seed)])
+                methods[method] = combine_seeds(
+                    [by_seed[seed] for seed in sorted(by_seed)], sorted(by_seed)
+                )
         tasks[plan.env_id] = {
             "plan": dataclasses.asdict(plan),
             "dataset": dataset_path(plan, out).relative_to(out).as_posix(),

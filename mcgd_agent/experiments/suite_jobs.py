@@ -25,6 +25,13 @@ from mcgd_agent.experiments.suites import Suite, TaskPlan, Variant
 from mcgd_envs.evaluation import SHIFTS
 
 EVAL_NAME = "shift-eval.json"
+EVALUATION_SEED_OFFSET = 1_000_000
+"""A run of training seed ``s`` is scored with evaluation seed ``s + EVALUATION_SEED_OFFSET``
+(its episodes start from world seeds ``(s + offset) * episodes`` on), so its start states are
+never those of the dataset's episodes (world seeds ``0 .. episodes - 1`` from the suite's
+generation seed 0). Scored on the data's own start states, a policy that learned the
+behaviour at those states is scored on it: on Spread medium-replay, whose first episodes come
+from its worst snapshot, BC's seed-0 evaluation gave 190.0 there and 262.5 on unseen starts."""
 ROBUSTNESS_NAME = "robustness.json"
 """A run's robustness curves (:func:`mcgd_envs.robustness.evaluate_severities`), where its
 suite grades severities."""
@@ -98,7 +105,7 @@ def evaluate(
     severities: tuple[float, ...] = (),
 ) -> dict[str, Any]:
     """The run's :func:`~mcgd_envs.evaluation.evaluate_under_shifts` results under ``shifts``
-    (evaluation seed = training seed, the policy acting on ``device``), read from
+    (evaluation seed ``seed + EVALUATION_SEED_OFFSET``, the policy acting on ``device``), read from
     ``shift-eval.json`` beside the run or made and written there; with ``severities``, its
     robustness curves along them too (``robustness.json``, made once the same way)."""
     from mcgd_agent.experiments.evaluation import known_reference_returns
@@ -109,7 +116,7 @@ def evaluate(
     run_dir = run_path(plan, method, seed, root)
     scoring = dict(
         episodes=plan.eval_episodes,
-        seeds=(seed,),
+        seeds=(seed + EVALUATION_SEED_OFFSET,),
         reference_returns=known_reference_returns(plan.env_id),
         policy_name=f"{method} ({run_dir.relative_to(root)})",
     )

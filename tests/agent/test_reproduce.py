@@ -398,3 +398,24 @@ def test_marl_eval_names_each_run_by_its_own_training_seed():
             }
         }
     }
+
+
+def test_a_suite_scores_its_runs_on_start_states_its_dataset_never_visited(tiny_results):
+    import data_tools
+    from mcgd_agent.experiments.suite_jobs import (
+        EVAL_NAME,
+        EVALUATION_SEED_OFFSET,
+        dataset_path,
+        run_path,
+    )
+
+    out, _ = tiny_results
+    plan = TINY.tasks[0]
+    data_seeds = set(data_tools.load(dataset_path(plan, out)).episodes.seed.tolist())
+    for seed in TINY.seeds:
+        scored = json.loads((run_path(plan, "bc", seed, out) / EVAL_NAME).read_text())
+        (evaluation_seed,) = scored["metadata"]["seeds"]
+        assert evaluation_seed == seed + EVALUATION_SEED_OFFSET
+        episodes = scored["metadata"]["episodes"]
+        starts = set(range(evaluation_seed * episodes, (evaluation_seed + 1) * episodes))
+        assert not starts & data_seeds and len(data_seeds) == plan.dataset_episodes
