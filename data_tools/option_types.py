@@ -33,6 +33,7 @@ import argparse
 import math
 import os
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 from data_tools.config_checks import MAX_THREADS
@@ -77,18 +78,28 @@ def severity_list(text: str) -> list[float]:
     return values
 
 
-def json_object(text: str) -> dict:
-    """``text`` as a JSON object (``{"severity": 2}``)."""
+def json_object(
+    text: str,
+    option: str = "{option}",
+    entries: str = "option -> value",
+    example: str = '{"severity": 2}',
+    entries_valid: Callable[[dict], bool] = lambda value: True,
+) -> dict:
+    """``text`` as the JSON object of ``option`` (the option's name where it is given to
+    ``argparse``), whose entries are ``entries`` as in ``example``.
+
+    Raises:
+        argparse.ArgumentTypeError: not JSON, not an object, or ``entries_valid`` refuses it.
+    """
     import json
 
     try:
         value = json.loads(text)
     except json.JSONDecodeError as error:
-        raise argparse.ArgumentTypeError(f"{{option}} is not JSON ({error}): {text!r}.") from None
-    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(f"{option} is not JSON ({error}).") from None
+    if not isinstance(value, dict) or not entries_valid(value):
         raise argparse.ArgumentTypeError(
-            f"{{option}} must be a JSON object of option -> value, e.g. '{{\"severity\": 2}}'; "
-            f"got {text!r}."
+            f"{option} must be a JSON object of {entries}, e.g. '{example}'; got {text!r}."
         )
     return value
 

@@ -14,11 +14,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import re
 import signal
 import sys
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +30,7 @@ from data_tools.option_types import (
     add_overwrite_option,
     image_file,
     input_file,
+    json_object,
     output_dir,
     output_file,
     positive_int,
@@ -351,7 +350,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 def shift_options_json(text: str) -> dict[str, dict[str, Any]]:
     """``--shift-options``: a JSON object of shift name -> object of that shift's options."""
-    return _json_object(
+    return json_object(
         text,
         "--shift-options",
         "shift -> object of options",
@@ -362,30 +361,7 @@ def shift_options_json(text: str) -> dict[str, dict[str, Any]]:
 
 def acting_json(text: str) -> dict[str, Any]:
     """``--acting``: a JSON object of config field -> value."""
-    return _json_object(text, "--acting", "field -> value", '{"num_candidates": 10}')
-
-
-def _json_object(
-    text: str,
-    option: str,
-    entries: str,
-    example: str,
-    entries_valid: Callable[[dict], bool] = lambda value: True,
-) -> dict[str, Any]:
-    """The JSON object ``text`` of ``option``, whose entries are ``entries`` as in ``example``.
-
-    Raises:
-        argparse.ArgumentTypeError: not JSON, not an object, or ``entries_valid`` refuses it.
-    """
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise argparse.ArgumentTypeError(f"{option} is not JSON ({error}).") from None
-    if not isinstance(value, dict) or not entries_valid(value):
-        raise argparse.ArgumentTypeError(
-            f"{option} must be a JSON object of {entries}, e.g. '{example}'."
-        )
-    return value
+    return json_object(text, "--acting", "field -> value", '{"num_candidates": 10}')
 
 
 def parse_seeds(text: str, limit: int = MAX_EPISODES) -> list[int]:

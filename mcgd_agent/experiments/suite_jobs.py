@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import io
 import json
 import tempfile
@@ -114,6 +115,11 @@ def evaluate(
     from mcgd_envs.robustness import evaluate_severities
 
     run_dir = run_path(plan, method, seed, root)
+
+    @functools.cache
+    def policy() -> Any:  # read once, and only where an evaluation is still to be made
+        return load_policy(run_dir, seed=seed, device=device)
+
     scoring = dict(
         episodes=plan.eval_episodes,
         seeds=(seed + EVALUATION_SEED_OFFSET,),
@@ -125,18 +131,12 @@ def evaluate(
         _made_once(
             run_dir / ROBUSTNESS_NAME,
             lambda: evaluate_severities(
-                plan.env_id,
-                load_policy(run_dir, seed=seed, device=device),
-                severities,
-                shifts=graded,
-                **scoring,
+                plan.env_id, policy(), severities, shifts=graded, **scoring
             ),
         )
     return _made_once(
         run_dir / EVAL_NAME,
-        lambda: evaluate_under_shifts(
-            plan.env_id, load_policy(run_dir, seed=seed, device=device), shifts=shifts, **scoring
-        ),
+        lambda: evaluate_under_shifts(plan.env_id, policy(), shifts=shifts, **scoring),
     )
 
 
