@@ -11,13 +11,20 @@ Every id registers :class:`JointVectorEnv` as its ``vector_entry_point``: ``make
 * action: ``float32 (B, N * act_dim)``, one joint action per world;
 * reward: ``float64 (B,)``, every world's team reward (the mean of its agents' rewards);
 * terminated, truncated: ``bool (B,)``; truncated only where not terminated, as the joint view;
-* autoreset: in the same step (``AutoresetMode.SAME_STEP``), as the engine does it: where a
-  world's episode ended, the returned observation is the first one of its next episode, and
-  ``infos["final_obs"]`` / ``infos["final_info"]`` hold the end of the finished one;
+* autoreset (``autoreset_mode=``, an ``AutoresetMode`` or its value): Gymnasium's default,
+  ``AutoresetMode.NEXT_STEP``, which every Gymnasium vector wrapper takes: the step where a
+  world's episode ends returns its last observation, and the next step ignores that world's
+  action and returns the first observation of its next episode, with reward 0 and neither
+  flag set (the engine holds the world for that step). ``AutoresetMode.SAME_STEP`` is the
+  engine's own mode, one step fewer per episode: where a world's episode ended, the returned
+  observation is already the first one of its next episode, and ``infos["final_obs"]`` /
+  ``infos["final_info"]`` hold the end of the finished one;
 * infos: Gymnasium's layout (:mod:`mcgd_envs.vector_infos`) of ``state`` (``float32 (B,
-  state_dim)``, after any autoreset), the engine's own entries (``attributes``, ``shift`` in
-  shifted ids; after steps ``prey_reward`` in Tag and World) and, after steps, ``rewards`` (per
-  agent, ``float32 (B,)``).
+  state_dim)``), the engine's own entries (``attributes``, ``shift`` in shifted ids; after
+  steps ``prey_reward`` in Tag and World) and, after steps, ``rewards`` (per agent, ``float32
+  (B,)``). ``state`` and ``shift`` belong to the episode the returned observation belongs to
+  (in next-step mode, the ended one on the step it ends); ``attributes`` are those in force in
+  the world for its coming step.
 
 ``reset(seed=s)`` seeds world ``b`` with ``s + b``, as ``SyncVectorEnv`` seeds its ``b``-th env,
 so both give the same episodes. The engine does not render; ``vectorization_mode="sync"``
@@ -26,6 +33,7 @@ renders every world.
 >>> import gymnasium, mcgd_envs
 >>> envs = gymnasium.make_vec("mcgd/Spread-v0", num_envs=64)
 >>> observations, infos = envs.reset(seed=0)   # observations["agent_0"]: (64, 18)
+>>> same_step = gymnasium.make_vec("mcgd/Spread-v0", 64, autoreset_mode="SameStep")
 """
 
 from __future__ import annotations
@@ -56,15 +64,24 @@ class JointVectorEnv(VectorEnv):
         engine: the :class:`mcgd_envs.vector.VectorEnv` stepping the worlds.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
     @property
     def autoreset_mode(self) -> AutoresetMode:
-        """``AutoresetMode.SAME_STEP``, as ``metadata["autoreset_mode"]`` says (clients such as
+        """The autoreset mode, as ``metadata["autoreset_mode"]`` says (clients such as
         TorchRL's ``GymWrapper`` read the attribute)."""
         return self.metadata["autoreset_mode"]
 
-    def __init__(self, env_id: str, num_envs: int, render_mode: str | None = None, **kwargs: Any):
+    def __init__(
+        self,
+        env_id: str,
+        num_envs: int,
+        render_mode: str | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        **kwargs: Any,
+    ):
+        mode = checked_autoreset_mode(autoreset_mode)
+        self.metadata = {**self.metadata, "autoreset_mode": mode}
         if render_mode is not None:
             raise ValueError(
                 f"the batched engine of {env_id!r} does not render (render_mode="
@@ -89,6 +106,7 @@ class JointVectorEnv(VectorEnv):
             self.engine.act_dim,
         )
         self._every_world = world_mask(np.ones(self.num_envs, dtype=bool))
+        self._ended = np.zeros(self.num_envs, dtype=bool)  # next-step mode: to reset next step
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -107,6 +125,7 @@ class JointVectorEnv(VectorEnv):
         if options:
             raise ValueError(f"reset takes no options (every world is reset), got {options!r}.")
         super().reset(seed=seed)
+        self._ended[:] = False
         observations, engine_infos = self.engine.reset(seed=seed)
         infos = masked({"state": self.engine.state(), **engine_infos}, self._every_world)
         return self._joint_observations(observations), infos
@@ -125,18 +144,24 @@ class JointVectorEnv(VectorEnv):
                 f"actions have shape {joint_actions.shape}, expected {self.action_space.shape}: "
                 f"per world, the actions of {list(self.engine.possible_agents)} concatenated."
             )
+        next_step = self.autoreset_mode is AutoresetMode.NEXT_STEP
+        hold = self._ended.copy() if next_step and self._ended.any() else None
         observations, rewards, terminated, truncated, engine_infos = self.engine.step(
-            joint_actions.reshape(self._engine_action_shape)
+            joint_actions.reshape(self._engine_action_shape), hold
         )
         current, final = split_final(engine_infos)
+        current = {"state": self.engine.state(), **current}
+        ended = terminated | truncated
+        if next_step:
+            self._ended = ended
+            observations = _rows_replaced(observations, final.pop("obs"), ended)
+            for name, final_rows in final.items():  # the ended episodes' state and shift
+                current[name] = _rows_replaced(current[name], final_rows, ended)
         per_agent = {
             agent: rewards[:, index] for index, (agent, _) in enumerate(self._agent_dtypes)
         }
-        infos = masked(
-            {"rewards": per_agent, "state": self.engine.state(), **current}, self._every_world
-        )
-        ended = terminated | truncated
-        if ended.any():
+        infos = masked({"rewards": per_agent, **current}, self._every_world)
+        if ended.any() and not next_step:
             last_observations = self._joint_observations(final.pop("obs"))
             final_obs = np.full(self.num_envs, None, dtype=object)
             for world in np.flatnonzero(ended):
@@ -164,3 +189,30 @@ class JointVectorEnv(VectorEnv):
             agent: observations[:, index].astype(dtype)
             for index, (agent, dtype) in enumerate(self._agent_dtypes)
         }
+
+
+def checked_autoreset_mode(mode: AutoresetMode | str) -> AutoresetMode:
+    """``mode`` as an ``AutoresetMode`` (its value, e.g. ``"SameStep"``, is taken too).
+
+    Raises:
+        ValueError: another value, or ``AutoresetMode.DISABLED`` (the engine resets worlds
+            itself).
+    """
+    offered = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
+    for offer in offered:
+        if mode is offer or mode == offer.value:
+            return offer
+    names = ", ".join(f"AutoresetMode.{offer.name} ({offer.value!r})" for offer in offered)
+    raise ValueError(f"autoreset_mode must be {names}; got {mode!r}.")
+
+
+def _rows_replaced(values: Any, rows: Any, worlds: np.ndarray) -> Any:
+    """``values`` (an array or a list with a leading world axis) with the entries of
+    ``worlds`` (``bool (B,)``) taken from ``rows``; a new object where any is replaced."""
+    if not worlds.any():
+        return values
+    if isinstance(values, list):
+        return [row if world else value for value, row, world in zip(values, rows, worlds)]
+    replaced = np.array(values)
+    replaced[worlds] = rows[worlds]
+    return replaced

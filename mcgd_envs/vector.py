@@ -55,9 +55,14 @@ class VectorEnv(Protocol):
         """Resets every world. Returns ``obs: float32 (B, N, obs_dim)`` and infos."""
 
     def step(
-        self, actions: np.ndarray
+        self, actions: np.ndarray, hold: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Steps every world with ``actions: (B, N, act_dim)`` in ``[-1, 1]``.
+
+        ``hold``, ``bool (B,)``: worlds that stay where they are this step (their actions are
+        ignored; they neither move, count the step, end, nor draw from their generators, and
+        their rewards are 0), as Gymnasium's next-step autoreset needs for a world that ended
+        on the step before (:class:`mcgd_envs.gymnasium_vector.JointVectorEnv`).
 
         Returns ``obs (B, N, obs_dim)``, ``rewards float32 (B, N)``, ``terminated bool (B,)``,
         ``truncated bool (B,)`` and infos (``final_obs``, ``final_state``, ``attributes``).
@@ -65,3 +70,20 @@ class VectorEnv(Protocol):
 
     def state(self) -> np.ndarray:
         """Global states, ``(B, state_dim)``."""
+
+
+def checked_hold(hold: np.ndarray | None, num_envs: int) -> np.ndarray:
+    """``hold`` of :meth:`VectorEnv.step` as ``bool (B,)`` (``None``: no world is held).
+
+    Raises:
+        ValueError: ``hold`` is not ``B`` booleans.
+    """
+    if hold is None:
+        return np.zeros(num_envs, dtype=bool)
+    held = np.asarray(hold)
+    if held.shape != (num_envs,) or held.dtype != np.bool_:
+        raise ValueError(
+            f"hold must be a bool array of shape ({num_envs},), one entry per world; got "
+            f"{held.dtype} {held.shape}."
+        )
+    return held

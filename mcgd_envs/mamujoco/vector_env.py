@@ -27,6 +27,7 @@ from mcgd_envs.mamujoco.parallel_env import MAX_EPISODE_STEPS
 from mcgd_envs.mamujoco.tasks import Task
 from mcgd_envs.mamujoco.worlds import MujocoWorlds
 from mcgd_envs.sizes import check_worlds_fit, checked_num_worlds
+from mcgd_envs.vector import checked_hold
 
 TIGHT_LOOP_SECONDS = 50e-6
 """A caller back in ``step`` this soon after its last return is stepping in a tight loop."""
@@ -118,8 +119,10 @@ class MaMuJoCoVectorEnv(WritableWhenUnpickled):
         observations = self._worlds.observations().astype(np.float32)
         return observations, {"attributes": self._worlds.attributes.snapshot}
 
-    def step(self, actions: np.ndarray):
+    def step(self, actions: np.ndarray, hold: np.ndarray | None = None):
         """Steps every world with ``actions (B, N, act_dim)``; ended worlds reset in the same step.
+        The worlds of ``hold`` (``bool (B,)``) stay as they are (:meth:`mcgd_envs.vector.
+        VectorEnv.step`).
 
         Returns:
             ``obs float32 (B, N, obs_dim)``, ``rewards float32 (B, N)``, ``terminated bool (B,)``,
@@ -136,8 +139,11 @@ class MaMuJoCoVectorEnv(WritableWhenUnpickled):
         if not self._reset_once:
             raise RuntimeError("step() needs reset() first.")
         agent_actions = check_batch_actions(actions, self._action_shape)
-        team_rewards, terminated = self._worlds.step(agent_actions, next_step_soon)
-        self._steps += 1
+        held = checked_hold(hold, self.num_envs)
+        moving = ~held if held.any() else None
+        team_rewards, terminated = self._worlds.step(agent_actions, next_step_soon, moving)
+        team_rewards[held], terminated[held] = 0.0, False
+        self._steps += ~held
         truncated = self._steps >= self.max_cycles
         final_obs = self._worlds.observations().astype(np.float32)
         final_state = self._worlds.states().astype(np.float32)

@@ -75,12 +75,18 @@ class WorldProcess:
         child_end.close()
         self._closed = False
 
-    def start_advance(self, ctrl: np.ndarray, stay_ready: bool = False) -> None:
-        """Starts :meth:`MujocoWorlds.advance` of the child's worlds with ``ctrl (W, nu)``;
-        :meth:`wait` for it. ``stay_ready``: the next job follows at once, so the child polls
-        for it afterwards instead of sleeping (``SPIN_SECONDS``)."""
+    def start_advance(
+        self, ctrl: np.ndarray, stay_ready: bool = False, moving: np.ndarray | None = None
+    ) -> None:
+        """Starts :meth:`MujocoWorlds.advance` of the child's worlds with ``ctrl (W, nu)``
+        (of the worlds of ``moving``, ``bool (W,)``, where given); :meth:`wait` for it.
+        ``stay_ready``: the next job follows at once, so the child polls for it afterwards
+        instead of sleeping (``SPIN_SECONDS``)."""
         self._ctrl[:] = ctrl
-        self._send(_ADVANCE_AND_STAY_READY if stay_ready else _ADVANCE)
+        if moving is not None:
+            self._send(_message("advance_worlds", moving))
+        else:
+            self._send(_ADVANCE_AND_STAY_READY if stay_ready else _ADVANCE)
 
     def reset_to(self, worlds: list[int], qpos: np.ndarray, qvel: np.ndarray) -> None:
         """Starts :meth:`MujocoWorlds.reset_to` in the child; :meth:`wait` for it."""
@@ -203,6 +209,8 @@ def _serve(
         try:
             if advance:
                 worlds.advance(ctrl)
+            elif command == "advance_worlds":
+                worlds.advance(ctrl, *arguments)
             elif command == "set_attributes":
                 child_worlds, values = arguments
                 worlds.set_attributes(child_worlds, **values)

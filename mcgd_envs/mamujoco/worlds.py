@@ -202,14 +202,19 @@ class MujocoWorlds:
             self._child.set_attributes(worlds[in_child] - self._local, child_values)
 
     def step(
-        self, agent_actions: np.ndarray, next_step_soon: bool = False
+        self,
+        agent_actions: np.ndarray,
+        next_step_soon: bool = False,
+        moving: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Steps every world.
+        """Steps every world, or the worlds of ``moving``.
 
         Args:
             agent_actions: validated actions in ``[-1, 1]``, ``float64 (B, N, act_dim)``.
             next_step_soon: the caller will step again right away, with no work of its own in
                 between: the child process stays ready for it instead of sleeping.
+            moving: ``bool (B,)``, the worlds to step (``None``: all); the others stay as they
+                are (their rewards and terminations carry no meaning).
 
         Returns:
             Team rewards ``float64 (B,)`` and terminations ``bool (B,)`` (new arrays).
@@ -217,21 +222,24 @@ class MujocoWorlds:
         ctrl = self._controls(agent_actions.reshape(len(self.models), -1))
         x_before = self.forward_positions.copy()
         if self._child is not None:
-            self._child.start_advance(ctrl[self._local :], stay_ready=next_step_soon)
-        self.advance(ctrl[: self._local])
+            child_moving = None if moving is None else moving[self._local :]
+            self._child.start_advance(ctrl[self._local :], next_step_soon, child_moving)
+        self.advance(ctrl[: self._local], None if moving is None else moving[: self._local])
         if self._child is not None:
             self._collect_child()
         x_velocity = (self.forward_positions - x_before) / self.dt
         return self._rules.outcome(x_velocity, ctrl, self._joint_state, self._contact)
 
-    def advance(self, ctrl: np.ndarray) -> None:
-        """Steps the worlds of this process with controls ``ctrl (B_here, nu)`` and records
-        their physics, without scoring the step."""
-        for views, world_ctrl in zip(self._world_views, ctrl):
-            views[2][:] = world_ctrl  # data.ctrl
-        self._physics(self._world_views)
-        for world, views in enumerate(self._world_views):
-            self._record(world, views)
+    def advance(self, ctrl: np.ndarray, moving: np.ndarray | None = None) -> None:
+        """Steps the worlds of this process with controls ``ctrl (B_here, nu)`` (only those
+        of ``moving``, ``bool (B_here,)``, where given) and records their physics, without
+        scoring the step."""
+        worlds = range(len(self._world_views)) if moving is None else np.flatnonzero(moving)
+        for world in worlds:
+            self._world_views[world][2][:] = ctrl[world]  # data.ctrl
+        self._physics([self._world_views[world] for world in worlds])
+        for world in worlds:
+            self._record(world, self._world_views[world])
 
     def step_one(self) -> tuple[float, bool]:
         """Steps the only world of a one-world engine with the actions already written to

@@ -34,6 +34,7 @@ from mcgd_envs.mpe.parallel import (
 from mcgd_envs.mpe.scenario import Scenario
 from mcgd_envs.mpe.worlds import WorldBatch, check_speed_range, check_speeds
 from mcgd_envs.sizes import MPE_BYTES_PER_WORLD, check_worlds_fit, checked_num_worlds
+from mcgd_envs.vector import checked_hold
 
 
 class MPEVectorEnv(WritableWhenUnpickled):
@@ -114,14 +115,22 @@ class MPEVectorEnv(WritableWhenUnpickled):
         return self._obs, {"attributes": self._attributes}
 
     def step(
-        self, actions: np.ndarray
+        self, actions: np.ndarray, hold: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """:meth:`mcgd_envs.vector.VectorEnv.step` (``hold``: worlds that stay this step)."""
         if self._obs is None:
             raise RuntimeError("call reset() before step().")
         batch = check_batch_actions(actions, (self.num_envs, len(self.possible_agents), ACT_DIM))
+        held = checked_hold(hold, self.num_envs)
+        kept = self._worlds.kinematics[..., held].copy()
         rewards, prey_reward = self._worlds.step(batch)
+        if held.any():  # the step moved every world: put the held ones back
+            self._worlds.kinematics[..., held] = kept
+            rewards[held] = 0.0
+            if prey_reward is not None:
+                prey_reward[held] = 0.0
         final_obs = obs = self._worlds.observe()
-        self._elapsed += 1
+        self._elapsed += ~held
         truncated = self._elapsed >= self.max_cycles
         if truncated.any():
             ended = np.flatnonzero(truncated)

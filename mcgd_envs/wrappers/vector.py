@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from mcgd_envs.copying import WritableWhenUnpickled
-from mcgd_envs.vector import VectorEnv
+from mcgd_envs.vector import VectorEnv, checked_hold
 from mcgd_envs.wrappers.parallel import shift_report
 from mcgd_envs.wrappers.rules import ShiftPlan, ShiftRule
 
@@ -58,14 +58,17 @@ class ShiftedVectorEnv(WritableWhenUnpickled):
             "shift": list(self._reports),
         }
 
-    def step(self, actions: np.ndarray):
+    def step(self, actions: np.ndarray, hold: np.ndarray | None = None):
+        """:meth:`mcgd_envs.vector.VectorEnv.step`; a held world's plan waits with it."""
         if self._plans[0] is None:
             raise RuntimeError("call reset() before step().")
-        observations, rewards, terminated, truncated, infos = self.env.step(actions)
-        self._steps += 1
+        moved = ~checked_hold(hold, self.env.num_envs)
+        observations, rewards, terminated, truncated, infos = self.env.step(actions, hold)
+        self._steps += moved
         ended_mask = terminated | truncated
-        self._apply(np.flatnonzero((self._steps == self._plan_steps) & ~ended_mask))
-        self._apply(np.flatnonzero((self._steps == self._later_steps) & ~ended_mask), later=True)
+        changing = moved & ~ended_mask
+        self._apply(np.flatnonzero((self._steps == self._plan_steps) & changing))
+        self._apply(np.flatnonzero((self._steps == self._later_steps) & changing), later=True)
         ended = np.flatnonzero(ended_mask)
         final_reports = [
             self._reports[b] if b in set(ended) else None for b in range(self.env.num_envs)

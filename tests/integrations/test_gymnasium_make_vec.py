@@ -1,5 +1,7 @@
 """``gymnasium.make_vec(id, B)``: the batched engine behind the joint view's spaces, step for step
-what Gymnasium's ``SyncVectorEnv`` of ``gymnasium.make(id)`` returns (same-step autoreset)."""
+what Gymnasium's ``SyncVectorEnv`` of ``gymnasium.make(id)`` returns, in next-step autoreset
+(Gymnasium's default) and same-step autoreset (the engine's own), under every Gymnasium vector
+wrapper that applies to it."""
 
 from __future__ import annotations
 
@@ -8,6 +10,7 @@ import pickle
 
 import cloudpickle
 import gymnasium
+import gymnasium.wrappers.vector as vector_wrappers
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -28,16 +31,17 @@ COPIES = {
 }
 
 
-def vector_pair(env_id: str, num_envs: int, **kwargs) -> tuple[VectorEnv, VectorEnv]:
-    """``make_vec(env_id, num_envs)`` with the vector entry point, and with ``"sync"`` and
-    same-step autoreset (the engine's mode)."""
-    ours = gymnasium.make_vec(env_id, num_envs, "vector_entry_point", **kwargs)
+MODES = (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP)
+
+
+def vector_pair(
+    env_id: str, num_envs: int, mode: AutoresetMode, **kwargs
+) -> tuple[VectorEnv, VectorEnv]:
+    """``make_vec(env_id, num_envs)`` with the vector entry point, and with ``"sync"``, both
+    in autoreset ``mode``."""
+    ours = gymnasium.make_vec(env_id, num_envs, "vector_entry_point", autoreset_mode=mode, **kwargs)
     sync = gymnasium.make_vec(
-        env_id,
-        num_envs,
-        "sync",
-        vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP},
-        **kwargs,
+        env_id, num_envs, "sync", vector_kwargs={"autoreset_mode": mode}, **kwargs
     )
     return ours, sync
 
@@ -49,10 +53,10 @@ def assert_observations_close(ours: dict, theirs: dict) -> None:
         np.testing.assert_allclose(ours[agent], theirs[agent], **TOLERANCE, err_msg=agent)
 
 
-def compare_steps(env_id: str, num_envs: int, steps: int, **kwargs) -> int:
+def compare_steps(env_id: str, num_envs: int, steps: int, mode: AutoresetMode, **kwargs) -> int:
     """Steps both vector envs of ``env_id`` with the same random actions, asserting equal
     results every step; returns how many episodes ended."""
-    ours, sync = vector_pair(env_id, num_envs, **kwargs)
+    ours, sync = vector_pair(env_id, num_envs, mode, **kwargs)
     our_obs, our_infos = ours.reset(seed=5)
     sync_obs, sync_infos = sync.reset(seed=5)
     assert_observations_close(our_obs, sync_obs)
@@ -69,8 +73,9 @@ def compare_steps(env_id: str, num_envs: int, steps: int, **kwargs) -> int:
         np.testing.assert_array_equal(our_trunc, sync_trunc)
         np.testing.assert_allclose(our_infos["state"], sync_infos["state"], **TOLERANCE)
         ended = our_term | our_trunc
-        assert ("final_obs" in our_infos) == ("final_obs" in sync_infos) == ended.any()
-        if ended.any():
+        same_step_end = mode is AutoresetMode.SAME_STEP and ended.any()
+        assert ("final_obs" in our_infos) == ("final_obs" in sync_infos) == same_step_end
+        if same_step_end:
             np.testing.assert_array_equal(our_infos["_final_obs"], sync_infos["_final_obs"])
             for world in np.flatnonzero(ended):
                 assert_observations_close(
@@ -91,7 +96,7 @@ def compare_steps(env_id: str, num_envs: int, steps: int, **kwargs) -> int:
 def test_every_id_gives_the_engine_with_the_joint_views_spaces(env_id):
     envs = gymnasium.make_vec(env_id, 2)  # the vector entry point is the default
     assert isinstance(envs, JointVectorEnv) and isinstance(envs, VectorEnv)
-    assert envs.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP
+    assert envs.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP  # Gymnasium's default
     joint = gymnasium.make(env_id)
     assert envs.single_observation_space == joint.observation_space
     assert envs.single_action_space == joint.action_space
@@ -111,18 +116,43 @@ def test_every_id_gives_the_engine_with_the_joint_views_spaces(env_id):
     joint.close()
 
 
+@pytest.mark.parametrize("mode", MODES, ids=lambda mode: mode.value)
 @pytest.mark.parametrize("env_id", ALL_IDS)
-def test_steps_equal_the_sync_vector_env_across_autoresets(env_id):
-    ended = compare_steps(env_id, 3, 2 * SHORT_EPISODE + 1, max_cycles=SHORT_EPISODE)
+def test_steps_equal_the_sync_vector_env_across_autoresets(env_id, mode):
+    ended = compare_steps(env_id, 3, 2 * SHORT_EPISODE + 2, mode, max_cycles=SHORT_EPISODE)
     assert ended >= 6  # every world ended two episodes (the Ant may also fall)
 
 
-def test_spread_equals_the_sync_vector_env_over_its_25_step_episodes():
-    assert compare_steps("mcgd/Spread-v0", 2, 30) == 2
+@pytest.mark.parametrize("mode", MODES, ids=lambda mode: mode.value)
+def test_spread_equals_the_sync_vector_env_over_its_25_step_episodes(mode):
+    assert compare_steps("mcgd/Spread-v0", 2, 30, mode) == 2
+
+
+def test_next_step_autoreset_returns_the_last_observation_then_the_next_episode():
+    envs = gymnasium.make_vec("mcgd/Spread-Dropout-v0", 2, max_cycles=2)
+    same = gymnasium.make_vec("mcgd/Spread-Dropout-v0", 2, max_cycles=2, autoreset_mode="SameStep")
+    envs.reset(seed=3)
+    same.reset(seed=3)
+    actions = envs.action_space.sample()
+    envs.step(actions)
+    same.step(actions)
+    last_obs, _, _, truncated, infos = envs.step(actions)
+    next_obs, _, _, _, same_infos = same.step(actions)
+    assert truncated.all() and "final_obs" not in infos
+    assert_observations_close(
+        last_obs,
+        {a: np.stack([same_infos["final_obs"][world][a] for world in range(2)]) for a in last_obs},
+    )
+    np.testing.assert_array_equal(infos["state"], same_infos["final_info"]["state"])
+    assert list(infos["shift"]) == list(same_infos["final_info"]["shift"])
+    first_obs, rewards, terminated, truncated, infos = envs.step(np.ones_like(actions))
+    assert_observations_close(first_obs, next_obs)  # the action is ignored
+    assert (rewards == 0).all() and not terminated.any() and not truncated.any()
+    assert list(infos["shift"]) == list(same_infos["shift"])
 
 
 def test_infos_follow_gymnasiums_layout():
-    envs = gymnasium.make_vec("mcgd/Tag-Dropout-v0", 2, max_cycles=2)
+    envs = gymnasium.make_vec("mcgd/Tag-Dropout-v0", 2, max_cycles=2, autoreset_mode="SameStep")
     _, infos = envs.reset(seed=0)
     assert {"state", "attributes", "shift"} <= infos.keys()
     assert infos["_state"].tolist() == [True, True] and infos["attributes"]["_speed"].all()
@@ -187,12 +217,17 @@ def test_copies_continue_like_the_original(env_id, copier):
     envs.close()
 
 
-def test_the_vector_env_names_its_autoreset_mode_as_an_attribute():
-    from gymnasium.vector import AutoresetMode
-
-    envs = gymnasium.make_vec("mcgd/Spread-v0", num_envs=2)
-    assert envs.autoreset_mode is AutoresetMode.SAME_STEP
+@pytest.mark.parametrize("mode", MODES, ids=lambda mode: mode.value)
+def test_the_vector_env_names_its_autoreset_mode_as_an_attribute(mode):
+    envs = gymnasium.make_vec("mcgd/Spread-v0", num_envs=2, autoreset_mode=mode.value)
+    assert envs.autoreset_mode is mode
     assert envs.metadata["autoreset_mode"] is envs.autoreset_mode
+    assert JointVectorEnv.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP
+
+
+def test_an_autoreset_mode_the_engine_cannot_offer_is_a_clear_error():
+    with pytest.raises(ValueError, match=r"AutoresetMode.NEXT_STEP \('NextStep'\), "):
+        gymnasium.make_vec("mcgd/Spread-v0", 2, autoreset_mode=AutoresetMode.DISABLED)
 
 
 def test_a_fresh_process_makes_the_module_prefixed_ids():
@@ -209,3 +244,67 @@ def test_a_fresh_process_makes_the_module_prefixed_ids():
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["JointEnv", "2"]
+
+
+def _flat(envs: VectorEnv) -> VectorEnv:
+    return vector_wrappers.FlattenObservation(envs)
+
+
+VECTOR_WRAPPERS = {
+    "VectorizeTransformObservation": lambda envs: vector_wrappers.VectorizeTransformObservation(
+        _flat(envs),
+        gymnasium.wrappers.TransformObservation,
+        func=lambda obs: 2 * obs,
+        observation_space=None,
+    ),
+    "VectorizeTransformAction": lambda envs: vector_wrappers.VectorizeTransformAction(
+        envs,
+        gymnasium.wrappers.TransformAction,
+        func=lambda action: 0.5 * action,
+        action_space=None,
+    ),
+    "VectorizeTransformReward": lambda envs: vector_wrappers.VectorizeTransformReward(
+        envs, gymnasium.wrappers.TransformReward, func=lambda reward: 2 * reward
+    ),
+    "DictInfoToList": vector_wrappers.DictInfoToList,
+    "TransformObservation": lambda envs: vector_wrappers.TransformObservation(
+        _flat(envs), lambda obs: 2 * obs
+    ),
+    "FilterObservation": lambda envs: vector_wrappers.FilterObservation(envs, ["agent_0"]),
+    "FlattenObservation": _flat,
+    "ReshapeObservation": lambda envs: vector_wrappers.ReshapeObservation(_flat(envs), (3, 18)),
+    "DtypeObservation": lambda envs: vector_wrappers.DtypeObservation(_flat(envs), np.float64),
+    "NormalizeObservation": lambda envs: vector_wrappers.NormalizeObservation(_flat(envs)),
+    "TransformAction": lambda envs: vector_wrappers.TransformAction(envs, lambda a: 0.5 * a),
+    "ClipAction": vector_wrappers.ClipAction,
+    "RescaleAction": lambda envs: vector_wrappers.RescaleAction(
+        envs, np.float32(-2.0), np.float32(2.0)
+    ),
+    "TransformReward": lambda envs: vector_wrappers.TransformReward(envs, lambda r: 2 * r),
+    "ClipReward": lambda envs: vector_wrappers.ClipReward(envs, -1.0, 1.0),
+    "NormalizeReward": vector_wrappers.NormalizeReward,
+    "RecordEpisodeStatistics": vector_wrappers.RecordEpisodeStatistics,
+}
+"""Every vector wrapper of ``gymnasium.wrappers.vector`` that applies to these tasks, over
+the Dict observations or their flattened form. Left out: the image wrappers (Grayscale,
+Resize), the rendering ones (RecordVideo, HumanRendering: the engine does not render; use
+``vectorization_mode="sync"``), RescaleObservation (the observations are unbounded) and the
+array conversions (they need jax or array-api-compat, not dependencies of the suite)."""
+
+
+@pytest.mark.parametrize("name", VECTOR_WRAPPERS)
+def test_every_gymnasium_vector_wrapper_runs_across_autoresets(name):
+    assert set(VECTOR_WRAPPERS) < set(vector_wrappers.__all__)
+    envs = VECTOR_WRAPPERS[name](gymnasium.make_vec("mcgd/Spread-v0", 3, max_cycles=3))
+    observations, _ = envs.reset(seed=0)
+    assert envs.observation_space.contains(observations)
+    envs.action_space.seed(0)
+    ended = 0
+    for _ in range(8):
+        observations, rewards, terminated, truncated, infos = envs.step(envs.action_space.sample())
+        assert envs.observation_space.contains(observations) and rewards.shape == (3,)
+        ended += int((terminated | truncated).sum())
+    assert ended == 6  # two episodes of every world, each followed by its reset step
+    if name == "RecordEpisodeStatistics":
+        assert len(envs.return_queue) == 6 and set(envs.length_queue) == {3}
+    envs.close()

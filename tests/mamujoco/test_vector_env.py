@@ -194,9 +194,9 @@ def test_the_child_stays_ready_only_in_a_tight_loop(monkeypatch):
     hints = []
     start_advance = WorldProcess.start_advance
 
-    def recording(self, ctrl, stay_ready=False):
+    def recording(self, ctrl, stay_ready=False, moving=None):
         hints.append(stay_ready)
-        start_advance(self, ctrl, stay_ready)
+        start_advance(self, ctrl, stay_ready, moving)
 
     monkeypatch.setattr(WorldProcess, "start_advance", recording)
     batch = mcgd_envs.vector_env("mcgd/HalfCheetah-2x3-v0", 2, seed=0, processes=2)
