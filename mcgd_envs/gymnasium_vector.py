@@ -19,12 +19,15 @@ Every id registers :class:`JointVectorEnv` as its ``vector_entry_point``: ``make
   engine's own mode, one step fewer per episode: where a world's episode ended, the returned
   observation is already the first one of its next episode, and ``infos["final_obs"]`` /
   ``infos["final_info"]`` hold the end of the finished one;
-* infos: Gymnasium's layout (:mod:`mcgd_envs.vector_infos`) of ``state`` (``float32 (B,
-  state_dim)``), the engine's own entries (``attributes``, ``shift`` in shifted ids; after
-  steps ``prey_reward`` in Tag and World) and, after steps, ``rewards`` (per agent, ``float32
-  (B,)``). ``state`` and ``shift`` belong to the episode the returned observation belongs to
-  (in next-step mode, the ended one on the step it ends); ``attributes`` are those in force in
-  the world for its coming step.
+* infos: Gymnasium's layout (:mod:`mcgd_envs.vector_infos`). By default (``info_format=
+  "flat"``) fixed keys of numeric arrays, the same at reset and after every step
+  (:class:`~mcgd_envs.vector_infos.FlatVectorInfos`): ``state`` (``float32 (B, state_dim)``),
+  ``rewards/<agent>``, ``attributes/<name>``, ``prey_reward`` in Tag and World, and the flat
+  ``shift/<key>`` entries; ``info_format="nested"`` gives the engine's own entries
+  (``attributes`` and ``rewards`` as dicts, ``shift`` as the readable reports). ``state`` and
+  the shift belong to the episode the returned observation belongs to (in next-step mode, the
+  ended one on the step it ends); the attributes are those in force in the world for its
+  coming step.
 
 ``reset(seed=s)`` seeds world ``b`` with ``s + b``, as ``SyncVectorEnv`` seeds its ``b``-th env,
 so both give the same episodes. The engine does not render; ``vectorization_mode="sync"``
@@ -45,9 +48,10 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from mcgd_envs.actions import InvalidActionError
+from mcgd_envs.info_formats import checked_info_format
 from mcgd_envs.joint_env import JointEnv
 from mcgd_envs.registry import vector_env
-from mcgd_envs.vector_infos import masked, split_final, world_mask
+from mcgd_envs.vector_infos import FlatVectorInfos, masked, split_final, world_mask
 
 
 class JointVectorEnv(VectorEnv):
@@ -78,9 +82,11 @@ class JointVectorEnv(VectorEnv):
         num_envs: int,
         render_mode: str | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        info_format: str = "flat",
         **kwargs: Any,
     ):
         mode = checked_autoreset_mode(autoreset_mode)
+        flat = checked_info_format(info_format) == "flat"
         self.metadata = {**self.metadata, "autoreset_mode": mode}
         if render_mode is not None:
             raise ValueError(
@@ -88,12 +94,17 @@ class JointVectorEnv(VectorEnv):
                 f"{render_mode!r}); use gymnasium.make_vec(..., vectorization_mode='sync') to "
                 "render every world."
             )
-        joint = JointEnv(env_id)
+        joint = JointEnv(env_id, info_format="flat")
         self.single_observation_space = joint.observation_space
         self.single_action_space = joint.action_space
+        layout = joint.parallel.layout  # one world's flat infos
         joint.close()
         self.engine = vector_env(env_id, num_envs, **kwargs)
         self.num_envs = self.engine.num_envs
+        self._flat_infos = self._flat_final_infos = None
+        if flat:  # the current entries and the ended episodes' ones change at other times
+            self._flat_infos = FlatVectorInfos(layout, self.num_envs)
+            self._flat_final_infos = FlatVectorInfos(layout, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._agent_dtypes = [
@@ -127,7 +138,8 @@ class JointVectorEnv(VectorEnv):
         super().reset(seed=seed)
         self._ended[:] = False
         observations, engine_infos = self.engine.reset(seed=seed)
-        infos = masked({"state": self.engine.state(), **engine_infos}, self._every_world)
+        entries = {"state": self.engine.state(), **engine_infos}
+        infos = masked(self._laid_out(entries), self._every_world)
         return self._joint_observations(observations), infos
 
     def step(
@@ -160,7 +172,8 @@ class JointVectorEnv(VectorEnv):
         per_agent = {
             agent: rewards[:, index] for index, (agent, _) in enumerate(self._agent_dtypes)
         }
-        infos = masked({"rewards": per_agent, **current}, self._every_world)
+        entries = {"rewards": per_agent, **current}
+        infos = masked(self._laid_out(entries), self._every_world)
         if ended.any() and not next_step:
             last_observations = self._joint_observations(final.pop("obs"))
             final_obs = np.full(self.num_envs, None, dtype=object)
@@ -168,7 +181,8 @@ class JointVectorEnv(VectorEnv):
                 final_obs[world] = {agent: rows[world] for agent, rows in last_observations.items()}
             ended_worlds = world_mask(ended)
             infos["final_obs"], infos["_final_obs"] = final_obs, ended_worlds
-            infos["final_info"], infos["_final_info"] = masked(final, ended_worlds), ended_worlds
+            final_info = masked(self._laid_out_final(final), ended_worlds)
+            infos["final_info"], infos["_final_info"] = final_info, ended_worlds
         team_rewards = rewards.sum(axis=1, dtype=np.float64) / rewards.shape[1]
         return (
             self._joint_observations(observations),
@@ -177,6 +191,16 @@ class JointVectorEnv(VectorEnv):
             truncated & ~terminated,
             infos,
         )
+
+    def _laid_out(self, entries: dict[str, Any]) -> dict[str, Any]:
+        """The engine's current ``entries`` in the env's ``info_format``."""
+        return entries if self._flat_infos is None else self._flat_infos.entries(entries)
+
+    def _laid_out_final(self, final: dict[str, Any]) -> dict[str, Any]:
+        """The ended episodes' entries (``state``, ``shift``) in the env's ``info_format``."""
+        if self._flat_final_infos is None:
+            return final
+        return self._flat_final_infos.ended_entries(final)
 
     def close_extras(self, **kwargs: Any) -> None:
         """Closes the engine (and the process stepping half of the MuJoCo worlds, if any)."""

@@ -1,13 +1,17 @@
-"""How per-agent infos are laid out: ``info_format="nested"`` (the default) or ``"flat"``.
+"""How per-agent infos are laid out: ``info_format="flat"`` (the default) or ``"nested"``.
 
-Every face takes the keyword (``make_parallel``, ``make_aec``, ``gymnasium.make``):
+Every face takes the keyword (``make_parallel``, ``make_aec``, ``gymnasium.make``, the task
+modules' ``parallel_env`` and ``env``):
 
-* ``"nested"``: the infos each family documents, e.g. ``infos[agent]["attributes"]["speed"]``
-  and, in shifted worlds, ``infos[agent]["shift"]`` (a report with strings such as the name
-  of the agent that drops out);
 * ``"flat"``: every agent's infos is a flat dict of numpy arrays with the same keys, dtypes
   and shapes at reset and after every step, in every id of a task whatever its shift (so
-  libraries that turn infos into tensors, such as TorchRL, take them as they are):
+  libraries that turn infos into tensors or stack them, such as TorchRL, take them as they
+  are);
+* ``"nested"``: the readable report each family documents, e.g.
+  ``infos[agent]["attributes"]["speed"]`` and, in shifted worlds, ``infos[agent]["shift"]``
+  (with strings such as the name of the agent that drops out).
+
+The flat keys:
 
 ===============================  ==============  ============================================
 key                              dtype, shape    value
@@ -42,7 +46,7 @@ key                              dtype, shape    value
 
 Examples:
     >>> import mcgd_envs
-    >>> env = mcgd_envs.make_parallel("mcgd/Spread-Dropout-v0", info_format="flat")
+    >>> env = mcgd_envs.make_parallel("mcgd/Spread-Dropout-v0")
     >>> _, infos = env.reset(seed=0)
     >>> int(infos["agent_0"]["shift/dropout_agent_index"])
     2
@@ -58,7 +62,7 @@ import numpy as np
 from pettingzoo import ParallelEnv
 from pettingzoo.utils import BaseParallelWrapper
 
-INFO_FORMATS = ("nested", "flat")
+INFO_FORMATS = ("flat", "nested")
 """The values ``info_format=`` takes; the first is the default."""
 
 SHIFT_NAMES = ("none", "attribute", "dropout")

@@ -143,14 +143,16 @@ def _construct(env_id: str, constructor, *arguments: Any, **kwargs: Any):
     ) from None
 
 
-def make_parallel(env_id: str, info_format: str = "nested", **kwargs: Any):
+def make_parallel(env_id: str, info_format: str = "flat", **kwargs: Any):
     """A PettingZoo ``ParallelEnv`` for ``env_id``.
 
     ``shift="attribute" | "dropout"`` (with ``shift_options``, the keyword arguments of
     :class:`~mcgd_envs.wrappers.AttributeShift` / :class:`~mcgd_envs.wrappers.AgentDropout`)
     wraps the env in that shift; the ``-AttributeShift-v0`` / ``-Dropout-v0`` ids fix it.
-    ``info_format="flat"`` gives every agent's infos as a flat dict of numpy arrays, the same
-    keys at reset and at every step (:mod:`mcgd_envs.info_formats`).
+    Every agent's infos are a flat dict of numpy arrays, the same keys, dtypes and shapes at
+    reset and at every step (what TorchRL and other clients that stack infos take);
+    ``info_format="nested"`` gives the readable nested report instead
+    (:mod:`mcgd_envs.info_formats`).
 
     >>> import mcgd_envs
     >>> env = mcgd_envs.make_parallel("mcgd/Spread-v0", shift="dropout")
@@ -159,7 +161,7 @@ def make_parallel(env_id: str, info_format: str = "nested", **kwargs: Any):
 
     flat = checked_info_format(info_format) == "flat"
     module, merged, rule = _resolve(env_id, kwargs)
-    env = _construct(env_id, module.parallel_env, **merged)
+    env = _construct(env_id, module.parallel_env, info_format="nested", **merged)
     if rule is not None:
         from mcgd_envs.wrappers.parallel import ShiftWrapper
 
@@ -167,15 +169,10 @@ def make_parallel(env_id: str, info_format: str = "nested", **kwargs: Any):
     return FlatInfos(env) if flat else env
 
 
-def make_aec(env_id: str, info_format: str = "nested", **kwargs: Any):
-    """A PettingZoo ``AECEnv`` for ``env_id`` (shifted ids and ``info_format="flat"``: the
-    parallel env of :func:`make_parallel` turned into an AEC env by PettingZoo's
-    ``parallel_to_aec``)."""
-    from mcgd_envs.info_formats import checked_info_format
-
-    module, merged, rule = _resolve(env_id, kwargs)
-    if rule is None and checked_info_format(info_format) == "nested":
-        return _construct(env_id, module.env, **merged)
+def make_aec(env_id: str, info_format: str = "flat", **kwargs: Any):
+    """A PettingZoo ``AECEnv`` for ``env_id``: the parallel env of :func:`make_parallel`
+    (its shifts and ``info_format``) turned into an AEC env by PettingZoo's
+    ``parallel_to_aec``."""
     from pettingzoo.utils.conversions import parallel_to_aec
 
     return parallel_to_aec(make_parallel(env_id, info_format=info_format, **kwargs))

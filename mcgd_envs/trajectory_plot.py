@@ -27,7 +27,7 @@ def record_episode(
     if spec(env_id).family != "mpe":
         raise ValueError(f"trajectory pictures are drawn for MPE tasks; {env_id} is not one.")
     options = {"shift_options": shift_options} if shift != "none" and shift_options else {}
-    env = make_parallel(env_id, shift=shift, **options)
+    env = make_parallel(env_id, shift=shift, info_format="nested", **options)
     observations, infos = env.reset(seed=seed)
     world = env.unwrapped
     positions = [world.entity_positions]

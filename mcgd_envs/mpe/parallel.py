@@ -216,11 +216,15 @@ def pettingzoo_constructors(
         return parallel_to_aec(parallel_env(**kwargs))
 
     def parallel_env(
-        shift: str | None = None, shift_options: dict | None = None, **kwargs: Any
+        shift: str | None = None,
+        shift_options: dict | None = None,
+        info_format: str = "flat",
+        **kwargs: Any,
     ) -> MPEParallelEnv:
-        """The task through PettingZoo's parallel API, under ``shift`` where one is named."""
+        """The task through PettingZoo's parallel API, under ``shift`` where one is named,
+        with infos in ``info_format``."""
         from mcgd_envs.wrappers.task_keywords import shifted_parallel
 
-        return shifted_parallel(raw_env(**kwargs), shift, shift_options)
+        return shifted_parallel(raw_env(**kwargs), shift, shift_options, info_format)
 
     return env, parallel_env

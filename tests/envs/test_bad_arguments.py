@@ -28,7 +28,7 @@ def test_a_shift_contradicting_the_id_is_refused_with_the_base_id(make) -> None:
 
 
 def test_the_shift_an_id_fixes_may_be_repeated() -> None:
-    env = mcgd_envs.make_parallel("mcgd/Spread-Dropout-v0", shift="dropout")
+    env = mcgd_envs.make_parallel("mcgd/Spread-Dropout-v0", info_format="nested", shift="dropout")
     _, infos = env.reset(seed=0)
     assert infos["agent_0"]["shift"]["name"] == "dropout"
 

@@ -12,6 +12,7 @@ from pettingzoo.test import api_test, parallel_api_test
 import mcgd_envs
 from mcgd_envs import info_formats
 from mcgd_envs.info_formats import SHIFT_NAMES, FlatInfoLayout
+from mcgd_envs.mpe import spread_v0
 
 ALL_IDS = mcgd_envs.registered_ids()
 BASE_IDS = [env_id for env_id in ALL_IDS if not mcgd_envs.spec(env_id).kwargs]
@@ -66,7 +67,9 @@ def test_unshifted_worlds_carry_neutral_shift_values():
 
 @pytest.mark.parametrize("env_id", ["mcgd/Spread-Dropout-v0", "mcgd/HalfCheetah-2x3-Dropout-v0"])
 def test_dropout_indices_name_the_agent_and_joint_of_the_nested_report(env_id):
-    nested = mcgd_envs.make_parallel(env_id, shift_options={"dropout_step": (2, 6)})
+    nested = mcgd_envs.make_parallel(
+        env_id, info_format="nested", shift_options={"dropout_step": (2, 6)}
+    )
     flat = mcgd_envs.make_parallel(
         env_id, info_format="flat", shift_options={"dropout_step": (2, 6)}
     )
@@ -86,7 +89,7 @@ def test_dropout_indices_name_the_agent_and_joint_of_the_nested_report(env_id):
 
 
 def test_attribute_shift_masks_mark_the_agents_whose_speed_was_redrawn():
-    nested = mcgd_envs.make_parallel("mcgd/Tag-AttributeShift-v0")
+    nested = mcgd_envs.make_parallel("mcgd/Tag-AttributeShift-v0", info_format="nested")
     flat = mcgd_envs.make_parallel("mcgd/Tag-AttributeShift-v0", info_format="flat")
     for seed in range(4):
         _, nested_infos = nested.reset(seed=seed)
@@ -140,16 +143,39 @@ def test_every_face_takes_the_keyword():
     assert info["rewards"] == {"agent_0": 0.0, "agent_1": 0.0}
 
 
-def test_the_default_infos_stay_nested():
-    env = mcgd_envs.make_parallel("mcgd/Spread-Dropout-v0")
-    _, infos = env.reset(seed=0)
-    assert set(infos["agent_0"]) == {"attributes", "shift"}
-    assert isinstance(infos["agent_0"]["shift"]["dropout_agent"], str)
+@pytest.mark.parametrize(
+    "make",
+    [
+        mcgd_envs.make_parallel,
+        lambda env_id, **kwargs: mcgd_envs.make_aec(env_id, **kwargs),
+        lambda env_id, **kwargs: spread_v0.parallel_env(shift="dropout", **kwargs),
+        lambda env_id, **kwargs: gymnasium.make(env_id, **kwargs),
+    ],
+    ids=["make_parallel", "make_aec", "task module", "gymnasium.make"],
+)
+def test_the_default_infos_are_flat_and_the_nested_report_is_a_keyword_away(make):
+    default = make("mcgd/Spread-Dropout-v0")
+    nested = make("mcgd/Spread-Dropout-v0", info_format="nested")
+    default_infos, nested_infos = (_agent_infos(env) for env in (default, nested))
+    assert all(isinstance(value, np.ndarray) for value in default_infos.values())
+    assert default_infos["shift/name_index"] == SHIFT_NAMES.index("dropout")
+    assert set(nested_infos) == {"attributes", "shift"}
+    assert isinstance(nested_infos["shift"]["dropout_agent"], str)
+
+
+def _agent_infos(env) -> dict:
+    """``agent_0``'s infos after ``reset(seed=0)`` of a parallel, AEC or joint env."""
+    if isinstance(env, gymnasium.Env):
+        return env.reset(seed=0)[1]["agents"]["agent_0"]
+    if hasattr(env, "last"):
+        env.reset(seed=0)
+        return env.infos["agent_0"]
+    return env.reset(seed=0)[1]["agent_0"]
 
 
 @pytest.mark.parametrize("make", [mcgd_envs.make_parallel, mcgd_envs.make_aec, gymnasium.make])
 def test_an_unknown_info_format_is_a_one_line_error_naming_the_formats(make):
-    with pytest.raises(ValueError, match=r"^info_format must be one of 'nested', 'flat', got 'x'"):
+    with pytest.raises(ValueError, match=r"^info_format must be one of 'flat', 'nested', got 'x'"):
         make("mcgd/Spread-v0", info_format="x")
 
 

@@ -13,12 +13,14 @@ def test_unknown_id_names_the_closest_ids():
 
 
 def test_shift_keyword_and_shifted_ids_build_the_same_wrapper():
-    by_keyword = mcgd_envs.make_parallel("mcgd/Tag-v0", shift="dropout")
-    by_id = mcgd_envs.make_parallel("mcgd/Tag-Dropout-v0")
+    by_keyword = mcgd_envs.make_parallel("mcgd/Tag-v0", info_format="nested", shift="dropout")
+    by_id = mcgd_envs.make_parallel("mcgd/Tag-Dropout-v0", info_format="nested")
     assert isinstance(by_keyword, ShiftWrapper) and isinstance(by_id, ShiftWrapper)
     assert by_keyword.rule.name == by_id.rule.name == "dropout"
     assert isinstance(mcgd_envs.vector_env("mcgd/Tag-v0", 2, shift="attribute"), ShiftedVectorEnv)
-    assert not isinstance(mcgd_envs.make_parallel("mcgd/Tag-v0", shift="none"), ShiftWrapper)
+    assert not isinstance(
+        mcgd_envs.make_parallel("mcgd/Tag-v0", info_format="nested", shift="none"), ShiftWrapper
+    )
 
 
 def test_shift_options_without_a_shift_are_an_error():

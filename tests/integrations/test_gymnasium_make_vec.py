@@ -143,16 +143,53 @@ def test_next_step_autoreset_returns_the_last_observation_then_the_next_episode(
         last_obs,
         {a: np.stack([same_infos["final_obs"][world][a] for world in range(2)]) for a in last_obs},
     )
-    np.testing.assert_array_equal(infos["state"], same_infos["final_info"]["state"])
-    assert list(infos["shift"]) == list(same_infos["final_info"]["shift"])
+    shift_keys = [key for key in infos if key.startswith("shift/")]
+    assert "shift/dropout_agent_index" in shift_keys
+    for key in ["state", *shift_keys]:  # the ended episode's
+        np.testing.assert_array_equal(infos[key], same_infos["final_info"][key], err_msg=key)
     first_obs, rewards, terminated, truncated, infos = envs.step(np.ones_like(actions))
     assert_observations_close(first_obs, next_obs)  # the action is ignored
     assert (rewards == 0).all() and not terminated.any() and not truncated.any()
-    assert list(infos["shift"]) == list(same_infos["shift"])
+    for key in shift_keys:  # the next episode's
+        np.testing.assert_array_equal(infos[key], same_infos[key], err_msg=key)
 
 
-def test_infos_follow_gymnasiums_layout():
-    envs = gymnasium.make_vec("mcgd/Tag-Dropout-v0", 2, max_cycles=2, autoreset_mode="SameStep")
+@pytest.mark.parametrize("env_id", ["mcgd/Tag-Dropout-v0", "mcgd/Ant-4x2-AttributeShift-v0"])
+def test_the_default_infos_hold_the_same_numeric_keys_at_reset_and_every_step(env_id):
+    envs = gymnasium.make_vec(env_id, 2, max_cycles=2, autoreset_mode="SameStep")
+    joint = gymnasium.make(env_id)
+    _, joint_info = joint.reset(seed=0)
+    _, infos = envs.reset(seed=0)
+    keys = {key for key in infos if not key.startswith("_")}
+    per_agent = {key for info in joint_info["agents"].values() for key in info}
+    agents = envs.engine.possible_agents
+    assert keys == {"state", *per_agent, *(f"rewards/{agent}" for agent in agents)}
+    for key in keys:
+        assert isinstance(infos[key], np.ndarray) and infos[key].dtype != object, key
+        assert infos[f"_{key}"].all() and len(infos[key]) == 2
+    np.testing.assert_array_equal(
+        infos["attributes/" + next(iter(envs.engine.attributes))][0],
+        joint_info["agents"][agents[0]]["attributes/" + next(iter(envs.engine.attributes))],
+    )
+    for _ in range(2):
+        _, _, _, truncated, step_infos = envs.step(envs.action_space.sample())
+        assert {key for key in step_infos if not key.startswith("_")} - {
+            "final_obs",
+            "final_info",
+        } == keys
+        for key in keys:
+            assert step_infos[key].shape == infos[key].shape, key
+            assert step_infos[key].dtype == infos[key].dtype, key
+    assert truncated.all()
+    assert set(step_infos["final_info"]) - {"_state"} >= {"state", "shift/from_step"}
+    joint.close()
+    envs.close()
+
+
+def test_the_nested_infos_follow_gymnasiums_layout():
+    envs = gymnasium.make_vec(
+        "mcgd/Tag-Dropout-v0", 2, max_cycles=2, autoreset_mode="SameStep", info_format="nested"
+    )
     _, infos = envs.reset(seed=0)
     assert {"state", "attributes", "shift"} <= infos.keys()
     assert infos["_state"].tolist() == [True, True] and infos["attributes"]["_speed"].all()
@@ -171,19 +208,19 @@ def test_infos_follow_gymnasiums_layout():
 
 
 def test_what_a_call_returns_is_never_changed_by_the_env():
-    envs = gymnasium.make_vec("mcgd/Spread-v0", 2)
+    envs = gymnasium.make_vec("mcgd/Spread-AttributeShift-v0", 2)
     _, infos = envs.reset(seed=0)
-    infos["attributes"]["speed"][:] = 0.0
+    infos["attributes/speed"][:] = 0.0
+    infos["shift/dropout_agent_index"][:] = 7
     step_results = envs.step(envs.action_space.sample())
     kept = copy.deepcopy(step_results)
-    assert (step_results[4]["attributes"]["speed"] > 0).all()
+    assert (step_results[4]["attributes/speed"] > 0).all()
+    assert (step_results[4]["shift/dropout_agent_index"] == -1).all()
     envs.step(envs.action_space.sample())
     np.testing.assert_array_equal(step_results[0]["agent_0"], kept[0]["agent_0"])
     np.testing.assert_array_equal(step_results[1], kept[1])
     np.testing.assert_array_equal(step_results[4]["state"], kept[4]["state"])
-    np.testing.assert_array_equal(
-        step_results[4]["rewards"]["agent_0"], kept[4]["rewards"]["agent_0"]
-    )
+    np.testing.assert_array_equal(step_results[4]["rewards/agent_0"], kept[4]["rewards/agent_0"])
 
 
 def test_bad_calls_are_clear_errors():

@@ -134,18 +134,17 @@ def test_the_shift_is_recovered_and_rides_along_in_the_infos(spread_dropout_file
     dataset = minari.load_dataset("spread-dropout-v0")
     env = dataset.recover_environment()
     assert env.spec.kwargs["shift"] == "dropout"
-    assert isinstance(env.unwrapped.parallel, ShiftWrapper)
+    assert isinstance(env.unwrapped.parallel.env, ShiftWrapper)  # under the flat infos
     stored = data_tools.load(spread_dropout_file).episodes.shift
     for index, (episode, seed) in enumerate(zip(dataset.iterate_episodes(), _seeds(dataset))):
         recorded = episode.infos["shift"]["dropout_agent_index"]
         np.testing.assert_array_equal(recorded, stored["dropout_agent_index"][index])
         assert recorded.shape == (len(episode.rewards) + 1,)
         _, info = env.reset(seed=seed)
-        dropped = info["agents"]["agent_0"]["shift"]["dropout_agent"]
-        assert env.unwrapped.agent_names.index(dropped) == recorded[0]
+        assert info["agents"]["agent_0"]["shift/dropout_agent_index"] == recorded[0]
         np.testing.assert_allclose(  # the file keeps float32 attributes
             episode.infos["attributes"]["speed"][0],
-            info["agents"]["agent_0"]["attributes"]["speed"],
+            info["agents"]["agent_0"]["attributes/speed"],
             rtol=1e-6,
         )
         assert episode.infos["attributes"]["speed"][0, recorded[0]] == 0.0
@@ -184,11 +183,10 @@ def test_a_mujoco_dropout_file_exports_with_its_joint_shift(tmp_path):
         joint = episode.infos["shift"]["dropout_joint_index"][0]
         assert joint == source.episodes.shift["dropout_joint_index"][index]
         observation, info = env.reset(seed=seed)
-        report = info["agents"]["agent_0"]["shift"]
-        assert (
-            env.unwrapped.parallel.agent_joints[report["dropout_agent"]][joint]
-            == (report["dropout_joint"])
-        )
+        flat = info["agents"]["agent_0"]
+        assert flat["shift/dropout_joint_index"] == joint
+        assert flat["shift/dropout_joints"].sum() == 1
+        assert flat["shift/dropout_joints"][flat["shift/dropout_agent_index"], joint]
         for step, action in enumerate(episode.actions[:100]):
             for agent, value in observation.items():  # the file keeps float32 observations
                 np.testing.assert_allclose(value, episode.observations[agent][step], atol=1e-5)

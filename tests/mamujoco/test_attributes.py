@@ -107,7 +107,7 @@ def test_a_subset_leaves_the_other_attributes_alone():
 
 
 def test_infos_report_the_attributes_in_force_and_resets_restore_the_standard():
-    env = mcgd_envs.make_parallel("mcgd/HalfCheetah-2x3-v0")
+    env = mcgd_envs.make_parallel("mcgd/HalfCheetah-2x3-v0", info_format="nested")
     _, infos = env.reset(seed=0)
     assert infos["agent_0"]["attributes"]["density"] == 1.0
     env.set_attributes(power=[0.9, 1.1], density=1.2)
@@ -158,7 +158,7 @@ def test_invalid_attributes_are_rejected_and_change_nothing(values, message):
 
 
 def test_reported_attributes_cannot_be_changed_behind_the_envs_back():
-    env = mcgd_envs.make_parallel("mcgd/HalfCheetah-2x3-v0")
+    env = mcgd_envs.make_parallel("mcgd/HalfCheetah-2x3-v0", info_format="nested")
     _, infos = env.reset(seed=0)
     with pytest.raises(ValueError, match="read-only"):
         infos["agent_0"]["attributes"]["power"][0] = 3.0

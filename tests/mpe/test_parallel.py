@@ -61,7 +61,7 @@ def test_unsupported_render_mode_is_refused_with_the_supported_modes_named(modul
 
 @pytest.mark.parametrize("module", MODULES)
 def test_spaces_metadata_and_state(module):
-    env = module.parallel_env()
+    env = module.parallel_env(info_format="nested")
     name = module.__name__.rsplit(".", 1)[1]
     assert env.metadata == {
         "name": name,
@@ -187,7 +187,7 @@ def test_gymnasium_joint_view_gives_the_mean_team_reward(env_id):
 
 @pytest.mark.parametrize("module", MODULES)
 def test_prey_reward_is_reported_only_where_there_is_a_prey(module):
-    env = module.parallel_env()
+    env = module.parallel_env(info_format="nested")
     env.reset(seed=0)
     *_, infos = env.step(zero_actions(env))
     info = infos[env.possible_agents[0]]

@@ -238,7 +238,7 @@ def test_engine_matches_the_reference_over_whole_episodes(task, speed_range, pre
     kwargs = {"speed_range": speed_range, **extra}
     if task != "spread":
         kwargs["prey_policy"] = prey
-    env = MODULES[task].parallel_env(**kwargs)
+    env = MODULES[task].parallel_env(info_format="nested", **kwargs)
     reference = OmarReference(task, speed_range, extra.get("forest_hiding", False))
     prey_policy = env.scenario.prey_policy
     reference_rng, _ = seeding.np_random(seed)

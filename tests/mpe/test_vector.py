@@ -16,7 +16,9 @@ MODULES = [spread_v0, tag_v0, world_v0]
 def test_worlds_follow_the_trajectories_of_single_envs_across_auto_resets(module):
     num_envs, seed, episodes, max_cycles = 4, 30, 3, 9
     batch = module.vector_env(num_envs, seed=seed, max_cycles=max_cycles)
-    singles = [module.parallel_env(max_cycles=max_cycles) for _ in range(num_envs)]
+    singles = [
+        module.parallel_env(info_format="nested", max_cycles=max_cycles) for _ in range(num_envs)
+    ]
     names = batch.possible_agents
     obs, infos = batch.reset()
     for world, env in enumerate(singles):

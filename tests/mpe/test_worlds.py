@@ -20,8 +20,8 @@ def far_apart_spread(env) -> None:
 
 @pytest.mark.parametrize("module", MODULES)
 def test_standard_draw_lies_in_the_range_and_follows_the_positions(module):
-    standard = module.parallel_env()
-    fixed = module.parallel_env(speed_range=(1.0, 1.0))
+    standard = module.parallel_env(info_format="nested")
+    fixed = module.parallel_env(info_format="nested", speed_range=(1.0, 1.0))
     speeds = []
     for seed in range(30):
         obs_standard, infos = standard.reset(seed=seed)
@@ -41,7 +41,7 @@ def test_standard_draw_lies_in_the_range_and_follows_the_positions(module):
 
 
 def test_speed_scales_the_action_force_of_spread():
-    env = spread_v0.parallel_env()
+    env = spread_v0.parallel_env(info_format="nested")
     env.reset(seed=0)
     far_apart_spread(env)
     env.set_attributes(speed=np.array([0.5, 1.0, 0.25]))
@@ -70,7 +70,7 @@ def test_speed_scales_the_maximum_speed_of_predators(module):
 
 @pytest.mark.parametrize("module", MODULES)
 def test_dropped_agent_never_moves_while_pushing_and_being_bumped(module):
-    env = module.parallel_env()
+    env = module.parallel_env(info_format="nested")
     env.reset(seed=5)
     names = env.possible_agents
     # Agent 0 sits in the middle; the others start close to it and drive into it.
@@ -95,7 +95,7 @@ def test_dropped_agent_never_moves_while_pushing_and_being_bumped(module):
 
 
 def test_set_attributes_takes_effect_from_the_next_step_and_updates_infos():
-    env = spread_v0.parallel_env()
+    env = spread_v0.parallel_env(info_format="nested")
     _, infos = env.reset(seed=1)
     before = infos["agent_0"]
     env.set_attributes(speed=np.array([0.0, 0.0, 0.0]))
@@ -139,7 +139,9 @@ def test_bad_speed_range_is_refused(speed_range):
 
 
 def test_the_prey_is_not_slowed_by_the_speed_attribute():
-    env = tag_v0.parallel_env(prey_policy=lambda obs: np.tile([1.0, 0.0], (len(obs), 1)))
+    env = tag_v0.parallel_env(
+        info_format="nested", prey_policy=lambda obs: np.tile([1.0, 0.0], (len(obs), 1))
+    )
     env.reset(seed=4)
     env.set_attributes(speed=np.array([0.1, 0.1, 0.1]))
     for _ in range(5):

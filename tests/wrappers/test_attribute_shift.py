@@ -24,7 +24,7 @@ def test_mpe_shift_lowers_one_agent_and_keeps_the_others_standard():
 
 def test_same_seed_gives_the_same_shift():
     def draw(seed):
-        env = mcgd_envs.make_parallel("mcgd/Tag-AttributeShift-v0")
+        env = mcgd_envs.make_parallel("mcgd/Tag-AttributeShift-v0", info_format="nested")
         return env.reset(seed=seed)[1]["predator_0"]["attributes"]["speed"]
 
     np.testing.assert_array_equal(draw(7), draw(7))
@@ -80,7 +80,7 @@ def test_kept_values_are_kept_per_world_of_a_vector_env(env_id):
     attributes = [batch.reset(seed=5)[1]["attributes"]]
     attributes.append(batch.reset()[1]["attributes"])  # every world's second episode
     for b in range(3):
-        single = mcgd_envs.make_parallel(env_id, shift_options=options)
+        single = mcgd_envs.make_parallel(env_id, info_format="nested", shift_options=options)
         agent = single.possible_agents[0]
         for episode, seed in enumerate((5 + b, None)):
             expected = single.reset(seed=seed)[1][agent]["attributes"]

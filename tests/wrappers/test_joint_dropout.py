@@ -28,7 +28,7 @@ def dropped_actuator(env, report: dict) -> int:
 
 @pytest.mark.parametrize("env_id", MUJOCO_DROPOUT_IDS)
 def test_the_dropped_joint_gets_no_force_and_every_other_joint_acts(env_id) -> None:
-    env = mcgd_envs.make_parallel(env_id)
+    env = mcgd_envs.make_parallel(env_id, info_format="nested")
     report = env.reset(seed=1)[1]["agent_0"]["shift"]
     world = env.unwrapped
     actuator = dropped_actuator(env, report)
@@ -48,7 +48,7 @@ def test_the_dropped_joint_gets_no_force_and_every_other_joint_acts(env_id) -> N
 
 @pytest.mark.parametrize("env_id", MUJOCO_DROPOUT_IDS)
 def test_infos_name_the_joint_its_agent_and_the_step(env_id) -> None:
-    env = mcgd_envs.make_parallel(env_id)
+    env = mcgd_envs.make_parallel(env_id, info_format="nested")
     _, infos = env.reset(seed=0)
     report = infos["agent_0"]["shift"]
     assert report["name"] == "dropout" and report["dropout_step"] == 0
@@ -59,7 +59,7 @@ def test_infos_name_the_joint_its_agent_and_the_step(env_id) -> None:
 
 
 def test_every_joint_is_drawn_about_equally_often() -> None:
-    env = mcgd_envs.make_parallel("mcgd/Ant-4x2-Dropout-v0")
+    env = mcgd_envs.make_parallel("mcgd/Ant-4x2-Dropout-v0", info_format="nested")
     counts = collections.Counter(
         env.reset(seed=seed)[1]["agent_0"]["shift"]["dropout_joint"] for seed in range(800)
     )
@@ -69,14 +69,16 @@ def test_every_joint_is_drawn_about_equally_often() -> None:
 
 def test_a_given_agent_loses_one_of_its_own_joints() -> None:
     env = mcgd_envs.make_parallel(
-        "mcgd/HalfCheetah-2x3-Dropout-v0", shift_options={"agent": "agent_1"}
+        "mcgd/HalfCheetah-2x3-Dropout-v0", info_format="nested", shift_options={"agent": "agent_1"}
     )
     joints = {env.reset(seed=seed)[1]["agent_1"]["shift"]["dropout_joint"] for seed in range(60)}
     assert joints == set(env.unwrapped.agent_joints["agent_1"])
 
 
 def test_unit_agent_keeps_the_whole_agent_dropout() -> None:
-    env = mcgd_envs.make_parallel("mcgd/Ant-2x4-Dropout-v0", shift_options={"unit": "agent"})
+    env = mcgd_envs.make_parallel(
+        "mcgd/Ant-2x4-Dropout-v0", info_format="nested", shift_options={"unit": "agent"}
+    )
     _, infos = env.reset(seed=0)
     assert "dropout_joint" not in infos["agent_0"]["shift"]
     assert (infos["agent_0"]["attributes"]["power"] == 0).sum() == 1
@@ -91,7 +93,7 @@ def test_mpe_has_no_joints_to_drop() -> None:
 
 
 def test_mpe_dropout_drops_an_agent_by_default() -> None:
-    env = mcgd_envs.make_parallel("mcgd/World-Dropout-v0")
+    env = mcgd_envs.make_parallel("mcgd/World-Dropout-v0", info_format="nested")
     infos = env.reset(seed=0)[1][env.possible_agents[0]]
     assert (infos["attributes"]["speed"] == 0).sum() == 1
 
@@ -107,13 +109,17 @@ def test_vector_worlds_drop_the_joints_their_parallel_twins_drop(env_id) -> None
     _, infos = vector.reset()
     rng = np.random.default_rng(0)
     for world in range(3):
-        twin = mcgd_envs.make_parallel(env_id, shift_options={"dropout_step": (2, 9)})
+        twin = mcgd_envs.make_parallel(
+            env_id, info_format="nested", shift_options={"dropout_step": (2, 9)}
+        )
         assert twin.reset(seed=7 + world)[1]["agent_0"]["shift"] == infos["shift"][world]
     shape = (12, 3, len(vector.possible_agents), vector.act_dim)
     actions = rng.uniform(-1, 1, shape).astype(np.float32)
     vector_obs = [vector.step(step)[0] for step in actions]
     for world in range(3):
-        twin = mcgd_envs.make_parallel(env_id, shift_options={"dropout_step": (2, 9)})
+        twin = mcgd_envs.make_parallel(
+            env_id, info_format="nested", shift_options={"dropout_step": (2, 9)}
+        )
         twin.reset(seed=7 + world)
         for step, expected in zip(actions, vector_obs):
             observations = twin.step(dict(zip(twin.agents, step[world])))[0]

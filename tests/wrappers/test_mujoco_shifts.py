@@ -59,7 +59,7 @@ def test_dropped_agent_actions_do_not_change_the_trajectory():
 
 
 def test_mujoco_attribute_draws_lie_in_table5_ranges():
-    env = mcgd_envs.make_parallel("mcgd/Ant-4x2-AttributeShift-v0")
+    env = mcgd_envs.make_parallel("mcgd/Ant-4x2-AttributeShift-v0", info_format="nested")
     for seed in range(40):
         attributes = env.reset(seed=seed)[1]["agent_0"]["attributes"]
         for name, (low, high) in TABLE5_RANGES.items():
@@ -102,7 +102,7 @@ def test_vector_attribute_shift_matches_single_envs():
     vector.reset(seed=3)
     for b in range(2):
         single = mcgd_envs.make_parallel(
-            "mcgd/HalfCheetah-2x3-AttributeShift-v0", shift_options=options
+            "mcgd/HalfCheetah-2x3-AttributeShift-v0", info_format="nested", shift_options=options
         )
         attributes = single.reset(seed=3 + b)[1]["agent_0"]["attributes"]
         for name in ("power", "friction"):
@@ -112,8 +112,10 @@ def test_vector_attribute_shift_matches_single_envs():
 @pytest.mark.parametrize(
     "make",
     [
-        lambda: mcgd_envs.make_parallel("mcgd/Ant-4x2-Dropout-v0"),
-        lambda: mcgd_envs.make_parallel("mcgd/HalfCheetah-2x3-AttributeShift-v0"),
+        lambda: mcgd_envs.make_parallel("mcgd/Ant-4x2-Dropout-v0", info_format="nested"),
+        lambda: mcgd_envs.make_parallel(
+            "mcgd/HalfCheetah-2x3-AttributeShift-v0", info_format="nested"
+        ),
     ],
 )
 def test_shifts_do_not_accumulate_across_episodes(make):

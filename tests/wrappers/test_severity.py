@@ -126,7 +126,9 @@ def test_a_dropout_of_severity_k_silences_exactly_k_mpe_agents(severity):
 
 @pytest.mark.parametrize(("env_id", "severity"), [("mcgd/Ant-4x2-v0", 3), ("mcgd/Ant-2x4-v0", 7)])
 def test_a_dropout_of_severity_k_zeroes_exactly_k_mujoco_joints(env_id, severity):
-    env = mcgd_envs.make_parallel(env_id, shift="dropout", shift_options={"severity": severity})
+    env = mcgd_envs.make_parallel(
+        env_id, info_format="nested", shift="dropout", shift_options={"severity": severity}
+    )
     _, infos = env.reset(seed=0)
     power = env.unwrapped.attributes["joint_power"]
     assert int((power == 0).sum()) == severity and power.size == 8
@@ -214,7 +216,7 @@ def test_the_wrappers_take_the_severity_as_the_ids_do():
 def test_a_fraction_above_1_drops_one_more_unit_late(face):
     options = {"shift": "dropout", "shift_options": {"severity": 1.5}}
     if face == "parallel":
-        env = mcgd_envs.make_parallel("mcgd/Spread-v0", **options)
+        env = mcgd_envs.make_parallel("mcgd/Spread-v0", info_format="nested", **options)
         _, infos = env.reset(seed=4)
         speeds = lambda: env.unwrapped.attributes["speed"]  # noqa: E731
         report = infos["agent_0"]["shift"]
