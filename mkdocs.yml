@@ -17,6 +17,13 @@ nav:
       - The method: method.md
       - The agent: agent.md
       - Results: results.md
+  - Research record:
+      - research/index.md
+      - Measured numbers: research/measured-numbers.md
+      - The baselines, measured: research/baselines-measured.md
+      - MCGD's defaults: research/mcgd-defaults.md
+      - A training step's cost: research/training-step-cost.md
+      - Imperfect data: research/imperfect-data.md
   - Evaluation: evaluate-your-policy.md
   - Errors: errors.md
   - Security: security.md

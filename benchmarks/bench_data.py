@@ -1,7 +1,7 @@
 """Size, load time and sampling speed of the dataset format on a realistic file.
 
 The file holds uniform-random Spread episodes of 25 steps, generated with
-``data_tools.generate.generate`` (kept at ``--file`` and reused when it already holds
+``data_tools.generation.generate.generate`` (kept at ``--file`` and reused when it already holds
 ``--episodes`` episodes; 40,000 episodes = 1,000,000 transitions, OMAR's size). It is
 rewritten with every compression to compare size, write time and full-load time. Sampling
 rates count transitions per second: ``OfflineDataset.sample`` in memory and on disk, against
@@ -27,10 +27,11 @@ import torch
 
 from benchmarks.timing import SMOKE_HELP, SMOKE_SCALE, median_rate, print_table
 from data_tools import DatasetWriter, load
-from data_tools.behavior.levels import levels_of, shipped_levels
-from data_tools.dataset import OfflineDataset
-from data_tools.generate import collect_wave, generate, load_level
-from data_tools.schema import COMPRESSIONS
+from data_tools.behavior.catalogue import shipped_levels
+from data_tools.behavior.levels import levels_of
+from data_tools.file_format.schema import COMPRESSIONS
+from data_tools.generation.generate import collect_wave, generate, load_level
+from data_tools.loading.dataset import OfflineDataset
 from mcgd_envs import registered_ids, spec, vector_env
 
 ENV_ID = "mcgd/Spread-v0"

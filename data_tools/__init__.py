@@ -7,8 +7,8 @@
 The format is specified in ``docs/dataset-format.md``; :class:`DatasetWriter` writes it.
 """
 
-from data_tools.dataset import OfflineDataset, load
-from data_tools.errors import (
+from data_tools.exchange.omar import import_omar
+from data_tools.file_format.errors import (
     CorruptDatasetError,
     DatasetError,
     EnvMismatchError,
@@ -17,9 +17,9 @@ from data_tools.errors import (
     SchemaError,
     UnsupportedFormatVersionError,
 )
-from data_tools.omar import import_omar
-from data_tools.validation import ValidationReport, validate
-from data_tools.writer import DatasetWriter, write_dataset
+from data_tools.file_format.writer import DatasetWriter, write_dataset
+from data_tools.loading.dataset import OfflineDataset, load
+from data_tools.loading.validation import ValidationReport, validate
 from mcgd_envs.package_version import package_version as _package_version
 
 __version__ = _package_version()

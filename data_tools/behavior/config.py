@@ -7,7 +7,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from data_tools.config_checks import check_ranges, require
+from data_tools.common.config_checks import check_ranges, require
 
 
 @dataclass

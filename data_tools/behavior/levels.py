@@ -10,7 +10,8 @@
 
 The shipped policies live in ``data_tools/behavior/policies/<task>/`` with a ``levels.json``,
 whose ``"sha256"`` maps every policy file (``"expert.pt"``, ``"replay/step_000010000.pt"``) to
-the SHA-256 of its bytes; :func:`load_shipped_policy` refuses a file that does not match.
+the SHA-256 of its bytes; :func:`~data_tools.behavior.policy.load_shipped_policy` refuses a file
+that does not match.
 """
 
 from __future__ import annotations
@@ -23,12 +24,11 @@ import numpy as np
 from tqdm import tqdm
 
 import mcgd_envs
-from data_tools.atomic import write_atomically
+from data_tools.behavior import catalogue
 from data_tools.behavior.policy import DAMAGED_POLICY_FIX, BehaviorPolicy
-from data_tools.digests import read_verified, sha256_hex
+from data_tools.common.atomic import write_atomically
+from data_tools.common.digests import read_verified, sha256_hex
 from mcgd_envs.rollout import run_episodes, uniform_random_policy
-
-POLICY_ROOT = Path(__file__).parent / "policies"
 
 LEVEL_GAINS = {
     "mpe": {"expert": 1.0, "medium": 0.5},
@@ -42,12 +42,6 @@ exploration noise)."""
 
 RANDOM_LEVEL = "random"
 REPLAY_LEVEL = "medium-replay"
-
-
-def task_slug(env_id: str) -> str:
-    """Folder name of a task's policies: ``"mcgd/HalfCheetah-2x3-v0"`` -> ``"halfcheetah-2x3"``."""
-    base = env_id.split("/")[-1].rsplit("-v", 1)[0]
-    return base.lower()
 
 
 def levels_of(env_id: str) -> tuple[str, ...]:
@@ -207,13 +201,13 @@ def _export_folder(
                 "give the folder to export the levels to (--to DIR); replacing the package's "
                 "shipped policies takes --replace-shipped."
             )
-        if not (POLICY_ROOT.parents[2] / "pyproject.toml").is_file():
+        if not (catalogue.POLICY_ROOT.parents[2] / "pyproject.toml").is_file():
             raise ValueError(
-                f"the shipped policies in '{POLICY_ROOT}' belong to an installed copy of the "
-                "package; export with --to DIR, or replace them in a source checkout installed "
-                "with 'pip install -e .'."
+                f"the shipped policies in '{catalogue.POLICY_ROOT}' belong to an installed copy "
+                "of the package; export with --to DIR, or replace them in a source checkout "
+                "installed with 'pip install -e .'."
             )
-        return POLICY_ROOT / task_slug(env_id)
+        return catalogue.POLICY_ROOT / catalogue.task_slug(env_id)
     folder = Path(destination)
     if (folder / "levels.json").exists() and not (overwrite or replace_shipped):
         raise ValueError(
@@ -257,31 +251,3 @@ def check_servable(config: dict, env_id: str) -> None:
         )
 
 
-def shipped_levels(env_id: str) -> dict:
-    """The ``levels.json`` of ``env_id``'s shipped policies; clear error if none are shipped."""
-    path = POLICY_ROOT / task_slug(env_id) / "levels.json"
-    if not path.exists():
-        raise FileNotFoundError(
-            f"no behaviour policies are shipped for {env_id}; train them with "
-            f"'mcgd data train-behavior {env_id} --out RUN' and export with "
-            f"'mcgd data export-behavior RUN'."
-        )
-    return json.loads(path.read_text())
-
-
-def load_shipped_policy(env_id: str, file: str, noise_std: float = 0.0) -> BehaviorPolicy:
-    """The shipped policy ``file`` of ``env_id`` (relative to its folder, as ``levels.json``
-    names it), checked against the SHA-256 ``levels.json`` records for it (a ``levels.json``
-    exported before digests were recorded has none: the file loads unchecked).
-
-    Raises:
-        FileNotFoundError: no behaviour policies are shipped for ``env_id``.
-        DigestMismatchError: the file does not match its recorded SHA-256.
-    """
-    folder = POLICY_ROOT / task_slug(env_id)
-    return BehaviorPolicy.load(
-        folder / file,
-        noise_std,
-        sha256=shipped_levels(env_id).get("sha256", {}).get(file),
-        recorded_in=f"'{folder / 'levels.json'}'",
-    )

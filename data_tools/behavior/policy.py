@@ -7,9 +7,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from data_tools.behavior import catalogue
 from data_tools.behavior.networks import Actors, actor_inputs
-from data_tools.digests import read_verified, sha256_hex, verified_bytes
-from data_tools.tensor_files import load_tensor_file
+from data_tools.common.digests import read_verified, sha256_hex, verified_bytes
+from data_tools.common.tensor_files import load_tensor_file
 from mcgd_envs.rollout import ActFunction
 
 DAMAGED_POLICY_FIX = (
@@ -60,7 +61,7 @@ class BehaviorPolicy:
             noise_std: Gaussian action-noise std.
             sha256: the digest recorded for the file, in ``recorded_in`` (e.g. its
                 ``levels.json``). Without it, the file's own sidecar (a run's snapshots, see
-                :mod:`data_tools.digests`) is checked, if it has one.
+                :mod:`data_tools.common.digests`) is checked, if it has one.
             recorded_in: where ``sha256`` was recorded, for the message.
 
         Raises:
@@ -84,9 +85,7 @@ class BehaviorPolicy:
             DigestMismatchError: the file does not match the SHA-256 its ``levels.json``
                 records.
         """
-        from data_tools.behavior.levels import load_shipped_policy, shipped_levels
-
-        entry = shipped_levels(env_id)["levels"][level]
+        entry = catalogue.shipped_levels(env_id)["levels"][level]
         return load_shipped_policy(env_id, entry["file"], noise_std)
 
     def with_noise_from(self, rng: np.random.Generator) -> ActFunction:
@@ -125,3 +124,21 @@ class BehaviorPolicy:
                 raise ValueError("a noisy behaviour policy needs an rng to draw its noise from.")
             actions = np.clip(actions + rng.normal(0.0, self.noise_std, actions.shape), -1, 1)
         return actions
+
+
+def load_shipped_policy(env_id: str, file: str, noise_std: float = 0.0) -> BehaviorPolicy:
+    """The shipped policy ``file`` of ``env_id`` (relative to its folder, as ``levels.json``
+    names it), checked against the SHA-256 ``levels.json`` records for it (a ``levels.json``
+    exported before digests were recorded has none: the file loads unchecked).
+
+    Raises:
+        FileNotFoundError: no behaviour policies are shipped for ``env_id``.
+        DigestMismatchError: the file does not match its recorded SHA-256.
+    """
+    folder = catalogue.POLICY_ROOT / catalogue.task_slug(env_id)
+    return BehaviorPolicy.load(
+        folder / file,
+        noise_std,
+        sha256=catalogue.shipped_levels(env_id).get("sha256", {}).get(file),
+        recorded_in=f"'{folder / 'levels.json'}'",
+    )

@@ -6,7 +6,7 @@ A run directory holds:
 * ``config.json`` - the :class:`MATD3Config` of the run;
 * ``checkpoint.pt`` + ``buffer.npz`` - the latest resumable state (written atomically);
 * ``snapshots/step_<n>.pt`` - the actors after every evaluation (what levels are chosen from);
-* ``*.pt.sha256.json`` beside each ``.pt`` - its SHA-256 (:mod:`data_tools.digests`), checked
+* ``*.pt.sha256.json`` beside each ``.pt`` - its SHA-256 (:mod:`data_tools.common.digests`), checked
   when the checkpoint is resumed and when a snapshot is loaded or exported;
 * ``progress.jsonl`` - one line per evaluation: step, mean and std of the team return.
 
@@ -25,12 +25,12 @@ import torch
 from tqdm import tqdm
 
 import mcgd_envs
-from data_tools.atomic import torch_save_to, write_atomically
 from data_tools.behavior.config import MATD3Config
 from data_tools.behavior.matd3 import MATD3
 from data_tools.behavior.replay import ReplayBuffer
-from data_tools.digests import read_verified, write_with_digest
-from data_tools.tensor_files import load_tensor_file
+from data_tools.common.atomic import torch_save_to, write_atomically
+from data_tools.common.digests import read_verified, write_with_digest
+from data_tools.common.tensor_files import load_tensor_file
 from mcgd_envs.rollout import ActFunction, run_episodes
 
 EVAL_SEED_OFFSET = 1_000_000

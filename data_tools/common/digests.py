@@ -23,7 +23,7 @@ from collections.abc import Callable, Collection
 from pathlib import Path
 from typing import Any
 
-from data_tools.atomic import write_atomically
+from data_tools.common.atomic import write_atomically
 
 DIGEST_SUFFIX = ".sha256.json"
 """Appended to a file's name to name its sidecar."""
@@ -65,7 +65,7 @@ def digest_path(path: str | os.PathLike) -> Path:
 
 
 def write_with_digest(path: str | os.PathLike, write: Callable[[Path], Any]) -> Path:
-    """Writes ``path`` with :func:`~data_tools.atomic.write_atomically` (replacing it) and
+    """Writes ``path`` with :func:`~data_tools.common.atomic.write_atomically` (replacing it) and
     records its SHA-256 in its sidecar, published just before the file.
 
     Returns:

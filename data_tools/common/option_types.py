@@ -36,7 +36,7 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-from data_tools.config_checks import MAX_THREADS
+from data_tools.common.config_checks import MAX_THREADS
 
 
 def positive_int(text: str) -> int:
@@ -106,7 +106,7 @@ def json_object(
 
 def thread_count(text: str) -> int:
     """``text`` as a number of torch CPU threads: 1 to
-    :data:`~data_tools.config_checks.MAX_THREADS`."""
+    :data:`~data_tools.common.config_checks.MAX_THREADS`."""
     value = _int_at_least(text, 1)
     if value > MAX_THREADS:
         raise argparse.ArgumentTypeError(f"{{option}} must be at most {MAX_THREADS}, got {value}.")
@@ -196,7 +196,7 @@ def check_new_outputs(args: argparse.Namespace) -> None:
         TargetExistsError: the first such file (an ``OSError`` that the ``mcgd`` command prints
             as one line).
     """
-    from data_tools.atomic import check_target
+    from data_tools.common.atomic import check_target
 
     for output in getattr(args, "new_outputs", ()):
         path = getattr(args, output, None)

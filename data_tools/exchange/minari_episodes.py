@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from gymnasium import spaces
 
-from data_tools.dataset import OfflineDataset
+from data_tools.loading.dataset import OfflineDataset
 
 if TYPE_CHECKING:
     from minari.data_collector import EpisodeBuffer

@@ -1,6 +1,7 @@
 """``mcgd data export FILE --format minari``: a dataset file as a local Minari dataset.
 
-The Minari dataset holds the file's episodes in the joint view (:mod:`data_tools.minari_episodes`
+The Minari dataset holds the file's episodes in the joint view
+(:mod:`data_tools.exchange.minari_episodes`
 says how each array maps), and records as its environment the Gymnasium spec of the file's
 ``env_id`` with the file's ``env_kwargs`` (a shift and its options), so
 ``minari.load_dataset(dataset_id).recover_environment()`` builds the env the data came from.
@@ -29,8 +30,8 @@ from pathlib import Path
 
 import gymnasium
 
-from data_tools.dataset import OfflineDataset, load
-from data_tools.minari_episodes import episode_buffers
+from data_tools.exchange.minari_episodes import episode_buffers
+from data_tools.loading.dataset import OfflineDataset, load
 from mcgd_envs.package_version import PACKAGE, install_line, package_version
 
 INSTALL_HINT = install_line("minari")

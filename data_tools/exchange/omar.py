@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 
 import mcgd_envs
-from data_tools.env_fit import check_fits_env
-from data_tools.errors import CorruptDatasetError, MissingKeyError, SchemaError
-from data_tools.writer import DatasetWriter
+from data_tools.file_format.errors import CorruptDatasetError, MissingKeyError, SchemaError
+from data_tools.file_format.writer import DatasetWriter
+from data_tools.loading.env_fit import check_fits_env
 
 OMAR_KINDS: tuple[str, ...] = ("obs", "acs", "rews", "next_obs", "dones")
 _PER_STEP_KINDS = ("rews", "dones")
@@ -53,12 +53,12 @@ def import_omar(
             for agents ``i = 0 .. N-1``.
         output: the ``.h5`` file to write.
         env_id: a registered environment id, e.g. ``"mcgd/Spread-v0"``.
-        quality: the data quality (one of :data:`data_tools.schema.QUALITIES`).
+        quality: the data quality (one of :data:`data_tools.file_format.schema.QUALITIES`).
         episode_length: steps per episode (OMAR's MPE runner: 25).
         agents: agent names; default ``agent_0 .. agent_{N-1}``.
         ref_returns: ``(random, expert)`` reference team returns, NaN where unknown.
         episodes_per_batch: episodes converted and appended at once (bounds memory).
-        created_by, overwrite: as for :class:`~data_tools.writer.DatasetWriter`.
+        created_by, overwrite: as for :class:`~data_tools.file_format.writer.DatasetWriter`.
 
     Returns:
         the path of the written file.

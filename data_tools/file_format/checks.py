@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from data_tools.schema import Field
+from data_tools.file_format.schema import Field
 
 RETURN_TOLERANCE = 1e-6
 """Relative and absolute tolerance between stored returns and sums of stored rewards."""

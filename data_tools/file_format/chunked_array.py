@@ -7,7 +7,7 @@ from collections.abc import Iterator
 import h5py
 import numpy as np
 
-from data_tools.schema import MAX_CHUNK_ROWS, Field, chunk_rows, storage_options
+from data_tools.file_format.schema import MAX_CHUNK_ROWS, Field, chunk_rows, storage_options
 
 
 class ChunkedArrayBuilder:

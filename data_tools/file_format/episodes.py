@@ -14,7 +14,7 @@ from functools import cached_property
 
 import numpy as np
 
-from data_tools.checks import episode_ends
+from data_tools.file_format.checks import episode_ends
 
 
 @dataclass(frozen=True)

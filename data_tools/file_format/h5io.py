@@ -1,8 +1,8 @@
 """Opening dataset files for reading and for writing, and reading rows from chunked HDF5 arrays.
 
 Low-level HDF5 failures (a truncated file, random bytes, an unreadable chunk) surface as
-:class:`~data_tools.errors.CorruptDatasetError` naming the file. A file is read only if every
-member is stored inside it (:func:`check_self_contained`): HDF5 can make a member of one file
+:class:`~data_tools.file_format.errors.CorruptDatasetError` naming the file. A file is read only if
+every member is stored inside it (:func:`check_self_contained`): HDF5 can make a member of one file
 read another file (external links, virtual datasets, external raw storage), which would let a
 dataset from someone else carry the bytes of any file on the reader's machine into an export,
 or read as zeros where its source is missing.
@@ -23,7 +23,7 @@ from collections.abc import Iterator
 import h5py
 import numpy as np
 
-from data_tools.errors import REGENERATE_HINT, CorruptDatasetError, ExternalDataError
+from data_tools.file_format.errors import REGENERATE_HINT, CorruptDatasetError, ExternalDataError
 
 _CONTIGUOUS_BLOCK_ROWS = 4096
 """Rows read at once from an unchunked array when gathering."""

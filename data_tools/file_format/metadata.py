@@ -16,13 +16,18 @@ from typing import Any
 
 import numpy as np
 
-from data_tools.errors import (
+from data_tools.file_format.errors import (
     REGENERATE_HINT,
     MissingKeyError,
     SchemaError,
     UnsupportedFormatVersionError,
 )
-from data_tools.schema import FORMAT_NAME, FORMAT_VERSION, QUALITIES, SUPPORTED_FORMAT_VERSIONS
+from data_tools.file_format.schema import (
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    QUALITIES,
+    SUPPORTED_FORMAT_VERSIONS,
+)
 
 _JSON_ATTRIBUTES = ("env_kwargs", "behavior_policy", "agents")
 
@@ -34,7 +39,7 @@ class DatasetMetadata:
     Attributes:
         env_id: the environment id the data comes from, e.g. ``"mcgd/Spread-v0"``.
         agents: the ``N`` agent names, in the order of the agent axis of every array.
-        quality: one of :data:`data_tools.schema.QUALITIES`.
+        quality: one of :data:`data_tools.file_format.schema.QUALITIES`.
         behavior_policy: how the actions were chosen (name, algorithm, checkpoint
             fingerprint, noise, ...); free-form, JSON-serialisable.
         seed: the generation seed, ``-1`` if unknown.
@@ -43,11 +48,11 @@ class DatasetMetadata:
         ref_expert_return: team return of an expert policy, NaN if unknown.
         created_by: the command line that wrote the file.
         package_version: version of the package that wrote the file.
-        format_version: layout version, :data:`data_tools.schema.FORMAT_VERSION` when written.
-        num_episodes: ``E``; 0 until the writer closes.
+        format_version: layout version, :data:`data_tools.file_format.schema.FORMAT_VERSION` when
+        written. num_episodes: ``E``; 0 until the writer closes.
         num_transitions: ``T``; 0 until the writer closes.
         states_are_observations: states are not stored but are the concatenated observations
-            (see :class:`data_tools.schema.Layout`); stored as the integer 0 or 1.
+            (see :class:`data_tools.file_format.schema.Layout`); stored as the integer 0 or 1.
     """
 
     env_id: str

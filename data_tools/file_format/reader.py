@@ -13,11 +13,11 @@ from dataclasses import dataclass
 
 import h5py
 
-from data_tools import checks
-from data_tools.episodes import EpisodeTable
-from data_tools.errors import REGENERATE_HINT, MissingKeyError, SchemaError
-from data_tools.metadata import DatasetMetadata
-from data_tools.schema import (
+from data_tools.file_format import checks
+from data_tools.file_format.episodes import EpisodeTable
+from data_tools.file_format.errors import REGENERATE_HINT, MissingKeyError, SchemaError
+from data_tools.file_format.metadata import DatasetMetadata
+from data_tools.file_format.schema import (
     ATTRIBUTES_GROUP,
     EPISODES_GROUP,
     SHIFT_GROUP,
@@ -49,7 +49,8 @@ def read_structure(file: h5py.File, path: str | os.PathLike) -> FileStructure:
     """Reads and checks everything but the finiteness of the transition arrays.
 
     Raises:
-        MissingKeyError, UnsupportedFormatVersionError, SchemaError: see :mod:`data_tools.errors`.
+        MissingKeyError, UnsupportedFormatVersionError, SchemaError: see
+        :mod:`data_tools.file_format.errors`.
     """
     metadata = DatasetMetadata.from_attrs(file.attrs, path)
     layout = _layout(file, metadata, path)

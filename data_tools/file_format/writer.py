@@ -1,12 +1,13 @@
 """Writing datasets: complete episodes are appended in batches; the file appears only on success.
 
-The writer fills a temporary file beside the target (:func:`data_tools.atomic.temporary_path`)
+The writer fills a temporary file beside the target
+(:func:`data_tools.common.atomic.temporary_path`)
 and publishes it onto the target when :meth:`DatasetWriter.close` succeeds
-(:func:`data_tools.atomic.publish`: without ``overwrite``, a target that appeared meanwhile is
-refused with :class:`~data_tools.atomic.TargetExistsError`, never replaced). An exception
+(:func:`data_tools.common.atomic.publish`: without ``overwrite``, a target that appeared meanwhile
+is refused with :class:`~data_tools.common.atomic.TargetExistsError`, never replaced). An exception
 (``KeyboardInterrupt`` included) inside its ``with`` block deletes the temporary file, so no file
 that looks complete ever exists unless every episode was written; a full disk raises
-:class:`~data_tools.atomic.NoSpaceError` naming the target and leaves nothing behind:
+:class:`~data_tools.common.atomic.NoSpaceError` naming the target and leaves nothing behind:
 
 >>> with DatasetWriter("spread.h5", env_id="mcgd/Spread-v0", agents=names, obs_dim=18,
 ...                    act_dim=2, state_dim=54, quality="random",
@@ -28,8 +29,7 @@ from typing import Any
 import h5py
 import numpy as np
 
-from data_tools import checks
-from data_tools.atomic import (
+from data_tools.common.atomic import (
     NoSpaceError,
     check_target,
     is_no_space,
@@ -37,11 +37,18 @@ from data_tools.atomic import (
     publish,
     temporary_path,
 )
-from data_tools.chunked_array import ChunkedArrayBuilder
-from data_tools.errors import DatasetError, SchemaError
-from data_tools.h5io import HDF5Output
-from data_tools.metadata import DatasetMetadata
-from data_tools.schema import ATTRIBUTES_GROUP, EPISODES_GROUP, SHIFT_GROUP, Field, Layout
+from data_tools.file_format import checks
+from data_tools.file_format.chunked_array import ChunkedArrayBuilder
+from data_tools.file_format.errors import DatasetError, SchemaError
+from data_tools.file_format.h5io import HDF5Output
+from data_tools.file_format.metadata import DatasetMetadata
+from data_tools.file_format.schema import (
+    ATTRIBUTES_GROUP,
+    EPISODES_GROUP,
+    SHIFT_GROUP,
+    Field,
+    Layout,
+)
 from mcgd_envs.package_version import package_version
 
 ArrayLike = Any
@@ -69,7 +76,7 @@ class DatasetWriter:
         env_id: environment id, e.g. ``"mcgd/Spread-v0"``.
         agents: the ``N`` agent names, in the order of every array's agent axis.
         obs_dim, act_dim, state_dim: per-agent observation, per-agent action, state sizes.
-        quality: one of :data:`data_tools.schema.QUALITIES`.
+        quality: one of :data:`data_tools.file_format.schema.QUALITIES`.
         behavior_policy: JSON-serialisable description of the behaviour policy.
         seed: generation seed (``-1`` if unknown).
         env_kwargs: JSON-serialisable keyword arguments of the environment.

@@ -2,9 +2,10 @@
 
 Episodes are played in waves of ``num_envs`` worlds; every wave resets with
 ``seed + first episode index``, so episode ``e`` is exactly the episode of a single env reset
-with ``seed + e`` under the stored actions (what :func:`data_tools.replay.replay_difference`
+with ``seed + e`` under the stored actions (what :func:`data_tools.loading.replay.replay_difference`
 checks). Worlds whose episode ended early (Ant) wait for the wave to finish; nothing after an
-episode's end is kept. The file is written through :class:`~data_tools.writer.DatasetWriter`:
+episode's end is kept. The file is written through
+:class:`~data_tools.file_format.writer.DatasetWriter`:
 a temporary file renamed only when every episode is in, so an interrupted run leaves no file
 that looks complete.
 """
@@ -23,16 +24,15 @@ import torch
 from tqdm import tqdm
 
 import mcgd_envs
+from data_tools.behavior.catalogue import shipped_levels
 from data_tools.behavior.levels import (
     RANDOM_LEVEL,
     REPLAY_LEVEL,
     ROLLOUT_NOISE,
     levels_of,
-    load_shipped_policy,
-    shipped_levels,
 )
-from data_tools.behavior.policy import BehaviorPolicy
-from data_tools.writer import DatasetWriter
+from data_tools.behavior.policy import BehaviorPolicy, load_shipped_policy
+from data_tools.file_format.writer import DatasetWriter
 
 ActionSource = Callable[[np.ndarray, np.ndarray, np.random.Generator], np.ndarray]
 """``act(observations (B, N, obs_dim), states (B, S), rng) -> actions (B, N, act_dim)``."""

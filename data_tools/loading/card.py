@@ -7,9 +7,9 @@ import os
 
 import numpy as np
 
-from data_tools.dataset import OfflineDataset
-from data_tools.schema import FORMAT_NAME
-from data_tools.terminal_text import printable
+from data_tools.common.terminal_text import printable
+from data_tools.file_format.schema import FORMAT_NAME
+from data_tools.loading.dataset import OfflineDataset
 
 CARD_CHUNK = 1 << 16
 """Transitions read at once when summarising attributes."""
@@ -17,7 +17,7 @@ CARD_CHUNK = 1 << 16
 
 def dataset_card(dataset: OfflineDataset) -> str:
     """A multi-line description of ``dataset`` (reads only the attribute arrays in full), its
-    text from the file made :func:`~data_tools.terminal_text.printable`."""
+    text from the file made :func:`~data_tools.common.terminal_text.printable`."""
     episodes = dataset.episodes
     lines = [
         (

@@ -28,21 +28,26 @@ from typing import TYPE_CHECKING, Any
 import h5py
 import numpy as np
 
-from data_tools import checks
-from data_tools.env_fit import check_fits_env
-from data_tools.episodes import EpisodeTable
-from data_tools.errors import REGENERATE_HINT, DatasetError, EnvMismatchError, SchemaError
-from data_tools.h5io import gather_rows, open_for_reading, reading_errors_as_corrupt
-from data_tools.metadata import DatasetMetadata
-from data_tools.reader import read_structure
-from data_tools.schema import ATTRIBUTES_GROUP, Layout
+from data_tools.file_format import checks
+from data_tools.file_format.episodes import EpisodeTable
+from data_tools.file_format.errors import (
+    REGENERATE_HINT,
+    DatasetError,
+    EnvMismatchError,
+    SchemaError,
+)
+from data_tools.file_format.h5io import gather_rows, open_for_reading, reading_errors_as_corrupt
+from data_tools.file_format.metadata import DatasetMetadata
+from data_tools.file_format.reader import read_structure
+from data_tools.file_format.schema import ATTRIBUTES_GROUP, Layout
+from data_tools.loading.env_fit import check_fits_env
 from mcgd_envs.sizes import check_fits_memory, checked_count
 
 if TYPE_CHECKING:
     from torch.utils.data import DataLoader
 
-    from data_tools.sequences import SequenceView
-    from data_tools.torch_adapter import TransitionDataset
+    from data_tools.loading.sequences import SequenceView
+    from data_tools.loading.torch_adapter import TransitionDataset
 
 STORED_KEYS: tuple[str, ...] = (
     "observations",
@@ -234,15 +239,16 @@ class OfflineDataset:
             yield self._assemble(np.arange(start, stop), wanted, self._slice_fetcher(start, stop))
 
     def sequences(self, length: int, stride: int = 1) -> SequenceView:
-        """Fixed-length windows inside episodes; see :class:`data_tools.sequences.SequenceView`."""
-        from data_tools.sequences import SequenceView
+        """Fixed-length windows inside episodes; see
+        :class:`data_tools.loading.sequences.SequenceView`."""
+        from data_tools.loading.sequences import SequenceView
 
         return SequenceView(self, length, stride)
 
     # -------------------------------------------------------------------- torch
     def torch_dataset(self) -> TransitionDataset:
         """A map-style ``torch.utils.data.Dataset`` of single transitions (dicts of tensors)."""
-        from data_tools.torch_adapter import TransitionDataset
+        from data_tools.loading.torch_adapter import TransitionDataset
 
         return TransitionDataset(self)
 
@@ -251,13 +257,13 @@ class OfflineDataset:
     ) -> DataLoader:
         """A ``torch.utils.data.DataLoader`` of batches (dicts of tensors, leading dim
         ``batch_size``); with ``shuffle``, the order is fixed by ``seed``."""
-        from data_tools.torch_adapter import make_dataloader
+        from data_tools.loading.torch_adapter import make_dataloader
 
         return make_dataloader(self, batch_size, shuffle, seed, drop_last)
 
     def to_tensors(self, device: Any = "cpu") -> dict[str, Any]:
         """Every transition array as a torch tensor on ``device`` (keys of :data:`BATCH_KEYS`)."""
-        from data_tools.torch_adapter import batch_to_tensors
+        from data_tools.loading.torch_adapter import batch_to_tensors
 
         return batch_to_tensors(self.gather(np.arange(self.num_transitions)), device)
 
@@ -359,14 +365,6 @@ class OfflineDataset:
         return {key: batch[key] for key in keys}
 
 
-def map_batch(batch: Mapping[str, Any], function: Callable[[np.ndarray], Any]) -> dict[str, Any]:
-    """``batch`` with ``function`` applied to every array, nested dicts (``attributes``) kept."""
-    return {
-        key: map_batch(value, function) if isinstance(value, Mapping) else function(value)
-        for key, value in batch.items()
-    }
-
-
 def load(
     path: str | os.PathLike, *, in_memory: bool = True, env_id: str | None = None
 ) -> OfflineDataset:
@@ -384,7 +382,7 @@ def load(
         EnvMismatchError: the file's env id is not ``env_id``, is not registered, or its
             agent count, observation, action or state size is not the env's.
         CorruptDatasetError, MissingKeyError, UnsupportedFormatVersionError, SchemaError: see
-            :mod:`data_tools.errors`.
+            :mod:`data_tools.file_format.errors`.
     """
     file = open_for_reading(path)
     try:

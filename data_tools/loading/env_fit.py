@@ -17,7 +17,7 @@ import os
 from collections.abc import Mapping
 from typing import Any
 
-from data_tools.errors import EnvMismatchError
+from data_tools.file_format.errors import EnvMismatchError
 from mcgd_envs.policies import EnvInfo
 from mcgd_envs.registry import UnknownEnvironmentError
 

@@ -11,7 +11,7 @@ from collections.abc import Iterable
 import numpy as np
 
 import mcgd_envs
-from data_tools.dataset import OfflineDataset
+from data_tools.loading.dataset import OfflineDataset
 
 
 def replay_difference(dataset: OfflineDataset, episode: int) -> dict[str, float]:

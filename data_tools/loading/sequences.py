@@ -14,15 +14,12 @@ window at its start, padded: its steps from ``L`` on hold zeros (``False`` for f
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-from data_tools.dataset import map_batch
+from data_tools.loading.batches import GatheredDataset, map_batch
 from mcgd_envs.sizes import checked_count
-
-if TYPE_CHECKING:
-    from data_tools.dataset import OfflineDataset
 
 
 class SequenceView:
@@ -36,7 +33,7 @@ class SequenceView:
         episode: int64 ``(W,)``, the episode each window lies in.
     """
 
-    def __init__(self, dataset: OfflineDataset, length: int, stride: int = 1) -> None:
+    def __init__(self, dataset: GatheredDataset, length: int, stride: int = 1) -> None:
         length, stride = checked_count(length, "length"), checked_count(stride, "stride")
         episode_lengths = dataset.episodes.length
         longest = int(episode_lengths.max())

@@ -1,7 +1,7 @@
 """PyTorch views of a dataset: a map-style ``Dataset`` and a seeded ``DataLoader`` of batches.
 
-Imported only by the torch methods of :class:`data_tools.dataset.OfflineDataset`, so loading a
-dataset never imports torch.
+Imported only by the torch methods of :class:`data_tools.loading.dataset.OfflineDataset`, so
+loading a dataset never imports torch.
 
 The loader fetches each batch with one gather (``dataset.gather(indices)``) rather than one call
 per transition, so it runs at the speed of :meth:`OfflineDataset.sample`.
@@ -15,7 +15,7 @@ import numpy as np
 import torch
 from torch.utils.data import BatchSampler, DataLoader, Dataset, RandomSampler, SequentialSampler
 
-from data_tools.dataset import OfflineDataset, map_batch
+from data_tools.loading.batches import GatheredDataset, map_batch
 
 
 def batch_to_tensors(batch: dict[str, Any], device: Any = "cpu") -> dict[str, Any]:
@@ -30,7 +30,7 @@ class TransitionDataset(Dataset):
     batch (tensors with leading dim ``K``), which is what :func:`make_dataloader` asks for.
     """
 
-    def __init__(self, dataset: OfflineDataset) -> None:
+    def __init__(self, dataset: GatheredDataset) -> None:
         self.dataset = dataset
 
     def __len__(self) -> int:
@@ -44,7 +44,7 @@ class TransitionDataset(Dataset):
 
 
 def make_dataloader(
-    dataset: OfflineDataset, batch_size: int, shuffle: bool, seed: int, drop_last: bool
+    dataset: GatheredDataset, batch_size: int, shuffle: bool, seed: int, drop_last: bool
 ) -> DataLoader:
     """Batches of ``batch_size`` transitions; with ``shuffle`` each pass is a permutation drawn
     from a ``torch.Generator`` seeded with ``seed`` (two loaders with one seed agree)."""

@@ -4,7 +4,7 @@
 names, shapes and dtypes, ``T`` and ``E`` consistency, contiguous episodes covering ``T``, done
 flags exactly at episode ends, returns equal to the sums of rewards, finite values in every
 array, and the fit to the environment the file names (a registered id; its agent count and its
-observation, action and state sizes: :mod:`data_tools.env_fit`). It reads every chunk, so a
+observation, action and state sizes: :mod:`data_tools.loading.env_fit`). It reads every chunk, so a
 damaged chunk is found too.
 """
 
@@ -13,10 +13,10 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-from data_tools import checks
-from data_tools.dataset import STORED_KEYS, load
-from data_tools.errors import REGENERATE_HINT, SchemaError
-from data_tools.schema import ATTRIBUTES_GROUP
+from data_tools.file_format import checks
+from data_tools.file_format.errors import REGENERATE_HINT, SchemaError
+from data_tools.file_format.schema import ATTRIBUTES_GROUP
+from data_tools.loading.dataset import STORED_KEYS, load
 
 VALIDATION_CHUNK = 1 << 16
 """Transitions read at once."""
@@ -64,7 +64,7 @@ def validate(path: str | os.PathLike, *, env_id: str | None = None) -> Validatio
         FileNotFoundError: no file at ``path``.
         DatasetError: the first problem found, as one of its kinds (``CorruptDatasetError``,
             ``MissingKeyError``, ``UnsupportedFormatVersionError``, ``EnvMismatchError``,
-            ``SchemaError``: see :mod:`data_tools.errors`).
+            ``SchemaError``: see :mod:`data_tools.file_format.errors`).
     """
     with load(path, in_memory=False, env_id=env_id) as dataset:
         keys = (*STORED_KEYS, "attributes")

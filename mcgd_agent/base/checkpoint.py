@@ -4,11 +4,11 @@ fingerprints.
 A run directory holds ``config.json`` (the flat config and the algorithm), ``checkpoint.pt``
 (everything to resume and to act: see
 :meth:`mcgd_agent.training.trainer.Trainer.save_checkpoint`), ``checkpoint.pt.sha256.json``
-(the SHA-256 of ``checkpoint.pt``, see :mod:`data_tools.digests`), ``progress.jsonl`` and
+(the SHA-256 of ``checkpoint.pt``, see :mod:`data_tools.common.digests`), ``progress.jsonl`` and
 ``timing.json`` (the training time so far). Every reader of a checkpoint (``mcgd eval``,
 ``mcgd train --resume``, the policies) goes through :func:`load_checkpoint`, which reads only
-tensors and plain values (never pickled objects: :mod:`data_tools.tensor_files`) and refuses a
-file that does not match its recorded SHA-256; a checkpoint written before digests were
+tensors and plain values (never pickled objects: :mod:`data_tools.common.tensor_files`) and refuses
+a file that does not match its recorded SHA-256; a checkpoint written before digests were
 recorded has no sidecar and loads unchecked. The checkpoint names the dataset by the SHA-256 of
 its file, so a resume on another dataset is refused.
 """
@@ -21,9 +21,9 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from data_tools.atomic import torch_save_to
-from data_tools.digests import file_sha256, read_verified, write_with_digest
-from data_tools.tensor_files import load_tensor_file
+from data_tools.common.atomic import torch_save_to
+from data_tools.common.digests import file_sha256, read_verified, write_with_digest
+from data_tools.common.tensor_files import load_tensor_file
 
 CHECKPOINT_NAME = "checkpoint.pt"
 CHECKPOINT_FORMAT = "mcgd-agent-checkpoint"
@@ -65,7 +65,7 @@ def load_checkpoint(directory: str | os.PathLike) -> dict[str, Any]:
         FileNotFoundError: the directory or its checkpoint does not exist.
         DigestMismatchError: the file does not match its recorded SHA-256 (a ``ValueError``).
         UnsafeFileError: the file holds objects other than tensors and plain values (a
-            ``ValueError``; nothing of it runs, see :mod:`data_tools.tensor_files`).
+            ``ValueError``; nothing of it runs, see :mod:`data_tools.common.tensor_files`).
         ValueError: the file is not an MCGD agent checkpoint of a supported version.
     """
     directory = Path(directory)

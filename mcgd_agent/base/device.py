@@ -24,7 +24,9 @@ Device = Union[str, "torch.device"]
 
 
 def resolve_device(device: Device = "cpu") -> torch.device:
-    """The torch device ``device`` names, ``"auto"`` meaning CUDA if available, else the CPU.
+    """The torch device ``device`` names, ``"auto"`` meaning CUDA if available, else the CPU;
+    a ``torch.device`` is resolved already and comes back as it is. A command resolves its
+    ``--device`` once, at its start, and hands the ``torch.device`` down.
 
     Raises:
         ValueError: an unknown name, or CUDA asked for where torch finds none (one line, with
@@ -32,7 +34,16 @@ def resolve_device(device: Device = "cpu") -> torch.device:
     """
     import torch
 
-    if isinstance(device, str) and device == "auto":
+    if isinstance(device, torch.device):
+        return device
+    return _resolved_name(device)
+
+
+def _resolved_name(device: str) -> torch.device:
+    """:func:`resolve_device` of a name (``"cpu"``, ``"cuda:1"``, ``"auto"`` ...)."""
+    import torch
+
+    if device == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     try:
         resolved = torch.device(device)

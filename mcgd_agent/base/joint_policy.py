@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 import numpy as np
 import torch
 
-from data_tools.config_arguments import check_field_types
+from data_tools.common.config_arguments import check_field_types
 from mcgd_agent.base.checkpoint import load_checkpoint, rebuilding_from, stored_config
 from mcgd_agent.base.device import Device, resolve_device
 from mcgd_envs.policies import EnvInfo

@@ -16,13 +16,13 @@ from dataclasses import dataclass
 from types import MappingProxyType
 from typing import Any, ClassVar
 
-from data_tools.config_checks import check_ranges, require, require_choice
+from data_tools.common.config_checks import check_ranges, require, require_choice
 from mcgd_agent.diffusion.schedule import NOISE_SCHEDULES
 
 PREDICTIONS = ("noise", "clean")
 """What a diffusion baseline's denoisers may predict."""
 ACTIVATION_NAMES = ("mish", "relu")
-"""The hidden activations a config may name (``data_tools.behavior.networks.ACTIVATIONS``)."""
+"""The hidden activations a config may name (``data_tools.common.ensembles.ACTIVATIONS``)."""
 
 LINEAR_SCHEDULE_MIN_STEPS = 21
 """The linear schedule's last beta is ``20 / K``, which must stay below 1."""

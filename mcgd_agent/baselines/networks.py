@@ -3,7 +3,7 @@ diffusion denoisers.
 
 Each holds one small MLP per agent (two hidden ReLU layers unless set otherwise: Diffusion-QL's
 have three Mish layers), all agents' MLPs evaluated together
-by batched matrix products (:class:`data_tools.behavior.networks.EnsembleMLP`). Each reads raw
+by batched matrix products (:class:`data_tools.common.ensembles.EnsembleMLP`). Each reads raw
 observations through its :class:`ObservationNormalizer`, whose buffers travel in its state dict.
 
 >>> actors = AgentActors(num_agents=3, obs_dim=6, act_dim=2, hidden_dim=16)
@@ -20,7 +20,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from data_tools.behavior.networks import EnsembleLinear, EnsembleMLP
+from data_tools.common.ensembles import EnsembleLinear, EnsembleMLP
 from mcgd_agent.networks.critics import AgentCritics
 from mcgd_agent.networks.denoiser import SinusoidalStepEmbedding
 from mcgd_agent.networks.normalization import ObservationNormalizer
@@ -51,7 +51,7 @@ class AgentMLPs(nn.Module):
         normalizer: observation standardisation; identity if ``None``.
         extra_dim: entries read beside the observation.
         hidden_layers, activation: depth and activation
-            (:class:`data_tools.behavior.networks.EnsembleMLP`).
+            (:class:`data_tools.common.ensembles.EnsembleMLP`).
     """
 
     def __init__(
@@ -156,7 +156,7 @@ class AgentDenoisers(AgentMLPs):
         normalizer: observation standardisation; identity if ``None``.
         predicts_noise: predict ``z`` instead of the clean action.
         hidden_layers, activation: depth and activation
-            (:class:`data_tools.behavior.networks.EnsembleMLP`).
+            (:class:`data_tools.common.ensembles.EnsembleMLP`).
     """
 
     def __init__(

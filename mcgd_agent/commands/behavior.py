@@ -6,13 +6,13 @@ import argparse
 from pathlib import Path
 
 from data_tools.behavior.config import MATD3Config
-from data_tools.config_arguments import (
+from data_tools.common.config_arguments import (
     add_config_arguments,
     check_field_types,
     config_from_arguments,
     read_config_file,
 )
-from data_tools.option_types import (
+from data_tools.common.option_types import (
     input_dir,
     input_file,
     non_negative_int,

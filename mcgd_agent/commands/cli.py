@@ -11,7 +11,7 @@ turns what goes wrong into what the user reads (docs/errors.md):
 - anything else is a bug of the suite and keeps its whole traceback.
 
 An error line may quote text from a file (a name, a field); its control characters are escaped
-(:func:`data_tools.terminal_text.printable`).
+(:func:`data_tools.common.terminal_text.printable`).
 """
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ import threading
 from collections.abc import Sequence
 from typing import NoReturn
 
-from data_tools.option_types import check_new_outputs
-from data_tools.terminal_text import printable
+from data_tools.common.option_types import check_new_outputs
+from data_tools.common.terminal_text import printable
 from mcgd_agent.commands.exit_codes import (
     POLICY_CODE_EXIT_CODE,
     USER_ERROR_EXIT_CODE,
@@ -55,7 +55,7 @@ class OptionError(ValueError):
 class OneLineParser(argparse.ArgumentParser):
     """An ``ArgumentParser`` whose errors are :class:`OptionError`, printed as one line like
     every other user error (no usage block). A message of an option type
-    (:mod:`data_tools.option_types`) names its option where it says ``{option}``."""
+    (:mod:`data_tools.common.option_types`) names its option where it says ``{option}``."""
 
     def error(self, message: str) -> NoReturn:
         match = re.fullmatch(r"argument (\S+): (.*)", message, re.DOTALL)
@@ -67,11 +67,11 @@ class OneLineParser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``mcgd`` parser with every package's subcommands."""
-    from data_tools import commands as data_commands
+    from mcgd_agent.commands import data as data_commands
     from mcgd_agent.commands import demo, reproduce
+    from mcgd_agent.commands import envs as env_commands
     from mcgd_agent.commands import plot as plot_commands
     from mcgd_agent.commands import train_eval as agent_commands
-    from mcgd_envs import commands as env_commands
     from mcgd_envs.package_version import PACKAGE, package_version
 
     parser = OneLineParser(

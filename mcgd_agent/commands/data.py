@@ -1,8 +1,8 @@
 """``mcgd data``: inspecting, validating, importing and exporting dataset files.
 
-Paths and counts are checked as the options are parsed (:mod:`data_tools.option_types`); bad
-data raises a :class:`~data_tools.errors.DatasetError` (a ``ValueError``). The ``mcgd`` entry
-point prints either as one line with exit code 2.
+Paths and counts are checked as the options are parsed (:mod:`data_tools.common.option_types`); bad
+data raises a :class:`~data_tools.file_format.errors.DatasetError` (a ``ValueError``). The ``mcgd``
+entry point prints either as one line with exit code 2.
 """
 
 from __future__ import annotations
@@ -11,11 +11,7 @@ import argparse
 import math
 from pathlib import Path
 
-from data_tools.behavior import commands as behavior_commands
-from data_tools.card import dataset_card
-from data_tools.dataset import load
-from data_tools.omar import import_omar
-from data_tools.option_types import (
+from data_tools.common.option_types import (
     finite_float,
     input_dir,
     json_object,
@@ -23,8 +19,12 @@ from data_tools.option_types import (
     output_file,
     positive_int,
 )
-from data_tools.schema import QUALITIES
-from data_tools.validation import validate
+from data_tools.exchange.omar import import_omar
+from data_tools.file_format.schema import QUALITIES
+from data_tools.loading.card import dataset_card
+from data_tools.loading.dataset import load
+from data_tools.loading.validation import validate
+from mcgd_agent.commands import behavior as behavior_commands
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -55,7 +55,7 @@ def _import_omar(args: argparse.Namespace) -> int:
 
 
 def _generate(args: argparse.Namespace) -> int:
-    from data_tools.generate import generate
+    from data_tools.generation.generate import generate
 
     path = generate(
         args.env_id,
@@ -74,7 +74,7 @@ def _generate(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
-    from data_tools.minari_export import export_minari
+    from data_tools.exchange.minari_export import export_minari
 
     folder = export_minari(
         args.file,
@@ -88,7 +88,8 @@ def _export(args: argparse.Namespace) -> int:
 
 
 def _list(args: argparse.Namespace) -> int:
-    from data_tools.behavior.levels import levels_of, shipped_levels
+    from data_tools.behavior.catalogue import shipped_levels
+    from data_tools.behavior.levels import levels_of
     from mcgd_envs import registered_ids, spec
 
     for env_id in registered_ids():

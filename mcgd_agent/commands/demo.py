@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from data_tools.option_types import non_negative_int, output_dir, positive_int
+from data_tools.common.option_types import non_negative_int, output_dir, positive_int
 
 
 def _demo(args: argparse.Namespace) -> int:

@@ -22,7 +22,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from data_tools.option_types import (
+from data_tools.common.option_types import (
     add_overwrite_option,
     image_file,
     input_file,
@@ -124,7 +124,7 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _robustness(args: argparse.Namespace) -> int:
-    from data_tools.atomic import write_atomically
+    from data_tools.common.atomic import write_atomically
     from mcgd_envs.robustness import format_robustness, plot_robustness, read_robustness
 
     by_policy = read_robustness(args.results)
@@ -143,7 +143,7 @@ def _robustness(args: argparse.Namespace) -> int:
 
 
 def _trajectories(args: argparse.Namespace) -> int:
-    from data_tools.atomic import write_atomically
+    from data_tools.common.atomic import write_atomically
     from mcgd_envs.trajectory_plot import plot_shift_trajectories
 
     act, env_id = _trajectory_policy(args.policy, args.env, args.seed)
@@ -160,7 +160,7 @@ def _trajectories(args: argparse.Namespace) -> int:
 
 
 def _graph(args: argparse.Namespace) -> int:
-    from data_tools.atomic import write_atomically
+    from data_tools.common.atomic import write_atomically
     from mcgd_agent.pictures.graph_plot import plot_graph_episode
     from mcgd_agent.pictures.graph_trace import record_graph_episode
 
@@ -179,7 +179,7 @@ def _graph(args: argparse.Namespace) -> int:
 
 
 def _curves(args: argparse.Namespace) -> int:
-    from data_tools.atomic import write_atomically
+    from data_tools.common.atomic import write_atomically
     from mcgd_agent.pictures.learning_curves import plot_curves, read_curves
 
     curves = read_curves(args.runs, args.metric)

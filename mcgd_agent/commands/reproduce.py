@@ -13,7 +13,7 @@ import json
 import sys
 from pathlib import Path
 
-from data_tools.option_types import (
+from data_tools.common.option_types import (
     add_overwrite_option,
     non_negative_float,
     output_dir,
@@ -34,7 +34,7 @@ MARL_EVAL_NAME = "marl-eval.json"
 
 
 def _reproduce(args: argparse.Namespace) -> int:
-    from data_tools.atomic import write_atomically
+    from data_tools.common.atomic import write_atomically
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -20,13 +20,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from data_tools.config_arguments import (
+from data_tools.common.config_arguments import (
     add_config_arguments,
     check_field_types,
     config_from_arguments,
     read_config_file,
 )
-from data_tools.option_types import (
+from data_tools.common.option_types import (
     add_overwrite_option,
     image_file,
     input_file,
@@ -48,7 +48,7 @@ DATA_DEFAULTS_NOTE = (
     "(ling-pan/OMAR, main.py) on mpe data and per MaMuJoCo dataset, Diffusion-QL's "
     "(Zhendong-Wang/Diffusion-Policies-for-Offline-RL, main.py) gradient norm per dataset; "
     "the suite's 'good' level takes their expert settings. An option or --config sets any "
-    "field, and each run's config.json records what it used (docs/agent.md, section 12)."
+    "field, and each run's config.json records what it used (docs/agent.md, section 11)."
 )
 """The epilog of ``mcgd train --help``: where the per-data defaults come from."""
 

@@ -28,7 +28,7 @@ from mcgd_envs.trajectory_plot import plot_shift_trajectories
 ENV_ID = "mcgd/Spread-v0"
 FULL_BUDGET = 2_000
 """Training steps at which MCGD reached the data's return on Spread expert data in the defaults
-sweep (``docs/sweeps/mcgd-defaults-2.json``, docs/agent.md section 13)."""
+sweep (``docs/sweeps/mcgd-defaults-2.json``, docs/research/mcgd-defaults.md)."""
 
 
 def demo_config(steps: int) -> MCGDConfig:
@@ -58,23 +58,25 @@ def run_demo(out: Path, episodes: int, steps: int, eval_episodes: int, seed: int
     # torch comes in with these, only when the demo runs, so that `mcgd` starts fast
     from data_tools.behavior.levels import ROLLOUT_NOISE
     from data_tools.behavior.policy import BehaviorPolicy
-    from data_tools.generate import generate
+    from data_tools.generation.generate import generate
+    from mcgd_agent.base.device import resolve_device
     from mcgd_agent.training.algorithms import algorithm, load_policy
     from mcgd_agent.training.trainer import Trainer
 
+    device = resolve_device("cpu")  # the demo's two minutes are set for one CPU core
     out.mkdir(parents=True, exist_ok=True)
     dataset = generate(ENV_ID, "expert", episodes, seed, out / "spread-expert.h5", overwrite=True)
     train_config = TrainConfig(steps=steps, seed=seed, eval_every=0, checkpoint_every=steps)
     bc_config = algorithm("bc").default_config(ENV_ID)
     for algo, config in (("mcgd", demo_config(steps)), ("bc", bc_config)):
         run_dir = out / f"{algo}-run"
-        Trainer(dataset, run_dir, algo, train_config, config).train(progress=True)
+        Trainer(dataset, run_dir, algo, train_config, config, device).train(progress=True)
     expert = BehaviorPolicy.shipped(ENV_ID, "expert", noise_std=ROLLOUT_NOISE["mpe"])
-    mcgd = load_policy(out / "mcgd-run", seed=seed)
+    mcgd = load_policy(out / "mcgd-run", seed=seed, device=device)
     policies = {
         "uniform random": RandomPolicy(EnvInfo.of(ENV_ID)),
         "expert behaviour (data)": NoisyBehaviorPolicy(expert),
-        f"BC ({steps} steps)": load_policy(out / "bc-run", seed=seed),
+        f"BC ({steps} steps)": load_policy(out / "bc-run", seed=seed, device=device),
         f"MCGD ({steps} steps)": mcgd,
     }
     seeds = (seed, seed + 1)
@@ -103,5 +105,5 @@ def budget_note(mcgd: dict[str, Any], bc: dict[str, Any], steps: int) -> str:
     return (
         f"\nMCGD trails BC here because {steps} steps are too few for it, not because of the "
         f"shifts: on Spread expert data it needs about {FULL_BUDGET:,} steps to reach the data's "
-        f"return (docs/agent.md, section 13); 'mcgd demo --steps {FULL_BUDGET}' shows it."
+        f"return (docs/research/mcgd-defaults.md); 'mcgd demo --steps {FULL_BUDGET}' shows it."
     )

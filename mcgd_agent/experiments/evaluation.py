@@ -6,7 +6,7 @@ shipped behaviour level of the task (``TRAINED_LEVELS``, played without its roll
 existing directory always counts as a run directory, even when its name is a level's. The
 scores come from :func:`mcgd_envs.evaluation.evaluate_under_shifts`; the normalised scores use
 the reference returns that generated datasets record
-(:func:`data_tools.generate.reference_returns`).
+(:func:`data_tools.generation.generate.reference_returns`).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from data_tools.atomic import write_atomically
+from data_tools.common.atomic import write_atomically
 from mcgd_envs.evaluation import evaluate_under_shifts, format_markdown
 from mcgd_envs.policies import RANDOM_POLICY, BatchedPolicy, EnvInfo, Policy, resolve_policy
 from mcgd_envs.robustness import evaluate_severities, format_robustness, plot_robustness
@@ -154,7 +154,7 @@ def shipped_behavior(env_id: str, level: str) -> Any:
 def known_reference_returns(env_id: str) -> tuple[float, float] | None:
     """``(random, expert)`` team returns of ``env_id``'s shipped behaviour policies, the ones
     its generated datasets record; ``None`` where none are shipped."""
-    from data_tools.generate import reference_returns
+    from data_tools.generation.generate import reference_returns
 
     references = reference_returns(env_id)
     return None if any(math.isnan(value) for value in references) else references

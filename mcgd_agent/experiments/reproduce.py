@@ -72,7 +72,7 @@ def run_suite(
         ``errors`` names every task that failed, and ``aggregates`` holds
         :func:`~mcgd_agent.experiments.report.aggregates` of the rest.
     """
-    from data_tools.generate import reference_returns
+    from data_tools.generation.generate import reference_returns
 
     started = time.perf_counter()
     if (workers > 1 or address is not None) and importlib.util.find_spec("ray") is None:
@@ -80,15 +80,15 @@ def run_suite(
             "--workers above 1 and --ray-address run the suite on Ray, which is not installed; "
             f"{install_line('ray')}, or run with --workers 1."
         )
-    resolve_device(device)  # CUDA asked for where there is none: one line, before any work
+    here = resolve_device(device)  # CUDA asked for where there is none: one line, before work
     if gpus_per_run < 0:
         raise ValueError(f"--gpus-per-run must be 0 or more, got {gpus_per_run}.")
     if workers == 1 and address is None:
-        evaluations, errors = _run_here(suite, out, progress, device), []
+        evaluations, errors = _run_here(suite, out, progress, here), []
     else:
         from mcgd_agent.experiments.ray_suite import run_on_ray
 
-        evaluations, errors = run_on_ray(
+        evaluations, errors = run_on_ray(  # the name: each worker resolves it where it runs
             suite, out, workers, address, progress, device, gpus_per_run
         )
     tasks = {}

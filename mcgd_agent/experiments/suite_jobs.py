@@ -52,7 +52,7 @@ def run_path(plan: TaskPlan, method: str, seed: int, root: Path) -> Path:
 def make_dataset(plan: TaskPlan, root: Path, progress: bool = False) -> Path:
     """``plan``'s dataset under ``root``, generated unless it is there (files are written
     atomically, so a file there is complete)."""
-    from data_tools.generate import generate, generate_command
+    from data_tools.generation.generate import generate, generate_command
 
     path = dataset_path(plan, root)
     if path.exists():
@@ -142,7 +142,7 @@ def evaluate(
 
 def _made_once(path: Path, make: Any) -> dict[str, Any]:
     """The JSON at ``path``, or ``make()``'s results written there atomically."""
-    from data_tools.atomic import write_atomically
+    from data_tools.common.atomic import write_atomically
 
     if path.exists():
         return json.loads(path.read_text())
@@ -189,7 +189,7 @@ def read_files(root: Path, paths: list[Path]) -> Files:
 
 def write_files(root: Path, files: Mapping[str, bytes]) -> None:
     """Writes ``files`` under ``root``, each atomically."""
-    from data_tools.atomic import write_atomically
+    from data_tools.common.atomic import write_atomically
 
     for name, content in files.items():
         path = root / name

@@ -282,7 +282,7 @@ def _check_task_env(path: Path, where: str, env_id: str, quality: str) -> None:
 
 def _variant(path: Path, name: str, entry: Any) -> Variant:
     """The variant ``name`` of a suite file, its algorithm and config fields checked."""
-    from data_tools.config_arguments import check_field_types
+    from data_tools.common.config_arguments import check_field_types
     from mcgd_agent.training.algorithms import ALGORITHMS
 
     where = f"variants.{name}"

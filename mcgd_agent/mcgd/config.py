@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
-from data_tools.config_checks import check_ranges, require, require_choice
+from data_tools.common.config_checks import check_ranges, require, require_choice
 from mcgd_agent.diffusion.schedule import NOISE_SCHEDULES
 
 NODE_UPDATES = ("replace", "ddpm", "ddim")
@@ -75,7 +75,7 @@ class MCGDConfig:
 
     diffusion_steps: int = 5
     """K, the number of noising iterations: 5, Diffusion-QL's, below the paper's 50-200 (why:
-    docs/agent.md section 13)."""
+    docs/research/mcgd-defaults.md)."""
     noise_schedule: str = "cosine"
     """Betas of both processes: 'cosine' (any K) or 'linear' (DDPM's, rescaled for K; its last
     beta is 20 / K, so it needs K > 20)."""
@@ -108,12 +108,12 @@ class MCGDConfig:
     """Critics read the agent's own observation beside the neighbourhood mean o_bar_i."""
     denoiser_lr: float = 1e-3
     """Adam learning rate of the denoiser (the paper's 2e-4 is for runs of 10^5 steps and more;
-    why 1e-3 here: docs/agent.md section 13)."""
+    why 1e-3 here: docs/research/mcgd-defaults.md)."""
     critic_lr: float = 1e-3
     """Adam learning rate of the critics (1e-3, with the denoiser's; see denoiser_lr)."""
     q_weight: float = 0.1
     """lambda, the weight of the normalised Q term in L_ad: 0.1, the low end of the paper's
-    0.1-20 ("small for expert data"; measured in docs/agent.md sections 13 and 15)."""
+    0.1-20 ("small for expert data"; measured in docs/research/mcgd-defaults.md and docs/research/imperfect-data.md)."""
     gamma: float = 0.99
     """Discount factor."""
     tau: float = 0.005

@@ -3,7 +3,7 @@
 Agent ``i``'s critics read ``o_bar_i``, the mean standardised observation of ``i`` and its
 k-NN neighbours (its closed neighbourhood), optionally beside its own standardised observation,
 and its own action. Every agent has its own two networks; all ``2 n`` are evaluated together by
-batched matrix products (:class:`data_tools.behavior.networks.EnsembleMLP`).
+batched matrix products (:class:`data_tools.common.ensembles.EnsembleMLP`).
 
 >>> critics = AgentCritics(num_agents=3, obs_dim=6, act_dim=2)
 >>> observations = torch.randn(5, 3, 6)
@@ -17,7 +17,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from data_tools.behavior.networks import EnsembleMLP
+from data_tools.common.ensembles import EnsembleMLP
 from mcgd_agent.diffusion.graph import select_agents
 from mcgd_agent.networks.normalization import ObservationNormalizer
 
@@ -47,7 +47,7 @@ class AgentCritics(nn.Module):
         own_observation: the input holds ``o_i`` beside ``o_bar_i``.
         normalizer: observation standardisation; identity if ``None``.
         hidden_layers, activation: depth and activation of each Q network
-            (:class:`data_tools.behavior.networks.EnsembleMLP`).
+            (:class:`data_tools.common.ensembles.EnsembleMLP`).
     """
 
     def __init__(

@@ -10,7 +10,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from data_tools.config_checks import MAX_THREADS, require
+from data_tools.common.config_checks import MAX_THREADS, require
 
 
 @dataclass(frozen=True)

@@ -40,7 +40,7 @@ from tqdm import tqdm
 
 import data_tools
 import mcgd_envs
-from data_tools.atomic import no_space_as_error, write_atomically
+from data_tools.common.atomic import no_space_as_error, write_atomically
 from mcgd_agent.base.allocator import keep_freed_memory
 from mcgd_agent.base.checkpoint import (
     file_fingerprint,

@@ -55,9 +55,12 @@ class WorldProcess:
         num_worlds: worlds in the child, numbered ``0 .. num_worlds - 1`` here.
         nu: controls per world.
         physics_size: length of a world's physics vector.
+        worlds_class: the class the child builds its worlds with
+            (:class:`~mcgd_envs.mamujoco.worlds.MujocoWorlds`, which starts this process, so
+            this module never imports it).
     """
 
-    def __init__(self, task: Task, num_worlds: int, nu: int, physics_size: int):
+    def __init__(self, task: Task, num_worlds: int, nu: int, physics_size: int, worlds_class: type):
         sizes = (num_worlds * nu, num_worlds * physics_size, num_worlds)
         self._memory = shared_memory.SharedMemory(create=True, size=8 * sum(sizes))
         self._ctrl, self._physics, self._forward = _shared_arrays(
@@ -67,7 +70,7 @@ class WorldProcess:
         self._connection, child_end = context.Pipe()
         self._process = context.Process(
             target=_serve,
-            args=(child_end, task, num_worlds, nu, physics_size, self._memory.name),
+            args=(child_end, worlds_class, task, num_worlds, nu, physics_size, self._memory.name),
             name="mujoco-worlds",
             daemon=True,
         )
@@ -184,14 +187,19 @@ def _message(*parts: Any) -> bytes:
 
 
 def _serve(
-    connection: Connection, task: Task, num_worlds: int, nu: int, physics_size: int, name: str
+    connection: Connection,
+    worlds_class: type,
+    task: Task,
+    num_worlds: int,
+    nu: int,
+    physics_size: int,
+    name: str,
 ) -> None:
-    """The child: runs the jobs the parent sends until ``close``."""
-    from mcgd_envs.mamujoco.worlds import MujocoWorlds
-
+    """The child: runs the jobs the parent sends until ``close``, on ``worlds_class(task,
+    num_worlds)``."""
     memory = shared_memory.SharedMemory(name=name)  # the parent unlinks it
     ctrl, physics, forward = _shared_arrays(memory, num_worlds, nu, physics_size)
-    worlds = MujocoWorlds(task, num_worlds)
+    worlds = worlds_class(task, num_worlds)
     stay_ready = False
     while True:
         if stay_ready:

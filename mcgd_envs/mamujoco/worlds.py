@@ -116,7 +116,9 @@ class MujocoWorlds:
         self._first_world_views = self._world_views[:1]
         self._child = None
         if self._local < num_worlds:
-            self._child = WorldProcess(task, num_worlds - self._local, model.nu, self.layout.size)
+            self._child = WorldProcess(
+                task, num_worlds - self._local, model.nu, self.layout.size, type(self)
+            )
             weakref.finalize(self, self._child.close)
 
     def __getstate__(self) -> dict:

@@ -3,7 +3,11 @@ import dataclasses
 
 import pytest
 
-from data_tools.config_arguments import add_config_arguments, config_from_arguments, field_docs
+from data_tools.common.config_arguments import (
+    add_config_arguments,
+    config_from_arguments,
+    field_docs,
+)
 from mcgd_agent.baselines.config import OMARConfig
 from mcgd_agent.mcgd.config import MCGDConfig
 from mcgd_agent.training.config import TrainConfig, flat_config, split_config

@@ -5,7 +5,7 @@ import json
 import pytest
 import torch
 
-from data_tools.digests import DigestMismatchError, digest_path, file_sha256
+from data_tools.common.digests import DigestMismatchError, digest_path, file_sha256
 from mcgd_agent import MCGDPolicy
 from mcgd_agent.base.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
 from mcgd_agent.commands.cli import main

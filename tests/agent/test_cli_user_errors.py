@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from data_tools.atomic import NoSpaceError
+from data_tools.common.atomic import NoSpaceError
 from mcgd_agent.base.checkpoint import load_checkpoint
 from mcgd_agent.commands import train_eval as agent_commands
 from mcgd_agent.commands.cli import main

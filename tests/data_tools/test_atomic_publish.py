@@ -7,7 +7,7 @@ import os
 import pytest
 
 from data_tools import write_dataset
-from data_tools.atomic import NoSpaceError, TargetExistsError, write_atomically
+from data_tools.common.atomic import NoSpaceError, TargetExistsError, write_atomically
 
 
 def test_a_target_that_appears_during_the_write_is_kept(tmp_path):
@@ -107,7 +107,7 @@ def test_a_full_disk_reported_through_another_error_is_recognised(tmp_path):
 def test_a_dataset_on_a_full_disk_leaves_nothing(
     tmp_path, monkeypatch, make_episodes, open_writer, disk_bytes
 ):
-    from data_tools import h5io
+    from data_tools.file_format import h5io
 
     written = {"bytes": 0}
     real_write = h5io._write_fully

@@ -8,8 +8,9 @@ import sys
 import numpy as np
 import pytest
 
-from data_tools import DatasetError, load, schema, write_dataset
-from data_tools.dataset import BATCH_KEYS
+from data_tools import DatasetError, load, write_dataset
+from data_tools.file_format import schema
+from data_tools.loading.dataset import BATCH_KEYS
 
 # Episodes of the `episodes` fixture: 6, 3, 1 and 10 steps starting at 0, 6, 9, 10.
 EPISODE_ENDS = (5, 8, 9, 19)

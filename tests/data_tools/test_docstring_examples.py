@@ -2,7 +2,7 @@ import doctest
 
 import pytest
 
-from data_tools import checks, errors, schema
+from data_tools.file_format import checks, errors, schema
 
 
 @pytest.mark.parametrize("module", [errors, schema, checks])

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from data_tools import EnvMismatchError, import_omar, load, validate, write_dataset
-from data_tools.errors import REGENERATE_HINT
+from data_tools.file_format.errors import REGENERATE_HINT
 from mcgd_agent.commands.cli import main
 
 

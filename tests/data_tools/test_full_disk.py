@@ -13,7 +13,7 @@ import sys
 import pytest
 import torch
 
-from data_tools.atomic import NoSpaceError
+from data_tools.common.atomic import NoSpaceError
 from mcgd_agent.base.checkpoint import CHECKPOINT_NAME, load_checkpoint, save_checkpoint
 
 SEGMENTATION_FAULT = (139, -11)

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 import data_tools
-from data_tools import generate as generation
-from data_tools.generate import generate
-from data_tools.replay import replay_all, replay_difference
+from data_tools.generation import generate as generation
+from data_tools.generation.generate import generate
+from data_tools.loading.replay import replay_all, replay_difference
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ import h5py
 import numpy as np
 import pytest
 
-from data_tools.h5io import gather_rows
+from data_tools.file_format.h5io import gather_rows
 
 
 @pytest.mark.parametrize("chunks", [(4, 3), None])

@@ -7,11 +7,12 @@ import shutil
 
 import pytest
 
-from data_tools.behavior import levels
-from data_tools.behavior.levels import POLICY_ROOT, export_levels
+from data_tools.behavior import catalogue
+from data_tools.behavior.catalogue import POLICY_ROOT
+from data_tools.behavior.levels import export_levels
 from data_tools.behavior.trainer import BehaviorTrainer
-from data_tools.digests import DigestMismatchError, digest_path
-from data_tools.generate import load_level
+from data_tools.common.digests import DigestMismatchError, digest_path
+from data_tools.generation.generate import load_level
 
 from .test_behavior_training import SHORT
 
@@ -37,7 +38,7 @@ def test_every_shipped_policy_file_matches_its_recorded_digest(folder):
 def spread_copy(tmp_path, monkeypatch):
     """A copy of the shipped Spread policies, loaded in place of the shipped ones."""
     shutil.copytree(POLICY_ROOT / "spread", tmp_path / "spread")
-    monkeypatch.setattr(levels, "POLICY_ROOT", tmp_path)
+    monkeypatch.setattr(catalogue, "POLICY_ROOT", tmp_path)
     return tmp_path / "spread"
 
 
@@ -116,10 +117,9 @@ def test_export_refuses_to_replace_levels_without_overwrite(short_run, tmp_path)
 def test_replacing_the_shipped_policies_of_an_installed_copy_is_refused(
     short_run, tmp_path, monkeypatch
 ):
-    import data_tools.behavior.levels as levels
 
     installed = tmp_path / "site-packages" / "data_tools" / "behavior" / "policies"
-    monkeypatch.setattr(levels, "POLICY_ROOT", installed)
+    monkeypatch.setattr(catalogue, "POLICY_ROOT", installed)
     with pytest.raises(ValueError, match="belong to an installed copy of the package"):
         export_levels(short_run, None, episodes=2, replace_shipped=True)
     assert not installed.exists()

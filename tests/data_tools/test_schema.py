@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from data_tools.schema import CHUNK_BYTES, Layout, chunk_rows, storage_options
+from data_tools.file_format.schema import CHUNK_BYTES, Layout, chunk_rows, storage_options
 
 
 @pytest.mark.parametrize(

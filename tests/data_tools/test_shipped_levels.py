@@ -5,8 +5,9 @@ import pytest
 
 import data_tools
 import mcgd_envs
-from data_tools.behavior.levels import POLICY_ROOT, levels_of, shipped_levels, task_slug
-from data_tools.generate import generate, load_level
+from data_tools.behavior.catalogue import POLICY_ROOT, shipped_levels, task_slug
+from data_tools.behavior.levels import levels_of
+from data_tools.generation.generate import generate, load_level
 
 SHIPPED = [
     env_id

@@ -7,7 +7,7 @@ import shutil
 
 import h5py
 
-from data_tools.terminal_text import printable
+from data_tools.common.terminal_text import printable
 from mcgd_agent.commands.cli import main
 
 HOSTILE = "mcgd data generate\x1b[2J\x1b]0;owned\x07\r\u202eexpert"

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import data_tools
-from data_tools.errors import SchemaError
-from data_tools.omar import import_omar
+from data_tools.exchange.omar import import_omar
+from data_tools.file_format.errors import SchemaError
 
 from .test_omar import omar_folder  # noqa: F401  (the fixture)
 

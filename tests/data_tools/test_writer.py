@@ -9,8 +9,9 @@ import h5py
 import numpy as np
 import pytest
 
-from data_tools import DatasetError, DatasetWriter, SchemaError, load, schema, write_dataset
-from data_tools.schema import FORMAT_NAME, FORMAT_VERSION
+from data_tools import DatasetError, DatasetWriter, SchemaError, load, write_dataset
+from data_tools.file_format import schema
+from data_tools.file_format.schema import FORMAT_NAME, FORMAT_VERSION
 
 TRANSITION_ARRAYS = (
     "observations",
@@ -288,7 +289,7 @@ def test_caller_may_reuse_its_buffers_after_appending(tmp_path, make_episodes, o
 
 
 def test_the_recorded_command_line_names_the_program_without_its_folder(monkeypatch):
-    from data_tools.writer import command_line
+    from data_tools.file_format.writer import command_line
 
     arguments = ["/opt/venv/bin/mcgd", "data", "generate", "mcgd/Spread-v0", "-o", "my file.h5"]
     monkeypatch.setattr("sys.argv", arguments)

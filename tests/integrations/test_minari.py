@@ -13,8 +13,8 @@ import pytest
 
 import data_tools
 import mcgd_envs
-from data_tools import minari_export
-from data_tools.generate import generate
+from data_tools.exchange import minari_export
+from data_tools.generation.generate import generate
 from mcgd_agent.commands.cli import main
 from mcgd_envs.info_formats import SHIFT_NAMES
 from mcgd_envs.wrappers import ShiftWrapper

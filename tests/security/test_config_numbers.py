@@ -10,7 +10,7 @@ import math
 import pytest
 
 from data_tools.behavior.config import MATD3Config
-from data_tools.config_checks import MAX_THREADS, MAX_WIDTH
+from data_tools.common.config_checks import MAX_THREADS, MAX_WIDTH
 from mcgd_agent.commands.cli import main
 from mcgd_agent.training.algorithms import ALGORITHMS
 from mcgd_agent.training.config import TrainConfig

@@ -14,7 +14,7 @@ import torch
 
 from data_tools.behavior.policy import BehaviorPolicy
 from data_tools.behavior.trainer import BehaviorTrainer
-from data_tools.tensor_files import UnsafeFileError, load_tensor_file
+from data_tools.common.tensor_files import UnsafeFileError, load_tensor_file
 from mcgd_agent.base.checkpoint import CHECKPOINT_NAME, load_checkpoint
 from mcgd_agent.training.trainer import Trainer
 

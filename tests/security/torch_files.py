@@ -9,8 +9,8 @@ from pathlib import Path
 
 import torch
 
-from data_tools.atomic import torch_save_to
-from data_tools.digests import write_with_digest
+from data_tools.common.atomic import torch_save_to
+from data_tools.common.digests import write_with_digest
 
 
 def rewrite_with_digest(

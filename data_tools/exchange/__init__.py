@@ -1,0 +1,1 @@
+"""Importers and exporters: OMAR's datasets in, Minari datasets out."""

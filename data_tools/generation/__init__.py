@@ -1,0 +1,1 @@
+"""Generating datasets of a known quality by rolling out the shipped behaviour policies."""
