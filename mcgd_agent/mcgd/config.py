@@ -113,7 +113,8 @@ class MCGDConfig:
     """Adam learning rate of the critics (1e-3, with the denoiser's; see denoiser_lr)."""
     q_weight: float = 0.1
     """lambda, the weight of the normalised Q term in L_ad: 0.1, the low end of the paper's
-    0.1-20 ("small for expert data"; measured in docs/research/mcgd-defaults.md and docs/research/imperfect-data.md)."""
+    0.1-20 ("small for expert data"; measured in docs/research/mcgd-defaults.md and
+    docs/research/imperfect-data.md)."""
     gamma: float = 0.99
     """Discount factor."""
     tau: float = 0.005
