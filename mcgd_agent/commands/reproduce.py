@@ -1,9 +1,10 @@
 """``mcgd reproduce``: its options, mounted on the ``mcgd`` command, and the files it writes;
 the work is :func:`mcgd_agent.experiments.reproduce.run_suite`.
 
-Beside the report (``--report``), ``--out`` holds ``results.json`` (or ``--json``) and
+Beside the report (``--report``), ``--out`` holds ``results.json`` (or ``--json``),
 ``marl-eval.json``, every episode's return in MARL-eval's layout
-(:mod:`mcgd_agent.experiments.marl_eval`).
+(:mod:`mcgd_agent.experiments.marl_eval`), and where the suite grades severities, each task's
+robustness curves in ``<task>/robustness.png``.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from mcgd_agent.commands.exit_codes import Terminated, stop_outcome
 from mcgd_agent.experiments.marl_eval import marl_eval_layout
 from mcgd_agent.experiments.report import failure_text, format_report
 from mcgd_agent.experiments.reproduce import run_suite
+from mcgd_agent.experiments.suite_jobs import robustness_pictures
 from mcgd_agent.experiments.suites import SUITES, load_suite
 from mcgd_envs.package_version import install_line
 
@@ -72,11 +74,14 @@ def _reproduce(args: argparse.Namespace) -> int:
     write_atomically(
         report_path, lambda temporary: Path(temporary).write_text(report), overwrite=args.overwrite
     )
+    pictures = robustness_pictures(results, out)
     print(report)
     print(
         f"mcgd reproduce: report in '{report_path}', raw results in '{json_path}', every "
         f"episode's return in MARL-eval's layout in '{out / MARL_EVAL_NAME}'."
     )
+    for picture in pictures:
+        print(f"mcgd reproduce: robustness curves in '{picture}'.")
     for error in results["errors"]:
         print(f"mcgd reproduce: failed: {failure_text(error)}", file=sys.stderr)
     return 1 if results["errors"] else 0

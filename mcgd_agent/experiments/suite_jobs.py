@@ -156,7 +156,8 @@ def robustness_of_runs(plan: TaskPlan, suite: Suite, root: Path) -> dict[str, di
     """``{method: {shift: summary}}``: the robustness scores of every run of ``plan``'s task
     under ``root`` that has its ``robustness.json``, summarised over the method's seeds as the
     suite's scores are (:func:`mcgd_envs.evaluation.summarize`), with ``"curve"``: the mean
-    over those runs of the return at each severity."""
+    over those runs of the return at each severity, and ``"points"``: at each severity, the
+    summary over runs of their mean returns (what :func:`robustness_pictures` draws)."""
     from mcgd_envs.evaluation import summarize
 
     by_method: dict[str, dict[str, Any]] = {}
@@ -166,10 +167,46 @@ def robustness_of_runs(plan: TaskPlan, suite: Suite, root: Path) -> dict[str, di
         if runs:
             by_method[method] = {
                 shift: summarize([run["robustness"][shift]["per_seed"][0] for run in runs])
-                | {"curve": _mean_curve([run["curves"][shift] for run in runs])}
+                | {
+                    "curve": _mean_curve([run["curves"][shift] for run in runs]),
+                    "points": [
+                        summarize([point["mean"] for point in points])
+                        for points in zip(*(run["curves"][shift] for run in runs))
+                    ],
+                }
                 for shift in runs[0]["robustness"]
             }
     return by_method
+
+
+def robustness_pictures(results: Mapping[str, Any], root: Path) -> list[Path]:
+    """Draws, for every task of a suite's ``results`` that grades severities, each method's
+    robustness curves (IQM over its seeds' mean returns at each severity, with the 95 %
+    interval as a band; :func:`mcgd_envs.robustness.plot_robustness`) into
+    ``root/<task>/robustness.png``; returns the pictures' paths."""
+    from data_tools.common.atomic import write_atomically
+    from mcgd_envs.robustness import METADATA, plot_robustness
+
+    grid = sorted({0.0, *results.get("severities", ())})  # the runs' grid: 0 comes first
+    pictures = []
+    for env_id, task in results["tasks"].items():
+        if not task.get("robustness"):
+            continue
+        by_method = {
+            method: {
+                "severities": grid,
+                "curves": {shift: summary["points"] for shift, summary in shifts.items()},
+                "robustness": shifts,
+                METADATA: {"env_id": env_id},
+            }
+            for method, shifts in task["robustness"].items()
+        }
+        path = root / TaskPlan(**task["plan"]).slug / "robustness.png"
+        write_atomically(
+            path, lambda temporary, curves=by_method: plot_robustness(curves, temporary)
+        )
+        pictures.append(path)
+    return pictures
 
 
 def _mean_curve(curves: list[list[Mapping[str, Any]]]) -> list[float]:

@@ -284,7 +284,7 @@ def test_a_suite_with_severities_scores_every_run_along_them_and_reports_the_rob
 ):
     import dataclasses
 
-    from mcgd_agent.experiments.suite_jobs import ROBUSTNESS_NAME, run_path
+    from mcgd_agent.experiments.suite_jobs import ROBUSTNESS_NAME, robustness_pictures, run_path
 
     suite = dataclasses.replace(TINY, shifts=("none", "dropout"), severities=(0.5, 1.0))
     results = run_suite(suite, tmp_path, progress=False)
@@ -304,9 +304,26 @@ def test_a_suite_with_severities_scores_every_run_along_them_and_reports_the_rob
             assert curves["curves"]["dropout"][2]["per_seed"] == standard["dropout"]["per_seed"]
         assert len(robustness[method]["dropout"]["per_seed"]) == 2
         assert len(robustness[method]["dropout"]["curve"]) == 3
+        points = robustness[method]["dropout"]["points"]  # each severity over the two seeds
+        seed_means = [
+            [
+                json.loads((run_path(plan, method, seed, tmp_path) / ROBUSTNESS_NAME).read_text())[
+                    "curves"
+                ]["dropout"][index]["mean"]
+                for seed in suite.seeds
+            ]
+            for index in range(3)
+        ]
+        assert [point["per_seed"] for point in points] == seed_means
+        assert robustness[method]["dropout"]["curve"] == pytest.approx(
+            [sum(means) / 2 for means in seed_means]
+        )
     report = format_report(results, "mcgd reproduce --suite tiny")
     assert "Robustness along severities 0.5, 1" in report
     assert "- dropout: P(MCGD more robust than bc) = " in report
+    (picture,) = robustness_pictures(results, tmp_path)
+    assert picture == tmp_path / plan.slug / "robustness.png"
+    assert picture.read_bytes().startswith(b"\x89PNG")
 
 
 def spread_suite_file(folder, eval_episodes=1, **fields):
