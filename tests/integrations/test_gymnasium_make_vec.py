@@ -323,10 +323,11 @@ VECTOR_WRAPPERS = {
     "RecordEpisodeStatistics": vector_wrappers.RecordEpisodeStatistics,
 }
 """Every vector wrapper of ``gymnasium.wrappers.vector`` that applies to these tasks, over
-the Dict observations or their flattened form. Left out: the image wrappers (Grayscale,
-Resize), the rendering ones (RecordVideo, HumanRendering: the engine does not render; use
+the Dict observations or their flattened form (the conversions to torch tensors are tested
+below, where array-api-compat is installed). Left out: the image wrappers (Grayscale, Resize),
+the rendering ones (RecordVideo, HumanRendering: the engine does not render; use
 ``vectorization_mode="sync"``), RescaleObservation (the observations are unbounded) and the
-array conversions (they need jax or array-api-compat, not dependencies of the suite)."""
+conversions to jax (JaxToNumpy, JaxToTorch: jax is not a dependency of the suite)."""
 
 
 @pytest.mark.parametrize("name", VECTOR_WRAPPERS)
@@ -345,3 +346,28 @@ def test_every_gymnasium_vector_wrapper_runs_across_autoresets(name):
     if name == "RecordEpisodeStatistics":
         assert len(envs.return_queue) == 6 and set(envs.length_queue) == {3}
     envs.close()
+
+
+@pytest.mark.parametrize("name", ["NumpyToTorch", "ArrayConversion"])
+def test_the_torch_conversion_wrappers_run_across_autoresets(name):
+    pytest.importorskip(
+        "array_api_compat",
+        reason="Gymnasium's array conversions need array-api-compat: pip install -e "
+        "'.[clients]' in the checkout",
+    )
+    torch = pytest.importorskip("torch")
+    flat = _flat(gymnasium.make_vec("mcgd/Spread-v0", 3, max_cycles=3))
+    if name == "NumpyToTorch":
+        envs = vector_wrappers.NumpyToTorch(flat)
+    else:
+        envs = vector_wrappers.ArrayConversion(flat, env_xp=np, target_xp=torch)
+    observations, _ = envs.reset(seed=0)
+    assert isinstance(observations, torch.Tensor) and observations.shape == (3, 54)
+    envs.action_space.seed(0)
+    ended = 0
+    for _ in range(8):
+        action = torch.as_tensor(envs.action_space.sample())
+        observations, rewards, terminated, truncated, _ = envs.step(action)
+        assert isinstance(rewards, torch.Tensor) and observations.shape == (3, 54)
+        ended += int((terminated | truncated).sum())
+    assert ended == 6
