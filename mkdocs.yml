@@ -24,7 +24,9 @@ nav:
       - MCGD's defaults: research/mcgd-defaults.md
       - A training step's cost: research/training-step-cost.md
       - Imperfect data: research/imperfect-data.md
-  - Evaluation: evaluate-your-policy.md
+  - Evaluation:
+      - Evaluate your policy: evaluate-your-policy.md
+      - Robustness curves: robustness.md
   - Errors: errors.md
   - Security: security.md
   - API reference:
