@@ -122,9 +122,10 @@ class MPEVectorEnv(WritableWhenUnpickled):
             raise RuntimeError("call reset() before step().")
         batch = check_batch_actions(actions, (self.num_envs, len(self.possible_agents), ACT_DIM))
         held = checked_hold(hold, self.num_envs)
-        kept = self._worlds.kinematics[..., held].copy()
+        holding = held.any()
+        kept = self._worlds.kinematics[..., held].copy() if holding else None
         rewards, prey_reward = self._worlds.step(batch)
-        if held.any():  # the step moved every world: put the held ones back
+        if holding:  # the step moved every world: put the held ones back
             self._worlds.kinematics[..., held] = kept
             rewards[held] = 0.0
             if prey_reward is not None:
