@@ -371,3 +371,27 @@ def test_the_torch_conversion_wrappers_run_across_autoresets(name):
         assert isinstance(rewards, torch.Tensor) and observations.shape == (3, 54)
         ended += int((terminated | truncated).sum())
     assert ended == 6
+
+
+@pytest.mark.parametrize(
+    "env_id", ["mcgd/Spread-Dropout-v0", "mcgd/HalfCheetah-2x3-AttributeShift-v0"]
+)
+def test_each_worlds_flat_infos_are_its_twin_envs_across_autoresets(env_id):
+    envs = gymnasium.make_vec(env_id, 3, max_cycles=3, autoreset_mode="SameStep")
+    twins = [mcgd_envs.make_parallel(env_id, max_cycles=3) for _ in range(3)]
+    agents = envs.engine.possible_agents
+    _, infos = envs.reset(seed=2)
+    twin_infos = [twin.reset(seed=2 + world)[1][agents[0]] for world, twin in enumerate(twins)]
+    envs.action_space.seed(0)
+    for _ in range(7):  # across two autoresets
+        for world, expected in enumerate(twin_infos):
+            for key, value in expected.items():
+                np.testing.assert_allclose(infos[key][world], value, rtol=1e-6, err_msg=key)
+        actions = envs.action_space.sample()
+        *_, infos = envs.step(actions)
+        per_agent = actions.reshape(3, len(agents), -1)
+        for world, twin in enumerate(twins):
+            *_, truncations, step_infos = twin.step(dict(zip(agents, per_agent[world])))
+            twin_infos[world] = step_infos[agents[0]]
+            if truncations[agents[0]]:
+                twin_infos[world] = twin.reset()[1][agents[0]]
