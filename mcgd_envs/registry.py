@@ -157,16 +157,13 @@ def make_parallel(env_id: str, info_format: str = "flat", **kwargs: Any):
     >>> import mcgd_envs
     >>> env = mcgd_envs.make_parallel("mcgd/Spread-v0", shift="dropout")
     """
-    from mcgd_envs.info_formats import FlatInfos, checked_info_format
+    from mcgd_envs.info_formats import checked_info_format
+    from mcgd_envs.wrappers.task_keywords import wrapped_parallel
 
-    flat = checked_info_format(info_format) == "flat"
+    checked_info_format(info_format)  # before any env is built
     module, merged, rule = _resolve(env_id, kwargs)
     env = _construct(env_id, module.parallel_env, info_format="nested", **merged)
-    if rule is not None:
-        from mcgd_envs.wrappers.parallel import ShiftWrapper
-
-        env = ShiftWrapper(env, rule)
-    return FlatInfos(env) if flat else env
+    return wrapped_parallel(env, rule, info_format)
 
 
 def make_aec(env_id: str, info_format: str = "flat", **kwargs: Any):

@@ -36,15 +36,9 @@ def task_constructors(
         },
     )
 
-    def parallel_env(
-        shift: str | None = None,
-        shift_options: dict | None = None,
-        info_format: str = "flat",
-        **kwargs: Any,
-    ) -> MaMuJoCoParallelEnv:
-        from mcgd_envs.wrappers.task_keywords import shifted_parallel
+    from mcgd_envs.wrappers.task_keywords import parallel_constructor
 
-        return shifted_parallel(raw_env(**kwargs), shift, shift_options, info_format)
+    parallel_env = parallel_constructor(raw_env)
 
     def env(**kwargs: Any) -> AECEnv:
         return parallel_to_aec(parallel_env(**kwargs))

@@ -215,16 +215,7 @@ def pettingzoo_constructors(
         """The task through PettingZoo's AEC API (``parallel_to_aec`` of the parallel env)."""
         return parallel_to_aec(parallel_env(**kwargs))
 
-    def parallel_env(
-        shift: str | None = None,
-        shift_options: dict | None = None,
-        info_format: str = "flat",
-        **kwargs: Any,
-    ) -> MPEParallelEnv:
-        """The task through PettingZoo's parallel API, under ``shift`` where one is named,
-        with infos in ``info_format``."""
-        from mcgd_envs.wrappers.task_keywords import shifted_parallel
+    from mcgd_envs.wrappers.task_keywords import parallel_constructor
 
-        return shifted_parallel(raw_env(**kwargs), shift, shift_options, info_format)
-
+    parallel_env = parallel_constructor(raw_env)
     return env, parallel_env
