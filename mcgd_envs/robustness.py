@@ -67,7 +67,7 @@ def evaluate_severities(
             :data:`SHIFTED`, a severity a shift refuses (named by the shift), or whatever
             :func:`~mcgd_envs.evaluation.evaluate_under_shifts` refuses.
     """
-    grid = _checked_grid(severities)
+    grid = severity_grid(severities)
     unknown = [shift for shift in shifts if shift not in SHIFTED]
     if unknown or not shifts:
         raise ValueError(f"robustness curves grade the shifts {list(SHIFTED)}; got {list(shifts)}.")
@@ -186,7 +186,13 @@ def format_robustness(results_by_policy: Mapping[str, Mapping[str, Any]]) -> str
     return "\n".join(lines) + "\n"
 
 
-def _checked_grid(severities: Sequence[float]) -> list[float]:
+def severity_grid(severities: Sequence[float]) -> list[float]:
+    """The grid a curve is scored along: ``severities`` as floats, with the standard world's 0
+    first where it is missing.
+
+    Raises:
+        ValueError: a value that is not a finite number >= 0, or a grid that does not increase.
+    """
     try:
         grid = [float(severity) for severity in severities]
     except (TypeError, ValueError):

@@ -185,13 +185,13 @@ def robustness_pictures(results: Mapping[str, Any], root: Path) -> list[Path]:
     interval as a band; :func:`mcgd_envs.robustness.plot_robustness`) into
     ``root/<task>/robustness.png``; returns the pictures' paths."""
     from data_tools.common.atomic import write_atomically
-    from mcgd_envs.robustness import METADATA, plot_robustness
+    from mcgd_envs.robustness import METADATA, plot_robustness, severity_grid
 
-    grid = sorted({0.0, *results.get("severities", ())})  # the runs' grid: 0 comes first
     pictures = []
     for env_id, task in results["tasks"].items():
         if not task.get("robustness"):
             continue
+        grid = severity_grid(results["severities"])  # the runs' grid: 0 first
         by_method = {
             method: {
                 "severities": grid,
