@@ -249,5 +249,3 @@ def check_servable(config: dict, env_id: str) -> None:
             f"{trained_for} and {env_id} differ in (state size, joint action size, family): "
             f"{sizes[0]} against {sizes[1]}; the run cannot act in {env_id}."
         )
-
-
