@@ -19,6 +19,8 @@ from typing import Any
 import torch
 from torch import nn
 
+from mcgd_agent.base.noise import RandomStream, stream_device, uniform
+
 Losses = dict[str, torch.Tensor]
 """What an update returns: each loss by name, a detached float ``()`` tensor on the learner's
 device, read back to the host only when it is logged (``float(loss)``)."""
@@ -100,7 +102,7 @@ def normalised_q_loss(q_values: torch.Tensor, first_head: bool | torch.Tensor) -
 
 
 def critics_q_term(
-    critics: nn.Module, inputs: torch.Tensor, actions: torch.Tensor, generator: torch.Generator
+    critics: nn.Module, inputs: torch.Tensor, actions: torch.Tensor, generator: RandomStream
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Diffusion-QL's Q term of a policy's ``actions``, the heads chosen by a coin of
     ``generator``; the gradient reaches ``actions``, not the critics.
@@ -125,9 +127,9 @@ def with_q_gap(losses: Losses) -> Losses:
     return losses | {"q_gap": losses["q_policy"] - losses["q_mean"]}
 
 
-def coin(generator: torch.Generator) -> torch.Tensor:
+def coin(generator: RandomStream) -> torch.Tensor:
     """A fair coin on ``generator``'s device: bool ``()``, true with probability 1/2."""
-    return torch.rand((), generator=generator, device=generator.device) < 0.5
+    return uniform((), generator, stream_device(generator)) < 0.5
 
 
 def learner_state(learner: Any, names: Sequence[str]) -> dict[str, Any]:

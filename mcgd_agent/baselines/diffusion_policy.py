@@ -20,6 +20,7 @@ import torch
 
 from mcgd_agent.base.device import module_device
 from mcgd_agent.base.joint_policy import JointPolicy
+from mcgd_agent.base.noise import RandomStream, standard_normal
 from mcgd_agent.baselines.config import DiffusionQLConfig
 from mcgd_agent.baselines.networks import AgentDenoisers, DecentralisedCritics
 from mcgd_agent.diffusion.node_diffusion import NodeDiffusion
@@ -90,7 +91,7 @@ def reverse_chain(
     denoisers: AgentDenoisers,
     nodes: NodeDiffusion,
     observations: torch.Tensor,
-    generator: torch.Generator | None = None,
+    generator: RandomStream = None,
 ) -> torch.Tensor:
     """DDPM ancestral sampling of every agent's action, ``a_K ~ N(0, I)`` down to ``a_0``.
 
@@ -110,7 +111,7 @@ def reverse_chain(
     batch, num_agents, _ = observations.shape
     device = observations.device
     shape = (batch, num_agents, denoisers.act_dim)
-    actions = torch.randn(shape, generator=generator, device=device)
+    actions = standard_normal(shape, generator, device)
     factor = isotropic_factor(actions)
     for step in range(nodes.schedule.num_steps, 0, -1):
         predicted = predicted_clean(denoisers, nodes, actions, step, observations)

@@ -35,6 +35,7 @@ from mcgd_agent.base.learning import (
     polyak_update,
     with_q_gap,
 )
+from mcgd_agent.base.noise import integers, standard_normal
 from mcgd_agent.baselines.config import DiffusionQLConfig
 from mcgd_agent.baselines.diffusion_policy import (
     DiffusionQLPolicy,
@@ -117,14 +118,10 @@ class DiffusionQLLearner(BaselineLearner):
         self, observations: torch.Tensor, actions: torch.Tensor, inputs: torch.Tensor
     ) -> Losses:
         config, nodes = self.config, self.nodes
-        steps = torch.randint(
-            1,
-            nodes.schedule.num_steps + 1,
-            (actions.shape[0],),
-            generator=self.generator,
-            device=self.device,
+        steps = integers(
+            1, nodes.schedule.num_steps + 1, (actions.shape[0],), self.generator, self.device
         )
-        noise = torch.randn(actions.shape, generator=self.generator, device=self.device)
+        noise = standard_normal(actions.shape, self.generator, self.device)
         noisy_actions = nodes.add_noise(actions, noise, steps, isotropic_factor(actions))
         target = noise if self.denoisers.predicts_noise else actions
         action_loss = F.mse_loss(self.denoisers(noisy_actions, steps, observations), target)

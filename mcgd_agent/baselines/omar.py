@@ -27,6 +27,7 @@ import torch
 import torch.nn.functional as F
 
 from mcgd_agent.base.learning import Losses, frozen, gradient_step, polyak_update, with_q_gap
+from mcgd_agent.base.noise import RandomStream, standard_normal, uniform
 from mcgd_agent.baselines.config import OMARConfig
 from mcgd_agent.baselines.learner import ActorCriticLearner, td_critic_loss
 from mcgd_agent.baselines.networks import DecentralisedCritics
@@ -74,7 +75,7 @@ def importance_sampled_penalty(
 
 
 def actions_around(
-    centres: torch.Tensor, samples: int, noise_std: float, generator: torch.Generator | None = None
+    centres: torch.Tensor, samples: int, noise_std: float, generator: RandomStream = None
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """``samples`` actions per agent and transition around ``centres``: ``centres + N(0,
     noise_std^2)`` clipped to ``[-1, 1]``, and the log density of their noise (the clipping is
@@ -89,9 +90,7 @@ def actions_around(
     Returns:
         Actions float ``(S, B, n, d)`` in ``[-1, 1]`` and log densities float ``(S, B, n)``.
     """
-    noise = noise_std * torch.randn(
-        (samples, *centres.shape), generator=generator, device=centres.device
-    )
+    noise = noise_std * standard_normal((samples, *centres.shape), generator, centres.device)
     log_density = torch.distributions.Normal(0.0, noise_std).log_prob(noise).sum(dim=-1)
     return (centres + noise).clamp(-1.0, 1.0), log_density
 
@@ -116,7 +115,7 @@ def cem_search(
     q_function: QFunction,
     shape: tuple[int, int, int],
     config: OMARConfig,
-    generator: torch.Generator | None = None,
+    generator: RandomStream = None,
     device: torch.device | str | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The best action a cross-entropy search finds for every agent and transition.
@@ -140,7 +139,7 @@ def cem_search(
     std = torch.full(shape, config.cem_sigma, device=device)
     elites = elite_values = None
     for _ in range(config.cem_iterations):
-        noise = torch.randn((config.cem_samples, *shape), generator=generator, device=device)
+        noise = standard_normal((config.cem_samples, *shape), generator, device)
         candidates = (mean + std * noise).clamp(-1.0, 1.0)
         values = q_function(candidates)
         if elites is not None:
@@ -185,10 +184,8 @@ class OMARLearner(ActorCriticLearner):
         td_loss, q_values = td_critic_loss(
             self.critics, self.target_critics, batch, inputs, next_actions, config.gamma
         )
-        uniform = torch.rand(
-            (config.cql_samples, *actions.shape), generator=self.generator, device=self.device
-        )
-        uniform_actions = 2 * uniform - 1
+        draw = uniform((config.cql_samples, *actions.shape), self.generator, self.device)
+        uniform_actions = 2 * draw - 1
         if config.cql_policy_samples == 0:
             sampled_q = sampled_values(self.critics, inputs, uniform_actions)
             penalty = conservative_penalty(q_values, sampled_q)

@@ -29,6 +29,7 @@ from typing import NamedTuple
 
 import torch
 
+from mcgd_agent.base.noise import RandomStream, integers, uniform
 from mcgd_agent.diffusion.graph import select_agents
 from mcgd_agent.diffusion.heat_kernel import HeatKernel
 from mcgd_agent.diffusion.schedule import NoiseSchedule, Steps
@@ -136,7 +137,7 @@ class EdgeDiffusion:
         return select_agents(self.cumulative(steps), clean_slots)
 
     def q_sample(
-        self, clean_slots: torch.Tensor, steps: Steps, generator: torch.Generator | None = None
+        self, clean_slots: torch.Tensor, steps: Steps, generator: RandomStream = None
     ) -> torch.Tensor:
         """Noisy slots ``x_k ~ Cat(x_0 Qbar_k)``, each slot drawn independently.
 
@@ -150,9 +151,7 @@ class EdgeDiffusion:
         """
         return sample_categorical(self.q_probabilities(clean_slots, steps), generator)
 
-    def sample_prior(
-        self, num_slots: int, generator: torch.Generator | None = None
-    ) -> torch.Tensor:
+    def sample_prior(self, num_slots: int, generator: RandomStream = None) -> torch.Tensor:
         """Slots at step ``K``: the stationary distribution, uniform over the ``n`` agents.
 
         Returns:
@@ -160,7 +159,7 @@ class EdgeDiffusion:
         """
         shape = (self.batch_size, self.num_agents, num_slots)
         device = self.time_scale.device
-        return torch.randint(self.num_agents, shape, generator=generator, device=device)
+        return integers(0, self.num_agents, shape, generator, device)
 
     def posterior(
         self,
@@ -220,7 +219,7 @@ class EdgeDiffusion:
         clean_probabilities: torch.Tensor,
         steps: Steps,
         earlier_steps: Steps | None = None,
-        generator: torch.Generator | None = None,
+        generator: RandomStream = None,
     ) -> torch.Tensor:
         """Slots ``x_s`` drawn from :meth:`posterior`; long ``(B, n, k)``."""
         probabilities = self.posterior(noisy_slots, clean_probabilities, steps, earlier_steps)
@@ -305,9 +304,7 @@ def posterior_weights(
     return likelihood * prior
 
 
-def sample_categorical(
-    probabilities: torch.Tensor, generator: torch.Generator | None = None
-) -> torch.Tensor:
+def sample_categorical(probabilities: torch.Tensor, generator: RandomStream = None) -> torch.Tensor:
     """One draw per row of ``probabilities`` by inverting the cumulative distribution.
 
     Args:
@@ -320,13 +317,8 @@ def sample_categorical(
     """
     cumulative = probabilities.cumsum(-1)
     cumulative = cumulative / cumulative[..., -1:]
-    uniform = torch.rand(
-        cumulative.shape[:-1] + (1,),
-        generator=generator,
-        dtype=cumulative.dtype,
-        device=cumulative.device,
-    )
-    return (cumulative <= uniform).sum(-1)
+    draw = uniform(cumulative.shape[:-1] + (1,), generator, cumulative.device, cumulative.dtype)
+    return (cumulative <= draw).sum(-1)
 
 
 def edge_cross_entropy(edge_logits: torch.Tensor, clean_adjacency: torch.Tensor) -> torch.Tensor:

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import torch
 
+from mcgd_agent.base.noise import RandomStream, standard_normal
 from mcgd_agent.diffusion.graph import select_agents
 from mcgd_agent.diffusion.schedule import NoiseSchedule, Steps
 from mcgd_agent.diffusion.value_checks import refuse_where
@@ -154,14 +155,11 @@ class NodeDiffusion:
         clean_actions: torch.Tensor,
         steps: Steps,
         noise_factor: torch.Tensor,
-        generator: torch.Generator | None = None,
+        generator: RandomStream = None,
     ) -> torch.Tensor:
         """A draw of ``a_k ~ q(a_k | a_0)`` (Eq. 11); float ``(B, n, d)``."""
-        standard_noise = torch.randn(
-            clean_actions.shape,
-            generator=generator,
-            dtype=clean_actions.dtype,
-            device=clean_actions.device,
+        standard_noise = standard_normal(
+            clean_actions.shape, generator, clean_actions.device, clean_actions.dtype
         )
         return self.add_noise(clean_actions, standard_noise, steps, noise_factor)
 
@@ -202,7 +200,7 @@ class NodeDiffusion:
         steps: Steps,
         noise_factor: torch.Tensor,
         earlier_steps: Steps | None = None,
-        generator: torch.Generator | None = None,
+        generator: RandomStream = None,
     ) -> torch.Tensor:
         """A draw of ``a_s`` from :meth:`posterior_mean_variance` with ``Sigma_i``-shaped noise.
 
@@ -215,9 +213,7 @@ class NodeDiffusion:
         mean, variance = self.posterior_mean_variance(
             noisy_actions, predicted_clean, steps, earlier_steps
         )
-        standard_noise = torch.randn(
-            mean.shape, generator=generator, dtype=mean.dtype, device=mean.device
-        )
+        standard_noise = standard_normal(mean.shape, generator, mean.device, mean.dtype)
         return mean + variance.sqrt() * _shape_noise(noise_factor, standard_noise)
 
     def ddim_step(

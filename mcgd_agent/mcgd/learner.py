@@ -40,6 +40,7 @@ from mcgd_agent.base.learning import (
     polyak_update,
     with_q_gap,
 )
+from mcgd_agent.base.noise import integers
 from mcgd_agent.diffusion.edge_diffusion import edge_cross_entropy
 from mcgd_agent.diffusion.graph import CoordinationGraph
 from mcgd_agent.diffusion.value_checks import trusted_values
@@ -179,12 +180,8 @@ class MCGDLearner:
     ) -> Losses:
         config, processes, actions = self.config, self.processes, batch["actions"]
         batch_size = actions.shape[0]
-        steps = torch.randint(
-            1,
-            processes.schedule.num_steps + 1,
-            (batch_size,),
-            generator=self.generator,
-            device=self.device,
+        steps = integers(
+            1, processes.schedule.num_steps + 1, (batch_size,), self.generator, self.device
         )
         if processes.edge_diffusion:
             noisy_slots = processes.edges(graph).q_sample(graph.neighbours, steps, self.generator)

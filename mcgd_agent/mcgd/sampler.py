@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import torch
 
+from mcgd_agent.base.noise import RandomStream, integers, standard_normal, uniform
 from mcgd_agent.diffusion.edge_diffusion import posterior_weights, sample_categorical
 from mcgd_agent.diffusion.graph import CoordinationGraph
 from mcgd_agent.diffusion.node_diffusion import decode_one_hot, one_hot_actions
@@ -76,18 +77,16 @@ class ChainTrace:
 def candidate_actions(
     shape: tuple[int, int, int, int],
     discrete: bool,
-    generator: torch.Generator | None,
+    generator: RandomStream,
     device: torch.device | str | None = None,
 ) -> torch.Tensor:
     """``N`` random actions per agent on ``device`` (default the CPU): ``shape = (B, N, n, d)``;
     uniform in ``[-1, 1]^d``, or one-hot vectors of uniformly drawn actions if ``discrete``."""
     batch, count, agents, action_dim = shape
     if discrete:
-        indices = torch.randint(
-            action_dim, (batch, count, agents), generator=generator, device=device
-        )
+        indices = integers(0, action_dim, (batch, count, agents), generator, device)
         return one_hot_actions(indices.flatten(1), action_dim).view(shape)
-    return torch.rand(shape, generator=generator, device=device) * 2 - 1
+    return uniform(shape, generator, device) * 2 - 1
 
 
 def best_candidates(
@@ -111,9 +110,7 @@ def best_candidates(
     return candidates.gather(1, index).squeeze(1)
 
 
-def initial_nodes(
-    own_actions: torch.Tensor, chains: str, generator: torch.Generator | None
-) -> torch.Tensor:
+def initial_nodes(own_actions: torch.Tensor, chains: str, generator: RandomStream) -> torch.Tensor:
     """The nodes ``A_K`` of every chain.
 
     Args:
@@ -129,7 +126,7 @@ def initial_nodes(
         return own_actions.clone()
     batch, num_agents, action_dim = own_actions.shape
     shape = (batch, num_agents, num_agents, action_dim)
-    nodes = torch.randn(shape, generator=generator, device=own_actions.device)
+    nodes = standard_normal(shape, generator, own_actions.device)
     diagonal = torch.arange(num_agents, device=own_actions.device)
     nodes[:, diagonal, diagonal] = own_actions
     return nodes.view(batch * num_agents, num_agents, action_dim)
@@ -151,7 +148,7 @@ def sample_actions(
     processes: GraphDiffusion,
     observations: torch.Tensor,
     settings: SamplerSettings,
-    generator: torch.Generator | None = None,
+    generator: RandomStream = None,
     discrete: bool = False,
     trace: ChainTrace | None = None,
 ) -> torch.Tensor:
@@ -237,7 +234,7 @@ class EdgeChain:
         graph: CoordinationGraph,
         copies: int,
         steps: list[int],
-        generator: torch.Generator | None,
+        generator: RandomStream,
     ) -> None:
         self.generator = generator
         if processes.edge_diffusion:
@@ -273,7 +270,7 @@ def _update_nodes(
     step: int,
     earlier: int,
     neighbours: torch.Tensor,
-    generator: torch.Generator | None,
+    generator: RandomStream,
 ) -> torch.Tensor:
     """The nodes at step ``earlier``; DDPM's ``Sigma_i`` comes from the predicted actions."""
     if node_update == "replace":
