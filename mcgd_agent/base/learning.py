@@ -12,14 +12,17 @@ None of them reads a tensor back to the host, so an update runs without waiting 
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 from torch import nn
 
 from mcgd_agent.base.noise import RandomStream, stream_device, uniform
+
+if TYPE_CHECKING:
+    from mcgd_agent.base.seed_stack import SeedStack
 
 Losses = dict[str, torch.Tensor]
 """What an update returns: each loss by name, a detached float ``()`` tensor on the learner's
@@ -39,15 +42,32 @@ def adam(parameters: Iterable[nn.Parameter], lr: float) -> torch.optim.Adam:
 
 
 def gradient_step(
-    optimizer: torch.optim.Optimizer, loss: torch.Tensor, module: nn.Module, grad_clip: float
-) -> torch.Tensor:
-    """Backpropagates ``loss`` and steps ``optimizer``, the gradient norm of ``module`` clipped
-    at ``grad_clip`` (0: no clipping).
+    optimizer: torch.optim.Optimizer,
+    module: nn.Module,
+    grad_clip: float,
+    loss_of: Callable[..., tuple[torch.Tensor, Losses]],
+    *inputs: Any,
+    stack: SeedStack | None = None,
+) -> tuple[Losses, torch.Tensor]:
+    """Steps ``optimizer`` down the gradient of ``loss_of(*inputs)`` with respect to
+    ``module``, its norm clipped at ``grad_clip`` (0: no clipping).
+
+    Args:
+        optimizer: over ``module``'s parameters.
+        loss_of: ``(*inputs) -> (loss, logs)``, a scalar loss and detached logs by name; it
+            may read any of the learner's networks.
+        inputs: what ``loss_of`` reads besides the networks: tensors, or dicts and tuples of
+            them.
+        stack: the learner's :class:`~mcgd_agent.base.seed_stack.SeedStack` where it trains
+            seeds as one (each seed's gradient, clipped by its own norm); ``None`` for one run.
 
     Returns:
-        The gradient's total 2-norm before clipping, a float ``()`` tensor on the device
-        (logged as ``*_grad_norm``).
+        The logs, and the gradient's total 2-norm before clipping (logged as
+        ``*_grad_norm``): float ``()`` tensors on the device, ``(S,)`` for a stack.
     """
+    if stack is not None:
+        return stack.gradient_step(optimizer, module, grad_clip, loss_of, inputs)
+    loss, logs = loss_of(*inputs)
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
     if grad_clip > 0:
@@ -56,7 +76,7 @@ def gradient_step(
         gradients = [p.grad for p in module.parameters() if p.grad is not None]
         norm = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(gradients)))
     optimizer.step()
-    return norm.detach()
+    return logs, norm.detach()
 
 
 @torch.no_grad()
@@ -76,12 +96,20 @@ def _float_tensors(module: nn.Module) -> list[torch.Tensor]:
 @contextmanager
 def frozen(module: nn.Module) -> Iterator[nn.Module]:
     """``module`` with ``requires_grad`` off inside the block: an actor's loss flows through the
-    critics to the actions without filling the critics' gradients."""
-    module.requires_grad_(False)
+    critics to the actions without filling the critics' gradients.
+
+    In a stack's per-seed step (:mod:`mcgd_agent.base.seed_stack`) the networks hold plain
+    per-seed tensors, not parameters, and only the trained network is differentiated; those
+    are left as they are."""
+    parameters = [p for p in module.parameters() if isinstance(p, nn.Parameter)]
+    switched = [p for p in parameters if p.requires_grad]
+    for parameter in switched:
+        parameter.requires_grad_(False)
     try:
         yield module
     finally:
-        module.requires_grad_(True)
+        for parameter in switched:
+            parameter.requires_grad_(True)
 
 
 def normalised_q_loss(q_values: torch.Tensor, first_head: bool | torch.Tensor) -> torch.Tensor:
@@ -97,8 +125,9 @@ def normalised_q_loss(q_values: torch.Tensor, first_head: bool | torch.Tensor) -
     """
     means = q_values.flatten(1).mean(dim=1)  # (2,)
     scales = q_values.abs().flatten(1).mean(dim=1).detach()
-    ascent = torch.where(torch.as_tensor(first_head, device=means.device), 0, 1)
-    return -means[ascent] / scales[1 - ascent]
+    first = torch.as_tensor(first_head, device=means.device)
+    ascended = torch.where(first, means[0], means[1])
+    return -ascended / torch.where(first, scales[1], scales[0])
 
 
 def critics_q_term(

@@ -41,10 +41,16 @@ class BCLearner(BaselineLearner):
         Returns:
             ``action_loss``, the MSE before the step, and ``policy_grad_norm``.
         """
-        loss = F.mse_loss(self.actors(batch["observations"]), batch["actions"])
-        grad_norm = gradient_step(self.actor_optimizer, loss, self.actors, grad_clip=0.0)
+        inputs = {key: batch[key] for key in self.batch_keys}
+        losses, grad_norm = gradient_step(
+            self.actor_optimizer, self.actors, 0.0, self._action_loss, inputs, stack=self.seed_stack
+        )
         self.updates += 1
-        return {"action_loss": loss.detach(), "policy_grad_norm": grad_norm}
+        return losses | {"policy_grad_norm": grad_norm}
+
+    def _action_loss(self, batch: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor, Losses]:
+        loss = F.mse_loss(self.actors(batch["observations"]), batch["actions"])
+        return loss, {"action_loss": loss.detach()}
 
     def make_policy(self, seed: int) -> ActorPolicy:
         """The actors as a policy."""

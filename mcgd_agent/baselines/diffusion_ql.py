@@ -85,11 +85,27 @@ class DiffusionQLLearner(BaselineLearner):
             ``q_policy`` (the critics' mean on the chain's actions), ``policy_grad_norm`` and
             ``q_gap = q_policy - q_mean``.
         """
-        config = self.config
-        inputs = self.critics.inputs(batch["observations"])
+        config, stack = self.config, self.seed_stack
+        batch = {key: batch[key] for key in self.batch_keys}
         with trusted_values():  # steps the learner drew itself: no value read back
-            losses = self._update_critics(batch, inputs)
-            losses |= self._update_denoisers(batch["observations"], batch["actions"], inputs)
+            losses, grad_norm = gradient_step(
+                self.critic_optimizer,
+                self.critics,
+                config.grad_clip,
+                self._critic_loss,
+                batch,
+                stack=stack,
+            )
+            denoiser_losses, denoiser_grad_norm = gradient_step(
+                self.denoiser_optimizer,
+                self.denoisers,
+                config.grad_clip,
+                self._denoiser_loss,
+                batch,
+                stack=stack,
+            )
+        losses |= denoiser_losses
+        losses |= {"critic_grad_norm": grad_norm, "policy_grad_norm": denoiser_grad_norm}
         if self.updates < config.ema_start:
             polyak_update(self.ema_denoisers, self.denoisers, 1.0)
         elif self.updates % config.ema_every == 0:
@@ -98,8 +114,9 @@ class DiffusionQLLearner(BaselineLearner):
         self.updates += 1
         return with_q_gap(losses)
 
-    def _update_critics(self, batch: Mapping[str, torch.Tensor], inputs: torch.Tensor) -> Losses:
+    def _critic_loss(self, batch: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor, Losses]:
         config = self.config
+        inputs = self.critics.inputs(batch["observations"])
         with torch.no_grad():
             next_actions = reverse_chain(
                 self.ema_denoisers, self.nodes, batch["next_observations"], self.generator
@@ -107,17 +124,12 @@ class DiffusionQLLearner(BaselineLearner):
         loss, q_values = td_critic_loss(
             self.critics, self.target_critics, batch, inputs, next_actions, config.gamma
         )
-        grad_norm = gradient_step(self.critic_optimizer, loss, self.critics, config.grad_clip)
-        return {
-            "critic_loss": loss.detach(),
-            "q_mean": q_values.mean().detach(),
-            "critic_grad_norm": grad_norm,
-        }
+        return loss, {"critic_loss": loss.detach(), "q_mean": q_values.mean().detach()}
 
-    def _update_denoisers(
-        self, observations: torch.Tensor, actions: torch.Tensor, inputs: torch.Tensor
-    ) -> Losses:
+    def _denoiser_loss(self, batch: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor, Losses]:
         config, nodes = self.config, self.nodes
+        observations, actions = batch["observations"], batch["actions"]
+        inputs = self.critics.inputs(observations)
         steps = integers(
             1, nodes.schedule.num_steps + 1, (actions.shape[0],), self.generator, self.device
         )
@@ -129,13 +141,11 @@ class DiffusionQLLearner(BaselineLearner):
         q_loss, q_policy = critics_q_term(self.critics, inputs, sampled, self.generator)
         q_term = config.q_weight * q_loss
         loss = action_loss + q_term
-        grad_norm = gradient_step(self.denoiser_optimizer, loss, self.denoisers, config.grad_clip)
-        return {
+        return loss, {
             "action_loss": action_loss.detach(),
             "q_loss": q_loss.detach(),
             "q_term": q_term.detach(),
             "q_policy": q_policy,
-            "policy_grad_norm": grad_norm,
         }
 
     def make_policy(self, seed: int) -> DiffusionQLPolicy:

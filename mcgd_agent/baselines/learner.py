@@ -19,6 +19,8 @@ import torch
 
 from mcgd_agent.base.device import Device, resolve_device
 from mcgd_agent.base.learning import Losses, adam, learner_state, load_learner_state
+from mcgd_agent.base.noise import RandomStream
+from mcgd_agent.base.seed_stack import SeedStack
 from mcgd_agent.baselines.actor_policy import ActorPolicy
 from mcgd_agent.baselines.networks import AgentActors, DecentralisedCritics
 from mcgd_agent.networks.critics import td_target
@@ -68,8 +70,10 @@ class BaselineLearner(ABC):
             part = getattr(self, name)
             if isinstance(part, torch.nn.Module):
                 part.to(self.device)
-        self.generator = torch.Generator(device=self.device).manual_seed(seed)
+        self.generator: RandomStream = torch.Generator(device=self.device).manual_seed(seed)
         self.updates = 0
+        self.seed_stack: SeedStack | None = None
+        """Where this learner trains seeds as one stack (:mod:`mcgd_agent.base.seed_stack`)."""
 
     @abstractmethod
     def build(self, normalizer: ObservationNormalizer) -> None:

@@ -27,6 +27,7 @@ from mcgd_agent.base.learning import (
     polyak_update,
     with_q_gap,
 )
+from mcgd_agent.base.noise import standard_normal
 from mcgd_agent.baselines.config import MATD3BCConfig
 from mcgd_agent.baselines.learner import ActorCriticLearner, td_critic_loss
 from mcgd_agent.networks.normalization import ObservationNormalizer
@@ -56,6 +57,9 @@ class MATD3BCLearner(ActorCriticLearner):
     args)."""
 
     config: MATD3BCConfig
+    per_seed_state = ("actor_losses",)
+    """What a stack of seeds keeps per seed besides its networks (the last actor step's
+    losses, :mod:`mcgd_agent.base.seed_stack`)."""
 
     def build(self, normalizer: ObservationNormalizer) -> None:
         """The networks of :class:`ActorCriticLearner`; no actor step has run yet."""
@@ -86,45 +90,46 @@ class MATD3BCLearner(ActorCriticLearner):
             ``q_term`` (its weighted Q part), ``q_policy`` (``Q1`` at ``pi(o)``),
             ``policy_grad_norm``; ``q_gap = q_policy - q_mean``.
         """
-        config = self.config
-        losses = self._update_critics(batch)
+        config, stack = self.config, self.seed_stack
+        batch = {key: batch[key] for key in self.batch_keys}
+        losses, grad_norm = gradient_step(
+            self.critic_optimizer, self.critics, 0.0, self._critic_loss, batch, stack=stack
+        )
+        losses["critic_grad_norm"] = grad_norm
         if self.updates % config.policy_delay == 0:
-            self.actor_losses = self._update_actors(batch["observations"], batch["actions"])
+            self.actor_losses, grad_norm = gradient_step(
+                self.actor_optimizer, self.actors, 0.0, self._actor_loss, batch, stack=stack
+            )
+            self.actor_losses["policy_grad_norm"] = grad_norm
             polyak_update(self.target_actors, self.actors, config.tau)
             polyak_update(self.target_critics, self.critics, config.tau)
         self.updates += 1
         return with_q_gap(losses | self.actor_losses)
 
-    def _update_critics(self, batch: Mapping[str, torch.Tensor]) -> Losses:
+    def _critic_loss(self, batch: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor, Losses]:
         config = self.config
         with torch.no_grad():
             next_actions = self.target_actors(batch["next_observations"])
-            noise = torch.randn(next_actions.shape, generator=self.generator, device=self.device)
+            noise = standard_normal(next_actions.shape, self.generator, self.device)
             noise = (noise * config.policy_noise).clamp(-config.noise_clip, config.noise_clip)
             next_actions = (next_actions + noise).clamp(-1.0, 1.0)
         inputs = self.critics.inputs(batch["observations"])
         loss, q_values = td_critic_loss(
             self.critics, self.target_critics, batch, inputs, next_actions, config.gamma
         )
-        grad_norm = gradient_step(self.critic_optimizer, loss, self.critics, grad_clip=0.0)
-        return {
-            "critic_loss": loss.detach(),
-            "q_mean": q_values.mean().detach(),
-            "critic_grad_norm": grad_norm,
-        }
+        return loss, {"critic_loss": loss.detach(), "q_mean": q_values.mean().detach()}
 
-    def _update_actors(self, observations: torch.Tensor, actions: torch.Tensor) -> Losses:
+    def _actor_loss(self, batch: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor, Losses]:
+        observations = batch["observations"]
         policy_actions = self.actors(observations)
         with frozen(self.critics):
             q_values = self.critics.first_head(self.critics.inputs(observations), policy_actions)
         loss, action_loss = td3_bc_actor_loss(
-            q_values, policy_actions, actions, self.config.td3_bc_alpha
+            q_values, policy_actions, batch["actions"], self.config.td3_bc_alpha
         )
-        grad_norm = gradient_step(self.actor_optimizer, loss, self.actors, grad_clip=0.0)
-        return {
+        return loss, {
             "actor_loss": loss.detach(),
             "action_loss": action_loss.detach(),
             "q_term": (loss - action_loss).detach(),
             "q_policy": q_values.mean().detach(),
-            "policy_grad_norm": grad_norm,
         }

@@ -169,16 +169,34 @@ class OMARLearner(ActorCriticLearner):
             ``a_best``), ``imitation_term`` and ``q_term`` (its two weighted parts), ``q_policy``
             (``Q1`` at ``pi(o)``), ``policy_grad_norm`` and ``q_gap = q_policy - q_mean``.
         """
-        inputs = self.critics.inputs(batch["observations"])
-        losses = self._update_critics(batch, inputs)
-        losses |= self._update_actors(batch["observations"], inputs)
+        config, stack = self.config, self.seed_stack
+        batch = {key: batch[key] for key in self.batch_keys}
+        losses, grad_norm = gradient_step(
+            self.critic_optimizer,
+            self.critics,
+            config.grad_clip,
+            self._critic_loss,
+            batch,
+            stack=stack,
+        )
+        losses["critic_grad_norm"] = grad_norm
+        actor_losses, grad_norm = gradient_step(
+            self.actor_optimizer,
+            self.actors,
+            config.grad_clip,
+            self._actor_loss,
+            batch["observations"],
+            stack=stack,
+        )
+        losses |= actor_losses | {"policy_grad_norm": grad_norm}
         polyak_update(self.target_actors, self.actors, self.config.tau)
         polyak_update(self.target_critics, self.critics, self.config.tau)
         self.updates += 1
         return with_q_gap(losses)
 
-    def _update_critics(self, batch: Mapping[str, torch.Tensor], inputs: torch.Tensor) -> Losses:
+    def _critic_loss(self, batch: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor, Losses]:
         config, actions = self.config, batch["actions"]
+        inputs = self.critics.inputs(batch["observations"])
         with torch.no_grad():
             next_actions = self.target_actors(batch["next_observations"])
         td_loss, q_values = td_critic_loss(
@@ -193,12 +211,10 @@ class OMARLearner(ActorCriticLearner):
             penalty = self._importance_sampled_penalty(batch, inputs, q_values, uniform_actions)
         penalty = penalty.mean(dim=(1, 2)).sum()
         loss = td_loss + config.cql_alpha * penalty
-        grad_norm = gradient_step(self.critic_optimizer, loss, self.critics, config.grad_clip)
-        return {
+        return loss, {
             "critic_loss": loss.detach(),
             "cql_penalty": penalty.detach(),
             "q_mean": q_values.mean().detach(),
-            "critic_grad_norm": grad_norm,
         }
 
     def _importance_sampled_penalty(
@@ -226,8 +242,9 @@ class OMARLearner(ActorCriticLearner):
         sampled_q = sampled_values(self.critics, inputs, actions)
         return importance_sampled_penalty(data_q, sampled_q, log_density)
 
-    def _update_actors(self, observations: torch.Tensor, inputs: torch.Tensor) -> Losses:
+    def _actor_loss(self, observations: torch.Tensor) -> tuple[torch.Tensor, Losses]:
         config = self.config
+        inputs = self.critics.inputs(observations)
         policy_actions = self.actors(observations)
         with frozen(self.critics):
             policy_q = self.critics.first_head(inputs, policy_actions)
@@ -249,12 +266,10 @@ class OMARLearner(ActorCriticLearner):
         policy_value = policy_q.mean()
         q_term = -(1 - weight) * policy_value
         loss = imitation_term + q_term
-        grad_norm = gradient_step(self.actor_optimizer, loss, self.actors, config.grad_clip)
-        return {
+        return loss, {
             "actor_loss": loss.detach(),
             "imitation_loss": imitation_loss.detach(),
             "imitation_term": imitation_term.detach(),
             "q_term": q_term.detach(),
             "q_policy": policy_value.detach(),
-            "policy_grad_norm": grad_norm,
         }

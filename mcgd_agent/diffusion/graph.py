@@ -104,10 +104,9 @@ def slots_to_adjacency(slots: torch.Tensor, num_agents: int) -> torch.Tensor:
     """
     if slots.ndim != 3 or slots.shape[1] != num_agents:
         raise ValueError(f"slots must have shape (B, {num_agents}, k), got {tuple(slots.shape)}.")
-    adjacency = torch.zeros(*slots.shape[:2], num_agents, device=slots.device)
-    adjacency.scatter_(-1, slots, 1.0)
-    adjacency.diagonal(dim1=-2, dim2=-1).zero_()
-    return adjacency
+    empty = torch.zeros(*slots.shape[:2], num_agents, device=slots.device)
+    self_loops = torch.eye(num_agents, dtype=torch.bool, device=slots.device)
+    return empty.scatter(-1, slots, 1.0).masked_fill(self_loops, 0.0)
 
 
 def select_agents(values: torch.Tensor, indices: torch.Tensor) -> torch.Tensor:

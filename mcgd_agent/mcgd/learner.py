@@ -22,6 +22,7 @@ One :meth:`MCGDLearner.update` on a batch of transitions:
 from __future__ import annotations
 
 import copy
+import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
@@ -40,7 +41,8 @@ from mcgd_agent.base.learning import (
     polyak_update,
     with_q_gap,
 )
-from mcgd_agent.base.noise import integers
+from mcgd_agent.base.noise import RandomStream, integers
+from mcgd_agent.base.seed_stack import SeedStack, per_seed
 from mcgd_agent.diffusion.edge_diffusion import edge_cross_entropy
 from mcgd_agent.diffusion.graph import CoordinationGraph
 from mcgd_agent.diffusion.value_checks import trusted_values
@@ -51,6 +53,10 @@ from mcgd_agent.mcgd.sampler import sample_actions
 from mcgd_agent.networks.critics import td_target
 from mcgd_agent.networks.normalization import ObservationNormalizer
 from mcgd_envs.policies import EnvInfo
+
+GraphTensors = tuple[tuple[torch.Tensor, ...], torch.Tensor]
+"""A batch's coordination graph as tensors (:class:`CoordinationGraph`'s fields, in order)
+and the critics' inputs on it, float ``(B, n, f)``."""
 
 BATCH_KEYS = ("observations", "actions", "rewards", "next_observations", "terminations")
 """The dataset keys an update reads."""
@@ -70,6 +76,15 @@ class MCGDLearner:
     """
 
     batch_keys = BATCH_KEYS
+    state_names = (
+        "denoiser",
+        "ema_denoiser",
+        "critics",
+        "target_critics",
+        "denoiser_optimizer",
+        "critic_optimizer",
+    )
+    """The attributes (networks, their copies, optimisers) a checkpoint holds."""
 
     def __init__(
         self,
@@ -93,9 +108,11 @@ class MCGDLearner:
         self.target_critics = copy.deepcopy(self.critics).requires_grad_(False)
         self.denoiser_optimizer = adam(self.denoiser.parameters(), config.denoiser_lr)
         self.critic_optimizer = adam(self.critics.parameters(), config.critic_lr)
-        self.generator = torch.Generator(device=self.device).manual_seed(seed)
+        self.generator: RandomStream = torch.Generator(device=self.device).manual_seed(seed)
         self.target_settings = config.target_sampler_settings()
         self.updates = 0
+        self.seed_stack: SeedStack | None = None
+        """Where this learner trains seeds as one stack (:mod:`mcgd_agent.base.seed_stack`)."""
 
     @classmethod
     def check_dataset(cls, config: MCGDConfig, dataset: Any) -> None:
@@ -132,21 +149,47 @@ class MCGDLearner:
             actions), ``q_gap = q_policy - q_mean``, ``critic_grad_norm`` and
             ``policy_grad_norm`` (before clipping).
         """
+        config, stack = self.config, self.seed_stack
+        batch = {key: batch[key] for key in self.batch_keys}
         with trusted_values():  # the batch is the validated dataset's: no value read back
-            graph = self.processes.coordination_graph(batch["observations"])
-            critic_inputs = self.critics.inputs(batch["observations"], graph.neighbours)
-            losses = self._update_critics(batch, critic_inputs)
-            losses |= self._update_denoiser(batch, graph, critic_inputs)
+            graph = per_seed(stack, self._graph, batch["observations"])
+            losses, critic_grad_norm = gradient_step(
+                self.critic_optimizer,
+                self.critics,
+                config.grad_clip,
+                self._critic_loss,
+                batch,
+                graph,
+                stack=stack,
+            )
+            denoiser_losses, denoiser_grad_norm = gradient_step(
+                self.denoiser_optimizer,
+                self.denoiser,
+                config.grad_clip,
+                self._denoiser_loss,
+                batch,
+                graph,
+                stack=stack,
+            )
+        losses |= denoiser_losses
+        losses |= {"critic_grad_norm": critic_grad_norm, "policy_grad_norm": denoiser_grad_norm}
         ema_rate = 1.0 if self.updates < self.config.ema_start else 1.0 - self.config.ema_decay
         polyak_update(self.ema_denoiser, self.denoiser, ema_rate)
         polyak_update(self.target_critics, self.critics, self.config.tau)
         self.updates += 1
         return with_q_gap(losses)
 
-    def _update_critics(
-        self, batch: Mapping[str, torch.Tensor], critic_inputs: torch.Tensor
-    ) -> Losses:
-        config = self.config
+    def _graph(self, observations: torch.Tensor) -> GraphTensors:
+        """The coordination graph of ``observations (B, n, obs_dim)`` (its fields, in order)
+        and the critics' inputs on it."""
+        graph = self.processes.coordination_graph(observations)
+        fields = tuple(getattr(graph, field.name) for field in dataclasses.fields(graph))
+        return fields, self.critics.inputs(observations, graph.neighbours)
+
+    def _critic_loss(
+        self, batch: Mapping[str, torch.Tensor], graph: GraphTensors
+    ) -> tuple[torch.Tensor, Losses]:
+        config, (_, critic_inputs) = self.config, graph
         with torch.no_grad():
             next_observations = batch["next_observations"]
             next_actions = sample_actions(
@@ -165,20 +208,14 @@ class MCGDLearner:
             target = td_target(rewards, batch["terminations"], next_q, config.gamma)
         q_values = self.critics(critic_inputs, batch["actions"])
         loss = (q_values - target).square().mean(dim=(1, 2)).sum()
-        grad_norm = gradient_step(self.critic_optimizer, loss, self.critics, config.grad_clip)
-        return {
-            "critic_loss": loss.detach(),
-            "q_mean": q_values.mean().detach(),
-            "critic_grad_norm": grad_norm,
-        }
+        return loss, {"critic_loss": loss.detach(), "q_mean": q_values.mean().detach()}
 
-    def _update_denoiser(
-        self,
-        batch: Mapping[str, torch.Tensor],
-        graph: CoordinationGraph,
-        critic_inputs: torch.Tensor,
-    ) -> Losses:
+    def _denoiser_loss(
+        self, batch: Mapping[str, torch.Tensor], graph: GraphTensors
+    ) -> tuple[torch.Tensor, Losses]:
         config, processes, actions = self.config, self.processes, batch["actions"]
+        fields, critic_inputs = graph
+        graph = CoordinationGraph(*fields)
         batch_size = actions.shape[0]
         steps = integers(
             1, processes.schedule.num_steps + 1, (batch_size,), self.generator, self.device
@@ -204,14 +241,12 @@ class MCGDLearner:
         )
         q_term = config.q_weight * q_loss
         loss = edge_loss + action_loss + q_term
-        grad_norm = gradient_step(self.denoiser_optimizer, loss, self.denoiser, config.grad_clip)
-        return {
+        return loss, {
             "edge_loss": edge_loss.detach(),
             "action_loss": action_loss.detach(),
             "q_loss": q_loss.detach(),
             "q_term": q_term.detach(),
             "q_policy": q_policy,
-            "policy_grad_norm": grad_norm,
         }
 
     def make_policy(self, seed: int):
@@ -220,15 +255,7 @@ class MCGDLearner:
 
     def state_dict(self) -> dict:
         """Everything a resumed run needs: networks, averages, optimisers, noise stream."""
-        modules = (
-            "denoiser",
-            "ema_denoiser",
-            "critics",
-            "target_critics",
-            "denoiser_optimizer",
-            "critic_optimizer",
-        )
-        return learner_state(self, modules)
+        return learner_state(self, self.state_names)
 
     def load_state_dict(self, state: Mapping) -> None:
         """Restores what :meth:`state_dict` returned."""

@@ -34,7 +34,9 @@ def test_gradient_step_returns_the_norm_before_clipping(grad_clip):
     reference.load_state_dict(module.state_dict())
     squared_loss(reference).backward()
     expected = torch.cat([p.grad.flatten() for p in reference.parameters()]).norm()
-    norm = gradient_step(adam(module.parameters(), 1e-3), squared_loss(module), module, grad_clip)
+    optimizer = adam(module.parameters(), 1e-3)
+    logs, norm = gradient_step(optimizer, module, grad_clip, lambda: (squared_loss(module), {}))
+    assert logs == {}
     assert float(norm) == pytest.approx(float(expected), rel=1e-6)
     assert float(expected) > 1.0  # the clip at 0.1 cut it: the norm is still the unclipped one
     clipped = torch.cat([p.grad.flatten() for p in module.parameters()]).norm()
