@@ -42,6 +42,9 @@ from mcgd_agent.training.algorithms import ALGORITHMS, algorithm
 from mcgd_agent.training.config import TrainConfig, split_config
 from mcgd_envs.evaluation import MAX_EPISODES, SHIFTS
 
+MAX_STACKED_SEEDS = 64
+"""The most seeds ``mcgd train --seeds`` stacks in one process."""
+
 DATA_DEFAULTS_NOTE = (
     "A default 'on <kind> data' is the algorithm's authors' setting for that kind of data, "
     "picked by the environment family and quality the dataset records: OMAR's code "
@@ -71,6 +74,12 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
         "--config", type=input_file, help="JSON file of config fields, e.g. a run's config.json"
     )
     train.add_argument("--resume", action="store_true", help="continue the run in --out")
+    train.add_argument(
+        "--seeds",
+        help="train these seeds as one stack of networks in one process (ranges and lists, "
+        "e.g. '0-4'): each seed's run goes to OUT/seed-<seed> and loads, evaluates and resumes "
+        "like a run of that seed alone; instead of --seed",
+    )
     _add_device_argument(
         train,
         "where to train: cpu (the default; the same numbers for the same seed as ever), cuda "
@@ -187,63 +196,81 @@ def _algorithm_default_notes() -> dict[str, str]:
 
 
 def _train(args: argparse.Namespace) -> int:
+    from mcgd_agent.base.device import resolve_device
+    from mcgd_agent.training.seed_stack_trainer import SeedStackTrainer
+
+    device = resolve_device(args.device)
+    _check_algorithm_options(args)
+    if args.seeds is None:
+        run = _trainer(args, Path(args.out), device)
+        runs = [run]
+    else:
+        if args.seed is not None:
+            raise ValueError("--seed trains one seed and --seeds several; give one of them.")
+        seeds = parse_seeds(
+            args.seeds, MAX_STACKED_SEEDS, "a stack holds every seed's networks, so"
+        )
+        runs = [_trainer(args, Path(args.out) / f"seed-{seed}", device, seed) for seed in seeds]
+        run = runs[0] if len(runs) == 1 else SeedStackTrainer(runs)
+    finished = run.train(progress=not args.no_progress)
+    places = ", ".join(f"'{trainer.run_dir}'" for trainer in runs)
+    if not finished:
+        stopped, code = stop_outcome(run.stop_signal == signal.SIGTERM)
+        print(
+            f"mcgd train: {stopped} at step {run.step}; checkpoint saved in {places}. "
+            "Continue with --resume.",
+            file=sys.stderr,
+        )
+        return code
+    summary = f"mcgd train: {run.step} steps done; checkpoint in {places}"
+    evaluations = [trainer.last_evaluation for trainer in runs if trainer.last_evaluation]
+    if evaluations:
+        described = "; ".join(
+            f"{evaluation['return_mean']:.2f} +- {evaluation['return_std']:.2f}"
+            for evaluation in evaluations
+        )
+        summary += f"; last evaluation {described}"
+    print(summary + ".")
+    return 0
+
+
+def _trainer(args: argparse.Namespace, run_dir: Path, device: Any, seed: int | None = None) -> Any:
+    """The trainer of ``run_dir``: resumed from its checkpoint with ``--resume``, else new
+    (with ``seed`` in place of the configs' where given)."""
     from mcgd_agent.base.checkpoint import (
         CHECKPOINT_NAME,
         load_checkpoint,
         rebuilding_from,
         stored_config,
     )
-    from mcgd_agent.base.device import resolve_device
     from mcgd_agent.training.trainer import Trainer
 
-    device = resolve_device(args.device)
     entry = algorithm(args.algo)
-    _check_algorithm_options(args)
     if args.resume:
-        checkpoint = load_checkpoint(args.out)
-        with rebuilding_from(args.out):
+        checkpoint = load_checkpoint(run_dir)
+        with rebuilding_from(run_dir):
             stored = checkpoint["algo"]
             if stored != args.algo:
                 raise ValueError(
-                    f"'{args.out}' holds a {stored!r} run; resume it with --algo {stored}, "
+                    f"'{run_dir}' holds a {stored!r} run; resume it with --algo {stored}, "
                     f"or train --algo {args.algo} into a new --out."
                 )
             stored_train = TrainConfig(**checkpoint["train_config"])
             stored_algo = stored_config(entry.config_class, checkpoint["algo_config"])
         train_config, algo_config = _requested_configs(args, entry, stored_train, stored_algo)
-        _check_resume_matches((stored_train, stored_algo), (train_config, algo_config), args)
-        trainer = Trainer.resume(
-            args.dataset, args.out, train_config.steps, device, checkpoint=checkpoint
+        _check_resume_matches((stored_train, stored_algo), (train_config, algo_config), run_dir)
+        return Trainer.resume(args.dataset, run_dir, train_config.steps, device, checkpoint)
+    if (run_dir / CHECKPOINT_NAME).exists():
+        raise ValueError(
+            f"'{run_dir}' already holds a run; continue it with --resume or choose "
+            "another --out directory."
         )
-    else:
-        if (Path(args.out) / CHECKPOINT_NAME).exists():
-            raise ValueError(
-                f"'{args.out}' already holds a run; continue it with --resume or choose "
-                "another --out directory."
-            )
-        train_config, algo_config = _requested_configs(
-            args, entry, TrainConfig(), entry.default_config(*_dataset_kind(args.dataset))
-        )
-        trainer = Trainer(
-            args.dataset, args.out, args.algo, train_config, algo_config, device=device
-        )
-    finished = trainer.train(progress=not args.no_progress)
-    if not finished:
-        stopped, code = stop_outcome(trainer.stop_signal == signal.SIGTERM)
-        print(
-            f"mcgd train: {stopped} at step {trainer.step}; checkpoint saved in '{args.out}'. "
-            "Continue with --resume.",
-            file=sys.stderr,
-        )
-        return code
-    summary = f"mcgd train: {trainer.step} steps done; checkpoint in '{args.out}'"
-    if trainer.last_evaluation is not None:
-        evaluation = trainer.last_evaluation
-        summary += (
-            f"; last evaluation {evaluation['return_mean']:.2f} +- {evaluation['return_std']:.2f}"
-        )
-    print(summary + ".")
-    return 0
+    train_config, algo_config = _requested_configs(
+        args, entry, TrainConfig(), entry.default_config(*_dataset_kind(args.dataset))
+    )
+    if seed is not None:
+        train_config = dataclasses.replace(train_config, seed=seed)
+    return Trainer(args.dataset, run_dir, args.algo, train_config, algo_config, device=device)
 
 
 def _dataset_kind(path: str) -> tuple[str, str]:
@@ -295,7 +322,7 @@ def _check_algorithm_options(args: argparse.Namespace) -> None:
 
 
 def _check_resume_matches(
-    stored: tuple[Any, Any], requested: tuple[Any, Any], args: argparse.Namespace
+    stored: tuple[Any, Any], requested: tuple[Any, Any], run_dir: Path
 ) -> None:
     differing = [
         f"{field.name} ({getattr(old, field.name)!r} -> {getattr(new, field.name)!r})"
@@ -305,7 +332,7 @@ def _check_resume_matches(
     ]
     if differing:
         raise ValueError(
-            f"--resume continues '{args.out}' with its stored config, but these options differ: "
+            f"--resume continues '{run_dir}' with its stored config, but these options differ: "
             f"{', '.join(differing)}. Drop them (only --steps may change) or train into a new "
             "--out directory."
         )
@@ -364,10 +391,14 @@ def acting_json(text: str) -> dict[str, Any]:
     return json_object(text, "--acting", "field -> value", '{"num_candidates": 10}')
 
 
-def parse_seeds(text: str, limit: int = MAX_EPISODES) -> list[int]:
+def parse_seeds(text: str, limit: int = MAX_EPISODES, limit_reason: str | None = None) -> list[int]:
     """``"0-4"`` -> ``[0, 1, 2, 3, 4]``, ``"0,2"`` -> ``[0, 2]``; ranges and lists mix
     (``"0-2,7"``). The seeds are counted before they are listed, so ``"0-100000000"`` is
     refused at once.
+
+    Args:
+        limit, limit_reason: the most seeds allowed and why (default: an evaluation's
+            episodes).
 
     Raises:
         ValueError: a token that is neither a non-negative int nor a range ``LOW-HIGH`` with
@@ -385,9 +416,11 @@ def parse_seeds(text: str, limit: int = MAX_EPISODES) -> list[int]:
         ranges.append((low, high))
     count = sum(high - low + 1 for low, high in ranges)
     if count > limit:
+        reason = limit_reason or (
+            f"an evaluation plays at most {MAX_EPISODES} episodes, so with these --episodes"
+        )
         raise ValueError(
-            f"--seeds {text!r} names {count} seeds; an evaluation plays at most {MAX_EPISODES} "
-            f"episodes, so with these --episodes give at most {limit} seeds."
+            f"--seeds {text!r} names {count} seeds; {reason} give at most {limit} seeds."
         )
     seeds = [seed for low, high in ranges for seed in range(low, high + 1)]
     if len(set(seeds)) != len(seeds):

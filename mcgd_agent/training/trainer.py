@@ -30,7 +30,7 @@ import os
 import signal
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -221,42 +221,22 @@ class Trainer:
             ``True`` if it reached the step count, ``False`` if Ctrl-C or SIGTERM stopped it
             first (:attr:`stop_signal` then says which).
         """
-        config = self.train_config
+        return train_together(
+            [self], lambda: [self.learner.update(self.batch())], lambda: None, progress
+        )
+
+    def prepare_run_dir(self) -> None:
+        """Creates the run directory and writes ``config.json``; a run at step 0 starts a new
+        ``progress.jsonl``."""
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        config_text = json.dumps(flat_config(config, self.algo_config, algo=self.algo), indent=2)
+        config_text = json.dumps(
+            flat_config(self.train_config, self.algo_config, algo=self.algo), indent=2
+        )
         write_atomically(
             self.run_dir / CONFIG_NAME, lambda temporary: temporary.write_text(config_text)
         )
         if self.step == 0:
             (self.run_dir / PROGRESS_NAME).unlink(missing_ok=True)
-        bar = tqdm(
-            total=config.steps,
-            initial=self.step,
-            disable=not progress,
-            desc=f"{self.algo} {self.task.env_id}",
-            unit="step",
-        )
-        started, seconds_before = time.perf_counter(), self.train_seconds
-        with _StopRequest() as stop:
-            while self.step < config.steps and not stop.requested:
-                losses = self.learner.update(self._batch())
-                self.step += 1
-                self.window.add(losses)
-                if self.step % config.log_every == 0:
-                    self._log({"kind": "train", **self.window.flush()})
-                    bar.set_postfix({name: f"{float(value):.3g}" for name, value in losses.items()})
-                if config.eval_every and self.step % config.eval_every == 0:
-                    evaluation = self.evaluate()
-                    bar.set_postfix(eval_return=f"{evaluation['return_mean']:.1f}")
-                if self.step % config.checkpoint_every == 0:
-                    self.train_seconds = seconds_before + time.perf_counter() - started
-                    self.save_checkpoint()
-                bar.update(1)
-        bar.close()
-        self.train_seconds = seconds_before + time.perf_counter() - started
-        self.save_checkpoint()
-        self.stop_signal = stop.signal
-        return not stop.requested
 
     def evaluate(self) -> dict[str, Any]:
         """Runs ``eval_episodes`` episodes of the current policy and logs their team returns."""
@@ -270,7 +250,7 @@ class Trainer:
             "return_mean": float(returns.mean()),
             "return_std": float(returns.std()),
         }
-        self._log(record)
+        self.log(record)
         self.last_evaluation = record
         return record
 
@@ -305,7 +285,9 @@ class Trainer:
             },
         )
 
-    def _batch(self) -> dict[str, torch.Tensor]:
+    def batch(self) -> dict[str, torch.Tensor]:
+        """The next batch of this run's data stream: float tensors of the learner's
+        ``batch_keys``, ``(B, ...)``, on the device."""
         keys = self.learner.batch_keys
         if self._device_arrays is not None:
             size = self.train_config.batch_size
@@ -327,7 +309,8 @@ class Trainer:
             key: torch.as_tensor(arrays[key], dtype=torch.float32).to(self.device) for key in keys
         }
 
-    def _log(self, record: Mapping[str, Any]) -> None:
+    def log(self, record: Mapping[str, Any]) -> None:
+        """Appends ``record`` at the current step to ``progress.jsonl``."""
         path = self.run_dir / PROGRESS_NAME
         with no_space_as_error(path), open(path, "a") as log:
             log.write(json.dumps({"step": self.step, **record}) + "\n")
@@ -339,6 +322,72 @@ class Trainer:
             kept = [record for record in read_progress(path) if record["step"] <= self.step]
             text = "".join(json.dumps(record) + "\n" for record in kept)
             write_atomically(path, lambda temporary: temporary.write_text(text))
+
+
+def train_together(
+    trainers: Sequence[Trainer],
+    update: Callable[[], Sequence[Mapping[str, torch.Tensor]]],
+    settle: Callable[[], None],
+    progress: bool,
+) -> bool:
+    """The training loop of runs that step together: one run, or the seeds of a stack
+    (:mod:`mcgd_agent.training.seed_stack_trainer`).
+
+    Args:
+        trainers: the runs, at one step, with one ``train_config`` but for the seed.
+        update: one training step of every run; returns each run's losses.
+        settle: brings each run's learner up to date before it is evaluated or saved.
+        progress: whether to show a progress bar.
+
+    Each run logs its own losses and evaluations and writes its own checkpoints; its
+    ``train_seconds`` grows by its share of the wall time (the time over ``len(trainers)``).
+
+    Returns:
+        ``True`` if they reached the step count, ``False`` if Ctrl-C or SIGTERM stopped them
+        first (each trainer's :attr:`Trainer.stop_signal` then says which).
+    """
+    first, config = trainers[0], trainers[0].train_config
+    for trainer in trainers:
+        trainer.prepare_run_dir()
+    seeds = ", ".join(str(trainer.train_config.seed) for trainer in trainers)
+    description = f"{first.algo} {first.task.env_id}" + (f" seeds {seeds}" if trainers[1:] else "")
+    bar = tqdm(
+        total=config.steps, initial=first.step, disable=not progress, desc=description, unit="step"
+    )
+    started = time.perf_counter()
+    seconds_before = [trainer.train_seconds for trainer in trainers]
+
+    def save() -> None:
+        settle()
+        share = (time.perf_counter() - started) / len(trainers)
+        for trainer, before in zip(trainers, seconds_before, strict=True):
+            trainer.train_seconds = before + share
+            trainer.save_checkpoint()
+
+    with _StopRequest() as stop:
+        while first.step < config.steps and not stop.requested:
+            losses_of_runs = update()
+            for trainer, losses in zip(trainers, losses_of_runs, strict=True):
+                trainer.step += 1
+                trainer.window.add(losses)
+            step = first.step
+            if step % config.log_every == 0:
+                for trainer in trainers:
+                    trainer.log({"kind": "train", **trainer.window.flush()})
+                shown = losses_of_runs[0].items()
+                bar.set_postfix({name: f"{float(value):.3g}" for name, value in shown})
+            if config.eval_every and step % config.eval_every == 0:
+                settle()
+                evaluations = [trainer.evaluate() for trainer in trainers]
+                bar.set_postfix(eval_return=f"{evaluations[0]['return_mean']:.1f}")
+            if step % config.checkpoint_every == 0:
+                save()
+            bar.update(1)
+    bar.close()
+    save()
+    for trainer in trainers:
+        trainer.stop_signal = stop.signal
+    return not stop.requested
 
 
 def read_progress(path: str | os.PathLike) -> list[dict[str, Any]]:

@@ -151,7 +151,7 @@ def test_every_algorithm_trains_and_samples_on_cuda(algo, dataset, tmp_path):
         dataset, tmp_path, algo, FINGERPRINT_TRAIN, ALGORITHM_CONFIGS[algo], device="cuda"
     )
     assert trainer.train(progress=False)
-    assert trainer._batch()["observations"].device.type == "cuda"
+    assert trainer.batch()["observations"].device.type == "cuda"
     records = [json.loads(line) for line in (tmp_path / "progress.jsonl").read_text().splitlines()]
     losses = [value for record in records for key, value in record.items() if key != "kind"]
     assert len(records) == 2 and np.isfinite(losses).all()
