@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager
 from typing import Any
 
 import torch
@@ -160,16 +160,30 @@ class SeedStack:
 
 
 class _SeedIndex:
-    """Inside the block, the streams draw for the seed ``index`` (batched by ``vmap``)."""
+    """Inside the block, the streams draw for the seed ``index`` (batched by ``vmap``), and
+    attention runs as its matrix products and softmax (``vmap`` has no batching rule for the
+    fused attention kernels and would loop over the seeds)."""
 
     def __init__(self, streams: SeedStreams, index: torch.Tensor) -> None:
         self.streams, self.index = streams, index
+        self._kernels = _attention_as_matrix_products()
 
     def __enter__(self) -> None:
+        self._kernels.__enter__()
         self.streams.seed_index = self.index
 
     def __exit__(self, *exc_info: object) -> None:
         self.streams.seed_index = None
+        self._kernels.__exit__(*exc_info)
+
+
+def _attention_as_matrix_products() -> AbstractContextManager[None]:
+    """A block in which ``scaled_dot_product_attention`` takes its plain (math) path."""
+    try:
+        from torch.nn.attention import SDPBackend, sdpa_kernel  # torch >= 2.3
+    except ImportError:
+        return torch.backends.cuda.sdp_kernel(enable_flash=False, enable_mem_efficient=False)
+    return sdpa_kernel(SDPBackend.MATH)
 
 
 def seed_norms(gradients: Sequence[torch.Tensor]) -> torch.Tensor:
