@@ -14,8 +14,8 @@ processes on the machine shift them, so compare numbers from one run.
   against a large matrix product on the same core in the same process, the torch operations
   per update (``torch.profiler``, nested ones included) with the most frequent ones, and the
   share of the profiled time spent in matrix products (what bounds the step from below); and
-  what one update on ``STACKED_SEEDS`` batches at once gains per seed over that many updates
-  (the most that stacking seeds into one set of tensors can gain on this core);
+  what ``STACKED_SEEDS`` seeds trained as one stack gain per seed over that many updates one
+  after another, beside the ceiling of that gain (one plain update on that many batches);
 - decisions: ``MCGDPolicy.act`` for 3-64 agents, on 1 and on 64 environments at once (the
   per-environment latency is the batch's time over 64): at the default K with the chains of
   Algorithm 1 (``per_agent``: one chain per agent) and one chain per environment (``shared``),
@@ -36,7 +36,7 @@ import torch
 from benchmarks.step_comparison import (
     BASELINE_REVISION,
     compare_training_steps,
-    stacking_ceilings,
+    stacking_gains,
 )
 from benchmarks.timing import SMOKE_HELP, print_table
 from mcgd_agent.mcgd.config import MCGDConfig
@@ -109,7 +109,7 @@ def main() -> None:
         args.repeats, args.agents, args.train_steps, args.rounds = 1, [3], 1, 1
     baseline = None if args.baseline == "none" else args.baseline
     compare_training_steps(baseline, args.train_steps, args.repeats, args.rounds)
-    stacking_ceilings(STACKED_SEEDS, args.train_steps, args.repeats, args.rounds)
+    stacking_gains(STACKED_SEEDS, args.train_steps, args.repeats, args.rounds)
     if args.skip_decisions:
         return
     torch.set_num_threads(args.threads)

@@ -70,24 +70,25 @@ def measure_in(tree: Path, algo: str, steps: int, repeats: int, *options: str) -
     return result
 
 
-def stacking_ceilings(
+def stacking_gains(
     seeds: int, steps: int, repeats: int, rounds: int, algorithms=ALGORITHMS
-) -> dict[str, float]:
-    """:func:`benchmarks.training_step.stacking_ceiling` of every algorithm today (median over
+) -> dict[str, tuple[float, float]]:
+    """:func:`benchmarks.training_step.stacking_gains` of every algorithm today (medians over
     ``rounds`` processes), printed as a table."""
-    ceilings = {}
+    gains = {}
     for algo in algorithms:
-        command = worker_command(algo, steps, repeats, "--stacking-ceiling", str(seeds))
+        command = worker_command(algo, steps, repeats, "--stacking-gains", str(seeds))
         values = []
         for _ in range(rounds):
             done = subprocess.run(
                 command, cwd=REPOSITORY, capture_output=True, text=True, check=True
             )
-            values.append(float(done.stdout.strip().splitlines()[-1]))
-        ceilings[algo] = statistics.median(values)
-    print(f"\nthe most {seeds} seeds in one update ({seeds} x 256 transitions) gain per seed:\n")
-    print_table(["algorithm", "per-seed speed-up"], [[a, f"{c:.2f}x"] for a, c in ceilings.items()])
-    return ceilings
+            values.append([float(v) for v in done.stdout.strip().splitlines()[-1].split()])
+        gains[algo] = tuple(statistics.median(column) for column in zip(*values, strict=True))
+    print(f"\n{seeds} seeds trained as one stack (256 transitions each), speed-up per seed:\n")
+    rows = [[a, f"{stack:.2f}x", f"{ceiling:.2f}x"] for a, (stack, ceiling) in gains.items()]
+    print_table(["algorithm", "stack", f"ceiling (one update on {seeds} x 256)"], rows)
+    return gains
 
 
 def median_result(results: Sequence[dict]) -> dict:

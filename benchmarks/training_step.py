@@ -39,8 +39,8 @@ MATRIX_PRODUCTS = frozenset(
 TOP_OPERATIONS = 5
 
 
-def make_learner(name: str, earlier: bool = False):
-    """The learner of algorithm ``name`` at its defaults on a Spread-sized task, seed 0; with
+def make_learner(name: str, earlier: bool = False, seed: int = 0):
+    """The learner of algorithm ``name`` at its defaults on a Spread-sized task, ``seed``; with
     ``earlier``, at the values of the fields its config gained since the baseline revision
     (the config class's ``EARLIER_DEFAULTS``: Diffusion-QL's x0, ReLU, two-layer networks), so
     that both revisions time the same networks."""
@@ -53,7 +53,7 @@ def make_learner(name: str, earlier: bool = False):
     config = entry.default_config(ENV_ID)
     if earlier:
         config = dataclasses.replace(config, **getattr(config, "EARLIER_DEFAULTS", {}))
-    return entry.learner_class(config, task, torch.zeros(OBS_DIM), torch.ones(OBS_DIM), seed=0)
+    return entry.learner_class(config, task, torch.zeros(OBS_DIM), torch.ones(OBS_DIM), seed=seed)
 
 
 def random_batch(seed: int = 0, batch_size: int = BATCH_SIZE) -> dict[str, torch.Tensor]:
@@ -158,23 +158,38 @@ def operation_profile(update: Callable[[], object], updates: int) -> dict[str, o
     }
 
 
-def stacking_ceiling(
+def stacking_gains(
     name: str, seeds: int, steps: int, repeats: int, as_trainer: bool = True
-) -> float:
-    """How much faster per seed one update on ``seeds`` batches' worth of transitions runs than
-    ``seeds`` updates on one batch each: what stacking ``seeds`` seeds into one set of tensors
-    can gain at most on this core, where the stack does the same operations on bigger
-    tensors (``> 1``: the step has per-operation overhead to share)."""
+) -> tuple[float, float]:
+    """How much faster per seed ``seeds`` seeds train as one stack
+    (:func:`mcgd_agent.base.seed_stack.stack_learners`, one update on a batch of 256 per seed)
+    than one after another (``seeds`` updates on 256 each), and the ceiling of that gain: one
+    plain update on ``seeds`` batches' worth of transitions, the same operations on bigger
+    tensors without the stack's per-seed bookkeeping (``> 1``: the step has per-operation
+    overhead to share).
+
+    Returns:
+        ``(stack gain, ceiling)``, each a speed-up per seed.
+    """
+    from mcgd_agent.base.seed_stack import stack_learners
+
     if as_trainer:
         prepare_like_the_trainer()
-    one, stacked = make_learner(name), make_learner(name)
-    one_batch, stacked_batch = random_batch(), random_batch(batch_size=seeds * BATCH_SIZE)
-    for _ in range(2):
-        one.update(one_batch)
-        stacked.update(stacked_batch)
-    one_rate = update_rate(lambda: one.update(one_batch), steps, repeats)
-    stacked_rate = update_rate(lambda: stacked.update(stacked_batch), steps, repeats)
-    return seeds * stacked_rate / one_rate
+    one, bigger = make_learner(name), make_learner(name)
+    stack = stack_learners([make_learner(name, seed=seed) for seed in range(seeds)])
+    one_batch, bigger_batch = random_batch(), random_batch(batch_size=seeds * BATCH_SIZE)
+    batches = [random_batch(seed) for seed in range(seeds)]
+    stacked_batch = {key: torch.stack([batch[key] for batch in batches]) for key in one_batch}
+    updates = (
+        lambda: one.update(one_batch),
+        lambda: bigger.update(bigger_batch),
+        lambda: stack.update(stacked_batch),
+    )
+    for update in updates:
+        for _ in range(2):
+            update()
+    one_rate, bigger_rate, stack_rate = (update_rate(u, steps, repeats) for u in updates)
+    return seeds * stack_rate / one_rate, seeds * bigger_rate / one_rate
 
 
 def measure(
@@ -236,7 +251,7 @@ def prepare_like_the_trainer() -> None:
 def _read_back(losses: object) -> None:
     """Waits for ``losses`` (floats or tensors) to exist on the host."""
     if isinstance(losses, Mapping):
-        [float(value) for value in losses.values()]
+        [torch.as_tensor(value).tolist() for value in losses.values()]
 
 
 def main() -> None:
@@ -261,17 +276,17 @@ def main() -> None:
         help="time the config the baseline revision had (make_learner's earlier)",
     )
     parser.add_argument(
-        "--stacking-ceiling",
+        "--stacking-gains",
         type=int,
         metavar="SEEDS",
-        help="measure stacking_ceiling for SEEDS seeds instead (prints a number)",
+        help="measure stacking_gains for SEEDS seeds instead (prints two numbers)",
     )
     args = parser.parse_args()
     as_trainer = not args.plain_allocator
-    if args.stacking_ceiling:
+    if args.stacking_gains:
         torch.set_num_threads(1)
-        seeds = args.stacking_ceiling
-        print(stacking_ceiling(args.algo, seeds, args.steps, args.repeats, as_trainer))
+        seeds = args.stacking_gains
+        print(*stacking_gains(args.algo, seeds, args.steps, args.repeats, as_trainer))
         return
     steps, repeats, profiled = args.steps, args.repeats, args.profiled_updates
     figures = measure(
