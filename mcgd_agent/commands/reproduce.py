@@ -49,6 +49,7 @@ def _reproduce(args: argparse.Namespace) -> int:
             args.ray_address,
             args.device,
             args.gpus_per_run,
+            args.stack_seeds,
         )
     except KeyboardInterrupt as stop:
         stopped, code = stop_outcome(isinstance(stop, Terminated))
@@ -146,6 +147,13 @@ def add_commands(subparsers: argparse._SubParsersAction) -> None:
         default=0.0,
         help="on Ray, the share of a GPU each training run and evaluation asks for (e.g. 0.25 "
         "with --device cuda puts four runs on a GPU)",
+    )
+    parser.add_argument(
+        "--stack-seeds",
+        action="store_true",
+        help="train the seeds of each method and task as one stack of networks in one job "
+        "(one Ray task): each seed's run is its run alone up to float rounding (see "
+        "docs/research/training-step-cost.md for what it gains on a CPU and a GPU)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_overwrite_option(parser, "report", "json")

@@ -33,6 +33,7 @@ from mcgd_agent.experiments.suite_jobs import (
     portable_evaluate,
     portable_train,
     read_files,
+    run_groups,
     run_path,
     write_files,
 )
@@ -53,6 +54,7 @@ def run_on_ray(
     progress: bool = True,
     device: str = "cpu",
     gpus_per_run: float = 0.0,
+    stack_seeds: bool = False,
 ) -> tuple[Evaluations, list[dict[str, Any]]]:
     """Runs what is not finished under ``out`` of ``suite`` on Ray.
 
@@ -62,6 +64,7 @@ def run_on_ray(
         device: where training runs and trained policies act (``"cpu"``, ``"cuda"``,
             ``"auto"``), resolved by each worker on its own machine.
         gpus_per_run: the share of a GPU each training run and evaluation asks Ray for.
+        stack_seeds: train the seeds of a task and method as one stack in one Ray task.
 
     Returns:
         The evaluations, and one ``{"job", "env_id", "method", "seed", "error"}`` per task that
@@ -80,14 +83,17 @@ def run_on_ray(
     try:
         evaluations = _finished(suite, out)
         # Workers started here run in folders of their own: they get out as an absolute path.
-        submitter = _Submitter(ray, suite, out.resolve(), address is None, device, gpus_per_run)
+        submitter = _Submitter(
+            ray, suite, out.resolve(), address is None, device, gpus_per_run, stack_seeds
+        )
         return evaluations, _collect(ray, submitter, evaluations, out, progress, suite.name)
     finally:
         ray.shutdown()
 
 
-Pending = dict[Any, tuple[str, TaskPlan, str | None, int | None]]
-"""A submitted task's reference -> ``(job, plan, method, seed)``."""
+Pending = dict[Any, tuple[str, TaskPlan, str | None, tuple[int, ...]]]
+"""A submitted task's reference -> ``(job, plan, method, seeds)``: a training's seeds (one, or
+a stack's), an evaluation's one seed, a dataset's none."""
 
 
 class _Submitter:
@@ -102,20 +108,27 @@ class _Submitter:
     """
 
     def __init__(
-        self, ray: Any, suite: Suite, out: Path, here: bool, device: str, gpus_per_run: float
+        self,
+        ray: Any,
+        suite: Suite,
+        out: Path,
+        here: bool,
+        device: str,
+        gpus_per_run: float,
+        stack_seeds: bool = False,
     ) -> None:
         self.job = ray.remote(num_cpus=1, max_retries=MAX_RETRIES)(_on_one_thread)
         self.run_job = self.job.options(num_gpus=gpus_per_run)
         self.ray, self.suite, self.out, self.here, self.device = ray, suite, out, here, device
-        self.runs = _unfinished(suite, out)
+        self.runs = run_groups(_unfinished(suite, out), stack_seeds)
         self.capacity = max(1, int(ray.cluster_resources().get("CPU", 1)))
         self.datasets: dict[TaskPlan, Any] = {}
 
     @property
     def tasks(self) -> int:
-        """The datasets to make plus two tasks (training, evaluation) per run to do."""
+        """The datasets to make plus, per training to do, itself and its runs' evaluations."""
         missing = [plan for plan in self.suite.tasks if not dataset_path(plan, self.out).exists()]
-        return len(missing) + 2 * len(self.runs)
+        return len(missing) + sum(1 + len(seeds) for _, _, seeds in self.runs)
 
     def submit_datasets(self) -> Pending:
         """Submits every dataset missing under ``out``."""
@@ -131,37 +144,44 @@ class _Submitter:
                     (local_dataset, plan, self.out) if self.here else (portable_dataset, plan)
                 )
                 self.datasets[plan] = self.job.remote(*arguments)
-                pending[self.datasets[plan]] = ("dataset", plan, None, None)
+                pending[self.datasets[plan]] = ("dataset", plan, None, ())
         return pending
 
     def submit_runs(self, training: int) -> Pending:
-        """Submits runs (training and evaluation) until ``capacity`` are training, counting
-        the ``training`` ones already submitted."""
+        """Submits trainings (each with its runs' evaluations) until ``capacity`` are
+        training, counting the ``training`` ones already submitted."""
         pending: Pending = {}
         while self.runs and training < self.capacity:
-            plan, method, seed = self.runs.pop(0)
-            trained, scored = self._submit_run(plan, method, seed)
-            pending[trained] = ("train", plan, method, seed)
-            pending[scored] = ("evaluate", plan, method, seed)
+            plan, method, seeds = self.runs.pop(0)
+            trained, scored = self._submit_runs(plan, method, seeds)
+            pending[trained] = ("train", plan, method, seeds)
+            for seed, evaluation in zip(seeds, scored, strict=True):
+                pending[evaluation] = ("evaluate", plan, method, (seed,))
             training += 1
         return pending
 
-    def _submit_run(self, plan: TaskPlan, method: str, seed: int) -> tuple[Any, Any]:
+    def _submit_runs(
+        self, plan: TaskPlan, method: str, seeds: tuple[int, ...]
+    ) -> tuple[Any, list[Any]]:
         variant, dataset, device = self.suite.variant(method), self.datasets[plan], self.device
         shifts, severities = self.suite.shifts, self.suite.severities
         if self.here:
-            trained = self.run_job.remote(local_train, plan, method, seed, dataset, variant, device)
-            return trained, self.run_job.remote(
-                local_evaluate, plan, method, seed, trained, device, shifts, severities
+            trained = self.run_job.remote(
+                local_train, plan, method, seeds, dataset, variant, device
             )
-        run_dir = run_path(plan, method, seed, self.out)
-        run = read_files(self.out, [run_dir]) if run_dir.is_dir() else {}
-        trained = self.run_job.remote(
-            portable_train, plan, method, seed, variant, dataset, run, device
-        )
-        return trained, self.run_job.remote(
-            portable_evaluate, plan, method, seed, trained, device, shifts, severities
-        )
+            job, given = local_evaluate, trained
+        else:
+            run_dirs = [run_path(plan, method, seed, self.out) for seed in seeds]
+            runs = read_files(self.out, [run_dir for run_dir in run_dirs if run_dir.is_dir()])
+            trained = self.run_job.remote(
+                portable_train, plan, method, seeds, variant, dataset, runs, device
+            )
+            job, given = portable_evaluate, trained
+        scored = [
+            self.run_job.remote(job, plan, method, seed, given, device, shifts, severities)
+            for seed in seeds
+        ]
+        return trained, scored
 
 
 def _finished(suite: Suite, out: Path) -> Evaluations:
@@ -201,24 +221,22 @@ def _collect(
     try:
         while remaining:
             (ref,), remaining = ray.wait(remaining, num_returns=1)
-            kind, plan, method, seed = pending[ref]
+            kind, plan, method, seeds = pending[ref]
             if kind == "train":
                 training = sum(pending[other][0] == "train" for other in remaining)
                 more = submitter.submit_runs(training)
                 pending.update(more)
                 remaining += list(more)
-            bar.set_postfix_str(
-                f"{plan.slug} {kind} {method or ''} {seed if seed is not None else ''}"
-            )
+            bar.set_postfix_str(f"{plan.slug} {kind} {method or ''} {' '.join(map(str, seeds))}")
             try:
                 result = ray.get(ref)
             except ray.exceptions.RayError as error:
-                errors.append(_failure(kind, plan, method, seed, error, out))
+                errors.append(_failure(kind, plan, method, seeds, error, out))
             else:
                 if not submitter.here:  # local jobs wrote their files under out themselves
                     write_files(out, result)
                 if kind == "evaluate":
-                    evaluations[(plan.env_id, method)][seed] = _json(result)
+                    evaluations[(plan.env_id, method)][seeds[0]] = _json(result)
             bar.update()
     finally:
         bar.close()
@@ -234,13 +252,25 @@ def _on_one_thread(job: Callable[..., Any], *arguments: Any) -> Any:
 
 
 def _failure(
-    kind: str, plan: TaskPlan, method: str | None, seed: int | None, error: Exception, out: Path
+    kind: str,
+    plan: TaskPlan,
+    method: str | None,
+    seeds: tuple[int, ...],
+    error: Exception,
+    out: Path,
 ) -> dict[str, Any]:
-    """The report entry of a failed task; its error is also written under ``out``."""
-    folder = dataset_path(plan, out).parent if method is None else run_path(plan, method, seed, out)
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / f"{kind}.error.log").write_text(str(error))
+    """The report entry of a failed task; its error is also written under ``out`` (in each of
+    its runs' folders)."""
+    folders = (
+        [dataset_path(plan, out).parent]
+        if method is None
+        else [run_path(plan, method, seed, out) for seed in seeds]
+    )
+    for folder in folders:
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / f"{kind}.error.log").write_text(str(error))
     last_line = str(error).strip().splitlines()[-1] if str(error).strip() else type(error).__name__
+    seed = None if not seeds else seeds[0] if len(seeds) == 1 else list(seeds)
     return {"job": kind, "env_id": plan.env_id, "method": method, "seed": seed, "error": last_line}
 
 

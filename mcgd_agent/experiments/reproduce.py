@@ -38,6 +38,7 @@ from mcgd_agent.experiments.suite_jobs import (
     evaluate,
     make_dataset,
     robustness_of_runs,
+    run_groups,
     run_path,
     train,
 )
@@ -53,12 +54,15 @@ def run_suite(
     address: str | None = None,
     device: str = "cpu",
     gpus_per_run: float = 0.0,
+    stack_seeds: bool = False,
 ) -> dict[str, Any]:
     """Generates, trains and evaluates everything of ``suite`` under ``out``: in this process
     with ``workers=1`` and no ``address``, else on Ray (:mod:`~mcgd_agent.experiments.ray_suite`),
     with the same numbers (every job depends only on its seeds). ``device`` is where training
     runs and trained policies act; on Ray each training run and evaluation asks for
-    ``gpus_per_run`` of a GPU.
+    ``gpus_per_run`` of a GPU. With ``stack_seeds`` the seeds of a task and method train as one
+    stack in one job (:func:`~mcgd_agent.experiments.suite_jobs.train`), each seed's numbers
+    its run alone's up to float rounding.
 
     Returns:
         ``{"suite", "shifts", "configs" (each method's algorithm and changed config fields),
@@ -84,12 +88,12 @@ def run_suite(
     if gpus_per_run < 0:
         raise ValueError(f"--gpus-per-run must be 0 or more, got {gpus_per_run}.")
     if workers == 1 and address is None:
-        evaluations, errors = _run_here(suite, out, progress, here), []
+        evaluations, errors = _run_here(suite, out, progress, here, stack_seeds), []
     else:
         from mcgd_agent.experiments.ray_suite import run_on_ray
 
         evaluations, errors = run_on_ray(  # the name: each worker resolves it where it runs
-            suite, out, workers, address, progress, device, gpus_per_run
+            suite, out, workers, address, progress, device, gpus_per_run, stack_seeds
         )
     tasks = {}
     for plan in suite.tasks:
@@ -128,7 +132,7 @@ def run_suite(
 
 
 def _run_here(
-    suite: Suite, out: Path, progress: bool, device: str
+    suite: Suite, out: Path, progress: bool, device: str, stack_seeds: bool = False
 ) -> dict[tuple[str, str], dict[int, dict]]:
     """Every job of ``suite`` one after the other in this process, in ``out`` itself; a run
     whose evaluation is there is not trained again (its checkpoint may be gone: a suite folder
@@ -136,13 +140,18 @@ def _run_here(
     for plan in suite.tasks:
         make_dataset(plan, out, progress)
     evaluations: dict[tuple[str, str], dict[int, dict]] = {}
-    bar = tqdm(suite.runs(), desc=f"reproduce {suite.name}", unit="run", disable=not progress)
-    for plan, method, seed in bar:
-        bar.set_postfix_str(f"{plan.slug} {method} seed {seed}")
-        if not (run_path(plan, method, seed, out) / EVAL_NAME).exists():
-            train(plan, method, seed, out, suite.variant(method), device)
+    groups = run_groups(suite.runs(), stack_seeds)
+    bar = tqdm(groups, desc=f"reproduce {suite.name}", unit="job", disable=not progress)
+    for plan, method, seeds in bar:
+        bar.set_postfix_str(f"{plan.slug} {method} seed {', '.join(map(str, seeds))}")
+        waiting = tuple(
+            s for s in seeds if not (run_path(plan, method, s, out) / EVAL_NAME).exists()
+        )
+        if waiting:
+            train(plan, method, waiting, out, suite.variant(method), device)
         scores = evaluations.setdefault((plan.env_id, method), {})
-        scores[seed] = evaluate(plan, method, seed, out, device, suite.shifts, suite.severities)
+        for seed in seeds:
+            scores[seed] = evaluate(plan, method, seed, out, device, suite.shifts, suite.severities)
     return evaluations
 
 

@@ -1,5 +1,6 @@
 """The three jobs of a suite, each on a folder laid out like ``--out``: generating a task's
-dataset, training one method with one seed, and scoring the trained run under the shifts.
+dataset, training one method with one seed (or with several as one stack), and scoring a
+trained run under the shifts.
 
 A job run in this process, or by a worker of a Ray started here (``local_*``), works in
 ``--out`` itself, so a run stopped in the middle keeps its last checkpoint there. A job run on a
@@ -64,13 +65,35 @@ def make_dataset(plan: TaskPlan, root: Path, progress: bool = False) -> Path:
 
 
 def train(
-    plan: TaskPlan, method: str, seed: int, root: Path, variant: Variant, device: str = "cpu"
-) -> Path:
-    """Trains ``method`` with ``seed`` on ``plan``'s dataset under ``root`` up to the plan's
-    steps on ``device`` (:func:`mcgd_agent.base.device.resolve_device`), resuming a run that is
-    there; returns the run directory. The config is ``variant``'s algorithm's default for the
-    task (:meth:`~mcgd_agent.training.algorithms.Algorithm.default_config`) with ``variant``'s
+    plan: TaskPlan,
+    method: str,
+    seeds: tuple[int, ...],
+    root: Path,
+    variant: Variant,
+    device: str = "cpu",
+) -> list[Path]:
+    """Trains ``method`` with each of ``seeds`` on ``plan``'s dataset under ``root`` up to the
+    plan's steps on ``device`` (:func:`mcgd_agent.base.device.resolve_device`), resuming the
+    runs that are there; returns the run directories. Several seeds at one step train as one
+    stack (:class:`~mcgd_agent.training.seed_stack_trainer.SeedStackTrainer`), seeds at other
+    steps one after another. The config is ``variant``'s algorithm's default for the task
+    (:meth:`~mcgd_agent.training.algorithms.Algorithm.default_config`) with ``variant``'s
     fields."""
+    from mcgd_agent.training.seed_stack_trainer import SeedStackTrainer
+
+    trainers = [_trainer(plan, method, seed, root, variant, device) for seed in seeds]
+    waiting = [trainer for trainer in trainers if trainer.step < plan.train_steps]
+    together = len(waiting) > 1 and len({trainer.step for trainer in waiting}) == 1
+    for run in [SeedStackTrainer(waiting)] if together else waiting:
+        if not run.train(progress=False):
+            raise KeyboardInterrupt
+    return [run_path(plan, method, seed, root) for seed in seeds]
+
+
+def _trainer(
+    plan: TaskPlan, method: str, seed: int, root: Path, variant: Variant, device: str
+) -> Any:
+    """The trainer of one run: resumed from its checkpoint under ``root``, or new."""
     from mcgd_agent.base.checkpoint import CHECKPOINT_NAME
     from mcgd_agent.training.algorithms import algorithm
     from mcgd_agent.training.config import TrainConfig
@@ -79,21 +102,31 @@ def train(
     dataset, run_dir = dataset_path(plan, root), run_path(plan, method, seed, root)
     if (run_dir / CHECKPOINT_NAME).exists():
         trainer = Trainer.resume(dataset, run_dir, device=device)
-        print(f"resumed from the checkpoint of step {trainer.step}")
-    else:
-        train_config = TrainConfig(
-            steps=plan.train_steps,
-            seed=seed,
-            eval_every=plan.eval_every,
-            eval_episodes=plan.eval_episodes,
-            checkpoint_every=min(plan.checkpoint_every, plan.train_steps),
-        )
-        base_config = algorithm(variant.algo).default_config(plan.env_id, plan.quality)
-        algo_config = dataclasses.replace(base_config, **variant.config)
-        trainer = Trainer(dataset, run_dir, variant.algo, train_config, algo_config, device=device)
-    if trainer.step < plan.train_steps and not trainer.train(progress=False):
-        raise KeyboardInterrupt
-    return run_dir
+        print(f"seed {seed}: resumed from the checkpoint of step {trainer.step}")
+        return trainer
+    train_config = TrainConfig(
+        steps=plan.train_steps,
+        seed=seed,
+        eval_every=plan.eval_every,
+        eval_episodes=plan.eval_episodes,
+        checkpoint_every=min(plan.checkpoint_every, plan.train_steps),
+    )
+    base_config = algorithm(variant.algo).default_config(plan.env_id, plan.quality)
+    algo_config = dataclasses.replace(base_config, **variant.config)
+    return Trainer(dataset, run_dir, variant.algo, train_config, algo_config, device=device)
+
+
+def run_groups(
+    runs: list[tuple[TaskPlan, str, int]], stack_seeds: bool
+) -> list[tuple[TaskPlan, str, tuple[int, ...]]]:
+    """``runs`` as the groups that train together: with ``stack_seeds`` the seeds of one task
+    and method (in their order), else each run alone."""
+    if not stack_seeds:
+        return [(plan, method, (seed,)) for plan, method, seed in runs]
+    groups: dict[tuple[TaskPlan, str], list[int]] = {}
+    for plan, method, seed in runs:
+        groups.setdefault((plan, method), []).append(seed)
+    return [(plan, method, tuple(seeds)) for (plan, method), seeds in groups.items()]
 
 
 def evaluate(
@@ -237,18 +270,24 @@ def write_files(root: Path, files: Mapping[str, bytes]) -> None:
 def local_dataset(plan: TaskPlan, root: Path) -> Path:
     """:func:`make_dataset` in ``root`` itself, logged; returns ``root``, which the task's runs
     take as theirs, so Ray starts them once the dataset is there."""
-    with _logged(root, plan.slug, "dataset"):
+    with _logged(root, [plan.slug], "dataset"):
         make_dataset(plan, root)
     return root
 
 
 def local_train(
-    plan: TaskPlan, method: str, seed: int, root: Path, variant: Variant, device: str = "cpu"
+    plan: TaskPlan,
+    method: str,
+    seeds: tuple[int, ...],
+    root: Path,
+    variant: Variant,
+    device: str = "cpu",
 ) -> Path:
-    """:func:`train` in ``root`` itself, logged; returns ``root`` for the run's evaluation."""
-    folder = run_path(plan, method, seed, root).relative_to(root).as_posix()
-    with _logged(root, folder, "train"):
-        train(plan, method, seed, root, variant, device)
+    """:func:`train` in ``root`` itself, logged in every run directory; returns ``root`` for
+    the runs' evaluations."""
+    folders = [run_path(plan, method, seed, root).relative_to(root).as_posix() for seed in seeds]
+    with _logged(root, folders, "train"):
+        train(plan, method, seeds, root, variant, device)
     return root
 
 
@@ -264,7 +303,7 @@ def local_evaluate(
     """:func:`evaluate` in ``root`` itself, logged; ``shift-eval.json`` (and
     ``robustness.json``) as ``Files``."""
     run_dir = run_path(plan, method, seed, root)
-    with _logged(root, run_dir.relative_to(root).as_posix(), "evaluate"):
+    with _logged(root, [run_dir.relative_to(root).as_posix()], "evaluate"):
         evaluate(plan, method, seed, root, device, shifts, severities)
     made = [run_dir / name for name in (EVAL_NAME, ROBUSTNESS_NAME) if (run_dir / name).exists()]
     return read_files(root, made)
@@ -280,19 +319,19 @@ def portable_dataset(plan: TaskPlan) -> Files:
 def portable_train(
     plan: TaskPlan,
     method: str,
-    seed: int,
+    seeds: tuple[int, ...],
     variant: Variant,
     dataset: Files,
-    run: Files,
+    runs: Files,
     device: str = "cpu",
 ) -> Files:
-    """:func:`local_train` in a temporary folder holding ``dataset`` and the run so far
-    (``run``, maybe empty); the run directory's files, its log included."""
+    """:func:`local_train` in a temporary folder holding ``dataset`` and the runs so far
+    (``runs``, maybe empty); the run directories' files, their logs included."""
     with tempfile.TemporaryDirectory() as folder:
         root = Path(folder)
-        write_files(root, {**dataset, **run})
-        local_train(plan, method, seed, root, variant, device)
-        return read_files(root, [run_path(plan, method, seed, root)])
+        write_files(root, {**dataset, **runs})
+        local_train(plan, method, seeds, root, variant, device)
+        return read_files(root, [run_path(plan, method, seed, root) for seed in seeds])
 
 
 def portable_evaluate(
@@ -315,13 +354,15 @@ def portable_evaluate(
 
 
 @contextlib.contextmanager
-def _logged(root: Path, folder: str, job: str):
-    """Captures the job's prints into ``root/folder/<job>.log`` (kept if the job fails too)."""
+def _logged(root: Path, folders: list[str], job: str):
+    """Captures the job's prints into ``root/<folder>/<job>.log`` for each of ``folders``
+    (kept if the job fails too)."""
     log = io.StringIO()
     try:
         with contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
             yield
     finally:
-        path = root / folder / f"{job}.log"
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(log.getvalue())
+        for folder in folders:
+            path = root / folder / f"{job}.log"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(log.getvalue())

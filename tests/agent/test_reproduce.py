@@ -57,6 +57,15 @@ def test_a_folder_of_evaluations_alone_resumes_without_training_again(tiny_resul
     assert {path: path.stat().st_mtime_ns for path in stamps} == stamps
 
 
+def test_stacked_seeds_score_each_seed_as_its_run_alone(tiny_results, tmp_path):
+    _, results = tiny_results
+    stacked = run_suite(TINY, tmp_path, progress=False, stack_seeds=True)
+    for method, by_shift in results["tasks"]["mcgd/Spread-v0"]["methods"].items():
+        for shift, summary in by_shift.items():
+            found = stacked["tasks"]["mcgd/Spread-v0"]["methods"][method][shift]["per_seed"]
+            assert found == pytest.approx(summary["per_seed"], rel=1e-3), (method, shift)
+
+
 def test_the_training_time_is_summed_from_every_runs_timing_even_when_reused(tiny_results):
     out, results = tiny_results
     timings = [json.loads(path.read_text())["train_seconds"] for path in out.rglob("timing.json")]

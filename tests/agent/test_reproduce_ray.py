@@ -43,6 +43,24 @@ def test_two_local_workers_give_the_numbers_of_one(in_process, tmp_path):
     }
 
 
+def assert_close_scores(found, expected):
+    """Every method's per-seed scores under every shift equal, up to float rounding."""
+    for env_id, task in expected.items():
+        for method, by_shift in task["methods"].items():
+            for shift, summary in by_shift.items():
+                mine = found[env_id]["methods"][method][shift]["per_seed"]
+                assert mine == pytest.approx(summary["per_seed"], rel=1e-3), (method, shift)
+
+
+def test_stacked_seeds_on_two_local_workers_give_the_scores_of_one(in_process, tmp_path):
+    results = run_suite(TINY, tmp_path, progress=False, workers=2, stack_seeds=True)
+    assert results["errors"] == []
+    assert_close_scores(results["tasks"], in_process)
+    for seed in (0, 1):
+        log = (tmp_path / "spread" / f"mcgd-seed{seed}" / "train.log").read_text()
+        assert log == (tmp_path / "spread" / "mcgd-seed0" / "train.log").read_text()
+
+
 @pytest.mark.slow
 def test_a_two_node_cluster_gives_the_numbers_of_one(in_process, tmp_path):
     from ray.cluster_utils import Cluster
@@ -287,3 +305,24 @@ def test_a_run_is_submitted_only_when_a_cpu_is_free_for_its_training(tmp_path):
     assert len(submitter.submit_runs(training=1)) == 2  # one training ended: one run more
     names = [name for name, *_ in fake.submitted]
     assert names == ["local_train", "local_evaluate"] * 3
+
+
+def test_stacked_seeds_are_one_training_task_with_an_evaluation_per_seed(tmp_path):
+    from mcgd_agent.experiments.ray_suite import _Submitter
+    from mcgd_agent.experiments.suite_jobs import dataset_path
+
+    suite = dataclasses.replace(TINY, seeds=(0, 1, 2))
+    dataset_path(suite.tasks[0], tmp_path).parent.mkdir(parents=True)
+    dataset_path(suite.tasks[0], tmp_path).write_bytes(b"")
+    fake = _FakeRay(cpus=1)
+    submitter = _Submitter(fake, suite, tmp_path, True, "cpu", 0.0, stack_seeds=True)
+    assert submitter.tasks == len(suite.methods) * (1 + 3) and submitter.submit_datasets() == {}
+    first = submitter.submit_runs(training=0)
+    assert [(job, seeds) for job, _, _, seeds in first.values()] == [
+        ("train", (0, 1, 2)),
+        ("evaluate", (0,)),
+        ("evaluate", (1,)),
+        ("evaluate", (2,)),
+    ]
+    assert [name for name, *_ in fake.submitted] == ["local_train"] + ["local_evaluate"] * 3
+    assert fake.submitted[0][2:] == ("mcgd", (0, 1, 2))
