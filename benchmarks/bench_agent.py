@@ -103,13 +103,18 @@ def main() -> None:
         help="the git revision whose training step is timed beside today's ('none': skip it)",
     )
     parser.add_argument("--skip-decisions", action="store_true", help="time the training only")
+    parser.add_argument(
+        "--stack-device", default="cpu", help="where the seed stacks are timed (cpu, cuda)"
+    )
     parser.add_argument("--smoke", action="store_true", help=SMOKE_HELP)
     args = parser.parse_args()
     if args.smoke:
         args.repeats, args.agents, args.train_steps, args.rounds = 1, [3], 1, 1
     baseline = None if args.baseline == "none" else args.baseline
     compare_training_steps(baseline, args.train_steps, args.repeats, args.rounds)
-    stacking_gains(STACKED_SEEDS, args.train_steps, args.repeats, args.rounds)
+    stacking_gains(
+        STACKED_SEEDS, args.train_steps, args.repeats, args.rounds, device=args.stack_device
+    )
     if args.skip_decisions:
         return
     torch.set_num_threads(args.threads)

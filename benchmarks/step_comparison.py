@@ -71,13 +71,14 @@ def measure_in(tree: Path, algo: str, steps: int, repeats: int, *options: str) -
 
 
 def stacking_gains(
-    seeds: int, steps: int, repeats: int, rounds: int, algorithms=ALGORITHMS
+    seeds: int, steps: int, repeats: int, rounds: int, algorithms=ALGORITHMS, device: str = "cpu"
 ) -> dict[str, tuple[float, float]]:
-    """:func:`benchmarks.training_step.stacking_gains` of every algorithm today (medians over
-    ``rounds`` processes), printed as a table."""
+    """:func:`benchmarks.training_step.stacking_gains` of every algorithm today on ``device``
+    (medians over ``rounds`` processes), printed as a table."""
     gains = {}
     for algo in algorithms:
-        command = worker_command(algo, steps, repeats, "--stacking-gains", str(seeds))
+        options = ("--stacking-gains", str(seeds), "--device", device)
+        command = worker_command(algo, steps, repeats, *options)
         values = []
         for _ in range(rounds):
             done = subprocess.run(
@@ -85,7 +86,7 @@ def stacking_gains(
             )
             values.append([float(v) for v in done.stdout.strip().splitlines()[-1].split()])
         gains[algo] = tuple(statistics.median(column) for column in zip(*values, strict=True))
-    print(f"\n{seeds} seeds trained as one stack (256 transitions each), speed-up per seed:\n")
+    print(f"\n{seeds} seeds as one stack (256 transitions each) on {device}, gain per seed:\n")
     rows = [[a, f"{stack:.2f}x", f"{ceiling:.2f}x"] for a, (stack, ceiling) in gains.items()]
     print_table(["algorithm", "stack", f"ceiling (one update on {seeds} x 256)"], rows)
     return gains

@@ -39,7 +39,7 @@ MATRIX_PRODUCTS = frozenset(
 TOP_OPERATIONS = 5
 
 
-def make_learner(name: str, earlier: bool = False, seed: int = 0):
+def make_learner(name: str, earlier: bool = False, seed: int = 0, device: str = "cpu"):
     """The learner of algorithm ``name`` at its defaults on a Spread-sized task, ``seed``; with
     ``earlier``, at the values of the fields its config gained since the baseline revision
     (the config class's ``EARLIER_DEFAULTS``: Diffusion-QL's x0, ReLU, two-layer networks), so
@@ -53,22 +53,26 @@ def make_learner(name: str, earlier: bool = False, seed: int = 0):
     config = entry.default_config(ENV_ID)
     if earlier:
         config = dataclasses.replace(config, **getattr(config, "EARLIER_DEFAULTS", {}))
-    return entry.learner_class(config, task, torch.zeros(OBS_DIM), torch.ones(OBS_DIM), seed=seed)
+    mean, std = torch.zeros(OBS_DIM), torch.ones(OBS_DIM)
+    return entry.learner_class(config, task, mean, std, seed=seed, device=device)
 
 
-def random_batch(seed: int = 0, batch_size: int = BATCH_SIZE) -> dict[str, torch.Tensor]:
+def random_batch(
+    seed: int = 0, batch_size: int = BATCH_SIZE, device: str = "cpu"
+) -> dict[str, torch.Tensor]:
     """A batch of random transitions: ``observations`` and ``next_observations`` ``(B, n,
     obs_dim)``, ``actions`` ``(B, n, d)`` in ``[-1, 1]``, ``rewards`` ``(B, n)``,
-    ``terminations`` ``(B,)``."""
+    ``terminations`` ``(B,)``, on ``device``."""
     stream = torch.Generator().manual_seed(seed)
     shape = (batch_size, NUM_AGENTS)
-    return {
+    batch = {
         "observations": torch.randn(*shape, OBS_DIM, generator=stream),
         "actions": torch.rand(*shape, ACT_DIM, generator=stream) * 2 - 1,
         "rewards": torch.randn(*shape, generator=stream),
         "next_observations": torch.randn(*shape, OBS_DIM, generator=stream),
         "terminations": torch.zeros(batch_size),
     }
+    return {key: value.to(device) for key, value in batch.items()}
 
 
 def matrix_product_speed(repeats: int = 5) -> float:
@@ -159,14 +163,19 @@ def operation_profile(update: Callable[[], object], updates: int) -> dict[str, o
 
 
 def stacking_gains(
-    name: str, seeds: int, steps: int, repeats: int, as_trainer: bool = True
+    name: str,
+    seeds: int,
+    steps: int,
+    repeats: int,
+    as_trainer: bool = True,
+    device: str = "cpu",
 ) -> tuple[float, float]:
     """How much faster per seed ``seeds`` seeds train as one stack
     (:func:`mcgd_agent.base.seed_stack.stack_learners`, one update on a batch of 256 per seed)
     than one after another (``seeds`` updates on 256 each), and the ceiling of that gain: one
     plain update on ``seeds`` batches' worth of transitions, the same operations on bigger
     tensors without the stack's per-seed bookkeeping (``> 1``: the step has per-operation
-    overhead to share).
+    overhead to share). Every learner and batch lives on ``device``.
 
     Returns:
         ``(stack gain, ceiling)``, each a speed-up per seed.
@@ -175,10 +184,11 @@ def stacking_gains(
 
     if as_trainer:
         prepare_like_the_trainer()
-    one, bigger = make_learner(name), make_learner(name)
-    stack = stack_learners([make_learner(name, seed=seed) for seed in range(seeds)])
-    one_batch, bigger_batch = random_batch(), random_batch(batch_size=seeds * BATCH_SIZE)
-    batches = [random_batch(seed) for seed in range(seeds)]
+    one, bigger = make_learner(name, device=device), make_learner(name, device=device)
+    stack = stack_learners([make_learner(name, seed=s, device=device) for s in range(seeds)])
+    one_batch = random_batch(device=device)
+    bigger_batch = random_batch(batch_size=seeds * BATCH_SIZE, device=device)
+    batches = [random_batch(seed, device=device) for seed in range(seeds)]
     stacked_batch = {key: torch.stack([batch[key] for batch in batches]) for key in one_batch}
     updates = (
         lambda: one.update(one_batch),
@@ -281,12 +291,14 @@ def main() -> None:
         metavar="SEEDS",
         help="measure stacking_gains for SEEDS seeds instead (prints two numbers)",
     )
+    parser.add_argument("--device", default="cpu", help="where --stacking-gains trains (cpu, cuda)")
     args = parser.parse_args()
     as_trainer = not args.plain_allocator
     if args.stacking_gains:
         torch.set_num_threads(1)
         seeds = args.stacking_gains
-        print(*stacking_gains(args.algo, seeds, args.steps, args.repeats, as_trainer))
+        gains = stacking_gains(args.algo, seeds, args.steps, args.repeats, as_trainer, args.device)
+        print(*gains)
         return
     steps, repeats, profiled = args.steps, args.repeats, args.profiled_updates
     figures = measure(
