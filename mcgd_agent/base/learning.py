@@ -79,6 +79,32 @@ def gradient_step(
     return logs, norm.detach()
 
 
+class SteppingLearner:
+    """What a learner's update uses of :func:`gradient_step`: its gradient steps go to its
+    seed stack where it trains seeds as one (:mod:`mcgd_agent.base.seed_stack`), and its batch
+    is cut to its ``batch_keys``."""
+
+    batch_keys: tuple[str, ...] = ()
+    """The dataset keys an update reads."""
+    seed_stack: SeedStack | None = None
+    """Where this learner trains seeds as one stack; ``None`` for one run."""
+
+    def step(
+        self,
+        optimizer: torch.optim.Optimizer,
+        module: nn.Module,
+        grad_clip: float,
+        loss_of: Callable[..., tuple[torch.Tensor, Losses]],
+        *inputs: Any,
+    ) -> tuple[Losses, torch.Tensor]:
+        """:func:`gradient_step` of ``module``, for every seed of the stack if there is one."""
+        return gradient_step(optimizer, module, grad_clip, loss_of, *inputs, stack=self.seed_stack)
+
+    def own_batch(self, batch: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """``batch``'s tensors of :attr:`batch_keys`."""
+        return {key: batch[key] for key in self.batch_keys}
+
+
 @torch.no_grad()
 def polyak_update(target: nn.Module, source: nn.Module, rate: float) -> None:
     """``target <- (1 - rate) target + rate source`` for every parameter and float buffer.

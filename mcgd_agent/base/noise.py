@@ -62,10 +62,7 @@ def standard_normal(
     dtype: torch.dtype | None = None,
 ) -> torch.Tensor:
     """``torch.randn(shape)``: float ``shape``, N(0, 1) entries."""
-    return _draw(
-        generator,
-        lambda one: torch.randn(tuple(shape), generator=one, device=device, dtype=dtype),
-    )
+    return _float_draw(torch.randn, shape, generator, device, dtype)
 
 
 def uniform(
@@ -75,10 +72,7 @@ def uniform(
     dtype: torch.dtype | None = None,
 ) -> torch.Tensor:
     """``torch.rand(shape)``: float ``shape``, U[0, 1) entries."""
-    return _draw(
-        generator,
-        lambda one: torch.rand(tuple(shape), generator=one, device=device, dtype=dtype),
-    )
+    return _float_draw(torch.rand, shape, generator, device, dtype)
 
 
 def integers(
@@ -98,6 +92,18 @@ def integers(
 def stream_device(generator: RandomStream) -> torch.device:
     """The device ``generator`` draws on (the CPU for torch's global stream)."""
     return torch.device("cpu") if generator is None else generator.device
+
+
+def _float_draw(
+    draw: Callable[..., torch.Tensor],
+    shape: Shape,
+    generator: RandomStream,
+    device: torch.device | str | None,
+    dtype: torch.dtype | None,
+) -> torch.Tensor:
+    return _draw(
+        generator, lambda one: draw(tuple(shape), generator=one, device=device, dtype=dtype)
+    )
 
 
 def _draw(

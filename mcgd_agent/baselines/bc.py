@@ -11,7 +11,7 @@ from collections.abc import Mapping
 import torch
 import torch.nn.functional as F
 
-from mcgd_agent.base.learning import Losses, adam, gradient_step
+from mcgd_agent.base.learning import Losses, adam
 from mcgd_agent.baselines.actor_policy import ActorPolicy
 from mcgd_agent.baselines.learner import BaselineLearner
 from mcgd_agent.baselines.networks import AgentActors
@@ -41,9 +41,9 @@ class BCLearner(BaselineLearner):
         Returns:
             ``action_loss``, the MSE before the step, and ``policy_grad_norm``.
         """
-        inputs = {key: batch[key] for key in self.batch_keys}
-        losses, grad_norm = gradient_step(
-            self.actor_optimizer, self.actors, 0.0, self._action_loss, inputs, stack=self.seed_stack
+        inputs = self.own_batch(batch)
+        losses, grad_norm = self.step(
+            self.actor_optimizer, self.actors, 0.0, self._action_loss, inputs
         )
         self.updates += 1
         return losses | {"policy_grad_norm": grad_norm}

@@ -31,7 +31,6 @@ from mcgd_agent.base.learning import (
     Losses,
     adam,
     critics_q_term,
-    gradient_step,
     polyak_update,
     with_q_gap,
 )
@@ -85,24 +84,18 @@ class DiffusionQLLearner(BaselineLearner):
             ``q_policy`` (the critics' mean on the chain's actions), ``policy_grad_norm`` and
             ``q_gap = q_policy - q_mean``.
         """
-        config, stack = self.config, self.seed_stack
-        batch = {key: batch[key] for key in self.batch_keys}
+        config = self.config
+        batch = self.own_batch(batch)
         with trusted_values():  # steps the learner drew itself: no value read back
-            losses, grad_norm = gradient_step(
-                self.critic_optimizer,
-                self.critics,
-                config.grad_clip,
-                self._critic_loss,
-                batch,
-                stack=stack,
+            losses, grad_norm = self.step(
+                self.critic_optimizer, self.critics, config.grad_clip, self._critic_loss, batch
             )
-            denoiser_losses, denoiser_grad_norm = gradient_step(
+            denoiser_losses, denoiser_grad_norm = self.step(
                 self.denoiser_optimizer,
                 self.denoisers,
                 config.grad_clip,
                 self._denoiser_loss,
                 batch,
-                stack=stack,
             )
         losses |= denoiser_losses
         losses |= {"critic_grad_norm": grad_norm, "policy_grad_norm": denoiser_grad_norm}

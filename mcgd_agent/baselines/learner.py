@@ -18,9 +18,14 @@ import numpy as np
 import torch
 
 from mcgd_agent.base.device import Device, resolve_device
-from mcgd_agent.base.learning import Losses, adam, learner_state, load_learner_state
+from mcgd_agent.base.learning import (
+    Losses,
+    SteppingLearner,
+    adam,
+    learner_state,
+    load_learner_state,
+)
 from mcgd_agent.base.noise import RandomStream
-from mcgd_agent.base.seed_stack import SeedStack
 from mcgd_agent.baselines.actor_policy import ActorPolicy
 from mcgd_agent.baselines.networks import AgentActors, DecentralisedCritics
 from mcgd_agent.networks.critics import td_target
@@ -33,7 +38,7 @@ TRANSITION_KEYS = ("observations", "actions", "rewards", "next_observations", "t
 ACTION_BOUND_TOLERANCE = 1e-6
 
 
-class BaselineLearner(ABC):
+class BaselineLearner(SteppingLearner, ABC):
     """Networks, optimisers and the random stream of one baseline run.
 
     Args:
@@ -47,7 +52,6 @@ class BaselineLearner(ABC):
     """
 
     batch_keys: tuple[str, ...] = TRANSITION_KEYS
-    """The dataset keys an update reads."""
     state_names: tuple[str, ...] = ()
     """The attributes (networks, their copies, optimisers) a checkpoint holds."""
 
@@ -72,8 +76,6 @@ class BaselineLearner(ABC):
                 part.to(self.device)
         self.generator: RandomStream = torch.Generator(device=self.device).manual_seed(seed)
         self.updates = 0
-        self.seed_stack: SeedStack | None = None
-        """Where this learner trains seeds as one stack (:mod:`mcgd_agent.base.seed_stack`)."""
 
     @abstractmethod
     def build(self, normalizer: ObservationNormalizer) -> None:

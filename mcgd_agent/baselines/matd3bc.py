@@ -22,7 +22,6 @@ import torch.nn.functional as F
 from mcgd_agent.base.learning import (
     Losses,
     frozen,
-    gradient_step,
     normalised_q_loss,
     polyak_update,
     with_q_gap,
@@ -90,15 +89,15 @@ class MATD3BCLearner(ActorCriticLearner):
             ``q_term`` (its weighted Q part), ``q_policy`` (``Q1`` at ``pi(o)``),
             ``policy_grad_norm``; ``q_gap = q_policy - q_mean``.
         """
-        config, stack = self.config, self.seed_stack
-        batch = {key: batch[key] for key in self.batch_keys}
-        losses, grad_norm = gradient_step(
-            self.critic_optimizer, self.critics, 0.0, self._critic_loss, batch, stack=stack
+        config = self.config
+        batch = self.own_batch(batch)
+        losses, grad_norm = self.step(
+            self.critic_optimizer, self.critics, 0.0, self._critic_loss, batch
         )
         losses["critic_grad_norm"] = grad_norm
         if self.updates % config.policy_delay == 0:
-            self.actor_losses, grad_norm = gradient_step(
-                self.actor_optimizer, self.actors, 0.0, self._actor_loss, batch, stack=stack
+            self.actor_losses, grad_norm = self.step(
+                self.actor_optimizer, self.actors, 0.0, self._actor_loss, batch
             )
             self.actor_losses["policy_grad_norm"] = grad_norm
             polyak_update(self.target_actors, self.actors, config.tau)

@@ -26,7 +26,7 @@ from collections.abc import Callable, Mapping
 import torch
 import torch.nn.functional as F
 
-from mcgd_agent.base.learning import Losses, frozen, gradient_step, polyak_update, with_q_gap
+from mcgd_agent.base.learning import Losses, frozen, polyak_update, with_q_gap
 from mcgd_agent.base.noise import RandomStream, standard_normal, uniform
 from mcgd_agent.baselines.config import OMARConfig
 from mcgd_agent.baselines.learner import ActorCriticLearner, td_critic_loss
@@ -169,24 +169,18 @@ class OMARLearner(ActorCriticLearner):
             ``a_best``), ``imitation_term`` and ``q_term`` (its two weighted parts), ``q_policy``
             (``Q1`` at ``pi(o)``), ``policy_grad_norm`` and ``q_gap = q_policy - q_mean``.
         """
-        config, stack = self.config, self.seed_stack
-        batch = {key: batch[key] for key in self.batch_keys}
-        losses, grad_norm = gradient_step(
-            self.critic_optimizer,
-            self.critics,
-            config.grad_clip,
-            self._critic_loss,
-            batch,
-            stack=stack,
+        config = self.config
+        batch = self.own_batch(batch)
+        losses, grad_norm = self.step(
+            self.critic_optimizer, self.critics, config.grad_clip, self._critic_loss, batch
         )
         losses["critic_grad_norm"] = grad_norm
-        actor_losses, grad_norm = gradient_step(
+        actor_losses, grad_norm = self.step(
             self.actor_optimizer,
             self.actors,
             config.grad_clip,
             self._actor_loss,
             batch["observations"],
-            stack=stack,
         )
         losses |= actor_losses | {"policy_grad_norm": grad_norm}
         polyak_update(self.target_actors, self.actors, self.config.tau)

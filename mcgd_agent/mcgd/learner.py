@@ -33,16 +33,16 @@ import torch.nn.functional as F
 from mcgd_agent.base.device import Device, resolve_device
 from mcgd_agent.base.learning import (
     Losses,
+    SteppingLearner,
     adam,
     critics_q_term,
-    gradient_step,
     learner_state,
     load_learner_state,
     polyak_update,
     with_q_gap,
 )
 from mcgd_agent.base.noise import RandomStream, integers
-from mcgd_agent.base.seed_stack import SeedStack, per_seed
+from mcgd_agent.base.seed_stack import per_seed
 from mcgd_agent.diffusion.edge_diffusion import edge_cross_entropy
 from mcgd_agent.diffusion.graph import CoordinationGraph
 from mcgd_agent.diffusion.value_checks import trusted_values
@@ -62,7 +62,7 @@ BATCH_KEYS = ("observations", "actions", "rewards", "next_observations", "termin
 """The dataset keys an update reads."""
 
 
-class MCGDLearner:
+class MCGDLearner(SteppingLearner):
     """Networks, averaged copies, optimisers and the random stream of one MCGD run.
 
     Args:
@@ -111,8 +111,6 @@ class MCGDLearner:
         self.generator: RandomStream = torch.Generator(device=self.device).manual_seed(seed)
         self.target_settings = config.target_sampler_settings()
         self.updates = 0
-        self.seed_stack: SeedStack | None = None
-        """Where this learner trains seeds as one stack (:mod:`mcgd_agent.base.seed_stack`)."""
 
     @classmethod
     def check_dataset(cls, config: MCGDConfig, dataset: Any) -> None:
@@ -149,27 +147,25 @@ class MCGDLearner:
             actions), ``q_gap = q_policy - q_mean``, ``critic_grad_norm`` and
             ``policy_grad_norm`` (before clipping).
         """
-        config, stack = self.config, self.seed_stack
-        batch = {key: batch[key] for key in self.batch_keys}
+        config = self.config
+        batch = self.own_batch(batch)
         with trusted_values():  # the batch is the validated dataset's: no value read back
-            graph = per_seed(stack, self._graph, batch["observations"])
-            losses, critic_grad_norm = gradient_step(
+            graph = per_seed(self.seed_stack, self._graph, batch["observations"])
+            losses, critic_grad_norm = self.step(
                 self.critic_optimizer,
                 self.critics,
                 config.grad_clip,
                 self._critic_loss,
                 batch,
                 graph,
-                stack=stack,
             )
-            denoiser_losses, denoiser_grad_norm = gradient_step(
+            denoiser_losses, denoiser_grad_norm = self.step(
                 self.denoiser_optimizer,
                 self.denoiser,
                 config.grad_clip,
                 self._denoiser_loss,
                 batch,
                 graph,
-                stack=stack,
             )
         losses |= denoiser_losses
         losses |= {"critic_grad_norm": critic_grad_norm, "policy_grad_norm": denoiser_grad_norm}
