@@ -147,6 +147,8 @@ class SeedStack:
             gradients = [gradient * _along_seeds(scale, gradient) for gradient in gradients]
         optimizer.zero_grad(set_to_none=True)
         for index, gradient in zip(trained, gradients, strict=True):
+            # vmap's gradients may be strided otherwise than their parameter, and the fused
+            # Adam kernel pairs the two element by element in memory: laid out alike, or wrong
             tensors[index].grad = gradient.contiguous()
         optimizer.step()
         optimizer.zero_grad(set_to_none=True)
