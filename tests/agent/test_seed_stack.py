@@ -244,3 +244,48 @@ def test_mcgd_train_seeds_trains_resumes_and_refuses_a_mixed_request(dataset, tm
     assert_same_progress(progress(out / "seed-1"), progress(alone))
     assert main(train_command(dataset, out, "--seeds", "0-1", "--seed", "3")) == 2
     assert "--seed trains one seed and --seeds several" in capsys.readouterr().err
+
+
+def test_ctrl_c_stops_a_stack_after_the_step_with_every_seeds_checkpoint(dataset, tmp_path):
+    import os
+    import signal
+
+    from mcgd_agent.base.checkpoint import load_checkpoint
+
+    config = dataclasses.replace(TINY_TRAIN, steps=50)
+    trainers = [
+        Trainer(
+            dataset,
+            tmp_path / f"seed-{s}",
+            "bc",
+            dataclasses.replace(config, seed=s),
+            TINY_CONFIGS["bc"],
+        )
+        for s in (0, 1)
+    ]
+    stack = SeedStackTrainer(trainers)
+    update = stack.learner.update
+
+    def update_then_interrupt(batch):
+        losses = update(batch)
+        if stack.step == 3:  # the loop counts this update as step 4
+            os.kill(os.getpid(), signal.SIGINT)
+        return losses
+
+    stack.learner.update = update_then_interrupt
+    assert stack.train(progress=False) is False and stack.stop_signal == signal.SIGINT
+    for seed in (0, 1):
+        assert load_checkpoint(tmp_path / f"seed-{seed}")["step"] == 4
+        resumed = Trainer.resume(dataset, tmp_path / f"seed-{seed}")
+        assert resumed.step == 4 and resumed.learner.updates == 4
+
+
+def test_a_stack_refuses_runs_that_differ_in_more_than_their_seed(dataset, tmp_path):
+    def trainer(name, **changes):
+        config = dataclasses.replace(TINY_TRAIN, **changes)
+        return Trainer(dataset, tmp_path / name, "bc", config, TINY_CONFIGS["bc"])
+
+    with pytest.raises(ValueError, match=r"differ in training config \(batch_size\)"):
+        SeedStackTrainer([trainer("a", seed=0), trainer("b", seed=1, batch_size=8)])
+    with pytest.raises(ValueError, match=r"the seeds of a stack must differ, got \[2, 2\]"):
+        SeedStackTrainer([trainer("c", seed=2), trainer("d", seed=2)])
