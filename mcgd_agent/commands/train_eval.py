@@ -50,8 +50,11 @@ DATA_DEFAULTS_NOTE = (
     "picked by the environment family and quality the dataset records: OMAR's code "
     "(ling-pan/OMAR, main.py) on mpe data and per MaMuJoCo dataset, Diffusion-QL's "
     "(Zhendong-Wang/Diffusion-Policies-for-Offline-RL, main.py) gradient norm per dataset; "
-    "the suite's 'good' level takes their expert settings. An option or --config sets any "
-    "field, and each run's config.json records what it used (docs/agent.md, section 11)."
+    "the suite's 'good' level takes their expert settings. MCGD's q_weight on imperfect data "
+    "(every level below expert and good) is the suite's own rule, chosen by the sweep "
+    "docs/sweeps/q-weight-by-quality-mcgd.json on standard-world returns "
+    "(docs/research/imperfect-data.md). An option or --config sets any field, and each run's "
+    "config.json records what it used (docs/agent.md, section 11)."
 )
 """The epilog of ``mcgd train --help``: where the per-data defaults come from."""
 

@@ -209,11 +209,12 @@ def _family_note(results: Mapping[str, Any]) -> str:
     algos = dict.fromkeys(variant["algo"] for variant in results.get("configs", {}).values())
     notes = []
     for algo in algos:
-        for kind, defaults in ALGORITHMS[algo].data_defaults.items():
+        entry = ALGORITHMS[algo]
+        for kind, defaults in entry.data_defaults.items():
             if kind in kinds:
                 fields = ", ".join(f"`{name}` {value}" for name, value in defaults.items())
                 notes.append(
-                    f" On the {kind} data {algo}'s defaults are its authors' for that kind: "
+                    f" On the {kind} data {algo}'s defaults are {entry.data_defaults_origin}: "
                     f"{fields}."
                 )
     return "".join(notes)

@@ -9,8 +9,10 @@ saves them with the training loop's (:mod:`mcgd_agent.training.config`).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import ClassVar
+from types import MappingProxyType
+from typing import Any, ClassVar
 
 from data_tools.common.config_checks import check_ranges, require, require_choice
 from mcgd_agent.diffusion.schedule import NOISE_SCHEDULES
@@ -112,9 +114,10 @@ class MCGDConfig:
     critic_lr: float = 1e-3
     """Adam learning rate of the critics (1e-3, with the denoiser's; see denoiser_lr)."""
     q_weight: float = 0.1
-    """lambda, the weight of the normalised Q term in L_ad: 0.1, the low end of the paper's
-    0.1-20 ("small for expert data"; measured in docs/research/mcgd-defaults.md and
-    docs/research/imperfect-data.md)."""
+    """lambda, the weight of the normalised Q term in L_ad: 0.1 on near-expert data (expert,
+    good), the low end of the paper's 0.1-20 ("small for expert data"; chosen in
+    docs/research/mcgd-defaults.md); on imperfect data the rule of :data:`Q_WEIGHT_BY_QUALITY`
+    sets it larger."""
     gamma: float = 0.99
     """Discount factor."""
     tau: float = 0.005
@@ -198,3 +201,29 @@ class MCGDConfig:
         return SamplerSettings(
             self.target_sampling_steps, self.node_update, self.target_num_candidates, "shared"
         )
+
+
+IMPERFECT_DATA = (
+    "mpe/medium",
+    "mpe/medium-replay",
+    "mpe/random",
+    "mamujoco/medium",
+    "mamujoco/poor",
+    "mamujoco/random",
+)
+"""Every data kind (family / quality level) below near-expert: each family's levels but its
+best (MPE's ``expert``, MaMuJoCo's ``good``)."""
+
+IMPERFECT_DATA_Q_WEIGHT = 10.0
+"""lambda on imperfect data: the best of 0.1, 0.3, 1, 3 and 10 by the mean normalised
+standard-world return over Spread ``medium-replay`` and HalfCheetah 2x3 ``medium``, 2 seeds
+each (``docs/sweeps/q-weight-by-quality-mcgd.json``; docs/research/imperfect-data.md)."""
+
+Q_WEIGHT_BY_QUALITY: Mapping[str, Mapping[str, Any]] = MappingProxyType(
+    {kind: MappingProxyType({"q_weight": IMPERFECT_DATA_Q_WEIGHT}) for kind in IMPERFECT_DATA}
+)
+"""MCGD's Q weight follows the dataset's recorded quality (the paper, section 7.4.1: "a small
+lambda for expert data and a larger one for the rest"): :class:`MCGDConfig`'s 0.1 on
+near-expert data, :data:`IMPERFECT_DATA_Q_WEIGHT` on every kind of :data:`IMPERFECT_DATA`
+(:attr:`mcgd_agent.training.algorithms.Algorithm.data_defaults`); ``--q-weight`` overrides
+it."""

@@ -6,7 +6,8 @@ module:
 - a frozen config dataclass, one docstring per field (its fields become ``mcgd train`` options),
   and, where the algorithm's authors set it up differently per environment family or dataset
   quality, the fields that differ (``data_defaults``: OMAR's particle-environment settings and
-  its MaMuJoCo recipe per dataset, Diffusion-QL's gradient norm per dataset);
+  its MaMuJoCo recipe per dataset, Diffusion-QL's gradient norm per dataset, MCGD's Q weight
+  on imperfect data);
 - a learner: ``Learner(config, task, observation_mean, observation_std, seed, device="cpu")``
   with ``batch_keys`` (the dataset keys an update reads), ``check_dataset(config, dataset)``
   (a classmethod raising ``ValueError`` for data it cannot learn from),
@@ -37,7 +38,7 @@ from mcgd_agent.baselines.config import (
     MATD3BCConfig,
     OMARConfig,
 )
-from mcgd_agent.mcgd.config import MCGDConfig
+from mcgd_agent.mcgd.config import Q_WEIGHT_BY_QUALITY, MCGDConfig
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,8 @@ class Algorithm:
     of data. A kind is an environment family (``"mpe"``, ``"mamujoco"``:
     :attr:`mcgd_envs.registry.EnvSpec.family`) or a family and a dataset quality
     (``"mamujoco/medium"``), which applies after its family's."""
+    data_defaults_origin: str = "its authors' for that kind"
+    """Where :attr:`data_defaults` come from, as a report says it."""
 
     def default_config(self, env_id: str, quality: str | None = None) -> Any:
         """The config this algorithm trains with on ``env_id``'s data of ``quality`` (a level
@@ -94,7 +97,11 @@ _ACTOR_POLICY = f"{_BASELINES}.actor_policy:ActorPolicy"
 
 ALGORITHMS: dict[str, Algorithm] = {
     "mcgd": Algorithm(
-        MCGDConfig, "mcgd_agent.mcgd.learner:MCGDLearner", "mcgd_agent.mcgd.policy:MCGDPolicy"
+        MCGDConfig,
+        "mcgd_agent.mcgd.learner:MCGDLearner",
+        "mcgd_agent.mcgd.policy:MCGDPolicy",
+        data_defaults=Q_WEIGHT_BY_QUALITY,
+        data_defaults_origin="the suite's rule for that kind (docs/research/imperfect-data.md)",
     ),
     "bc": Algorithm(BCConfig, f"{_BASELINES}.bc:BCLearner", _ACTOR_POLICY),
     "matd3bc": Algorithm(MATD3BCConfig, f"{_BASELINES}.matd3bc:MATD3BCLearner", _ACTOR_POLICY),

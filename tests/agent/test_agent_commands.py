@@ -78,7 +78,10 @@ def test_train_help_names_the_algorithms_of_each_option_and_their_defaults():
     from mcgd_agent.commands.train_eval import _algorithm_default_notes
 
     notes = _algorithm_default_notes()
-    assert notes["q_weight"] == "default: 0.1 (mcgd), 1.0 (diffusion-ql)"
+    assert notes["q_weight"].startswith(
+        "default: 0.1 (mcgd), 1.0 (diffusion-ql); mcgd on mpe/medium data: 10.0;"
+    )
+    assert "mcgd on mamujoco/poor data: 10.0" in notes["q_weight"]
     assert notes["diffusion_steps"] == "mcgd, diffusion-ql; default: 5"
     assert notes["cql_alpha"].startswith("omar; default: 1.0; omar on mamujoco/good data: 5.0;")
     assert "diffusion-ql on mamujoco/medium-replay data: 2.0" in notes["grad_clip"]

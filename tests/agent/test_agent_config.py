@@ -64,3 +64,35 @@ def test_inherited_fields_keep_the_docstring_of_the_class_that_declares_them():
     assert docs["critic_lr"] == "Adam learning rate of the critics."  # from ActorCriticConfig
     assert docs["cql_alpha"] == "Weight of the conservative (CQL) penalty in the critic loss."
     assert set(docs) == {field.name for field in dataclasses.fields(OMARConfig)}
+
+
+@pytest.mark.parametrize(
+    ("env_id", "quality", "imperfect"),
+    [
+        ("mcgd/Spread-v0", "expert", False),
+        ("mcgd/Spread-v0", "medium-replay", True),
+        ("mcgd/Tag-v0", "random", True),
+        ("mcgd/HalfCheetah-2x3-v0", "good", False),
+        ("mcgd/HalfCheetah-2x3-v0", "medium", True),
+        ("mcgd/Ant-4x2-v0", "poor", True),
+        ("mcgd/World-v0", None, False),
+    ],
+)
+def test_mcgds_q_weight_follows_the_recorded_quality_of_the_data(env_id, quality, imperfect):
+    from mcgd_agent.mcgd.config import IMPERFECT_DATA_Q_WEIGHT
+    from mcgd_agent.training.algorithms import algorithm
+
+    config = algorithm("mcgd").default_config(env_id, quality)
+    expected = IMPERFECT_DATA_Q_WEIGHT if imperfect else MCGDConfig().q_weight
+    assert config == dataclasses.replace(MCGDConfig(), q_weight=expected)
+    assert IMPERFECT_DATA_Q_WEIGHT > MCGDConfig().q_weight == 0.1
+
+
+def test_the_imperfect_data_are_every_level_below_each_familys_best():
+    from data_tools.behavior.levels import LEVEL_GAINS, levels_of
+    from mcgd_agent.mcgd.config import IMPERFECT_DATA
+
+    for family, env_id in (("mpe", "mcgd/Spread-v0"), ("mamujoco", "mcgd/HalfCheetah-2x3-v0")):
+        best = max(LEVEL_GAINS[family], key=LEVEL_GAINS[family].get)
+        below = {f"{family}/{level}" for level in levels_of(env_id) if level != best}
+        assert below == {kind for kind in IMPERFECT_DATA if kind.startswith(f"{family}/")}
