@@ -8,7 +8,11 @@ episode against 160 for uniform random actions.
 
 from __future__ import annotations
 
+import os
+import signal
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -153,3 +157,17 @@ TINY_SUITE = Suite(
     seeds=(0, 1),
 )
 """A reproduction suite of seconds: 8 Spread episodes, 6 training steps, MCGD and BC, 2 seeds."""
+
+
+def interrupt_at_step(run: Any, step: int) -> None:
+    """Makes ``run``'s learner send this process SIGINT (Ctrl-C) in the update that the loop
+    counts as ``step``: ``run`` (a trainer or a stack) stops there with its checkpoint."""
+    update: Callable[..., Any] = run.learner.update
+
+    def update_then_interrupt(batch: Any) -> Any:
+        losses = update(batch)
+        if run.step == step - 1:  # the loop counts this update once it returns
+            os.kill(os.getpid(), signal.SIGINT)
+        return losses
+
+    run.learner.update = update_then_interrupt

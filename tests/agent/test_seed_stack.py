@@ -18,7 +18,14 @@ from mcgd_agent.training.algorithms import ALGORITHMS, load_policy
 from mcgd_agent.training.seed_stack_trainer import SeedStackTrainer
 from mcgd_agent.training.trainer import Trainer
 
-from .agent_testing import TINY, TINY_TRAIN, random_batch, random_task, write_scripted_spread
+from .agent_testing import (
+    TINY,
+    TINY_TRAIN,
+    interrupt_at_step,
+    random_batch,
+    random_task,
+    write_scripted_spread,
+)
 from .baselines.baseline_testing import TINY_CONFIGS
 
 SEEDS = (0, 1, 2)
@@ -247,7 +254,6 @@ def test_mcgd_train_seeds_trains_resumes_and_refuses_a_mixed_request(dataset, tm
 
 
 def test_ctrl_c_stops_a_stack_after_the_step_with_every_seeds_checkpoint(dataset, tmp_path):
-    import os
     import signal
 
     from mcgd_agent.base.checkpoint import load_checkpoint
@@ -264,15 +270,7 @@ def test_ctrl_c_stops_a_stack_after_the_step_with_every_seeds_checkpoint(dataset
         for s in (0, 1)
     ]
     stack = SeedStackTrainer(trainers)
-    update = stack.learner.update
-
-    def update_then_interrupt(batch):
-        losses = update(batch)
-        if stack.step == 3:  # the loop counts this update as step 4
-            os.kill(os.getpid(), signal.SIGINT)
-        return losses
-
-    stack.learner.update = update_then_interrupt
+    interrupt_at_step(stack, 4)
     assert stack.train(progress=False) is False and stack.stop_signal == signal.SIGINT
     for seed in (0, 1):
         assert load_checkpoint(tmp_path / f"seed-{seed}")["step"] == 4

@@ -1,7 +1,5 @@
 import dataclasses
 import json
-import os
-import signal
 
 import numpy as np
 import pytest
@@ -12,7 +10,7 @@ from mcgd_agent.base.checkpoint import load_checkpoint
 from mcgd_agent.training.algorithms import algorithm
 from mcgd_agent.training.trainer import Trainer
 
-from .agent_testing import TINY, TINY_TRAIN, write_scripted_spread
+from .agent_testing import TINY, TINY_TRAIN, interrupt_at_step, write_scripted_spread
 
 
 @pytest.fixture(scope="module")
@@ -97,15 +95,7 @@ def test_resume_on_another_dataset_is_refused(dataset, other_dataset, tmp_path):
 
 def test_ctrl_c_stops_after_the_step_and_saves_a_checkpoint(dataset, tmp_path):
     trainer = Trainer(dataset, tmp_path, "mcgd", dataclasses.replace(TINY_TRAIN, steps=50), TINY)
-    update = trainer.learner.update
-
-    def update_then_interrupt(batch):
-        losses = update(batch)
-        if trainer.step == 3:  # the loop counts this update as step 4
-            os.kill(os.getpid(), signal.SIGINT)
-        return losses
-
-    trainer.learner.update = update_then_interrupt
+    interrupt_at_step(trainer, 4)
     assert trainer.train(progress=False) is False
     assert load_checkpoint(tmp_path)["step"] == 4
     assert Trainer.resume(dataset, tmp_path).step == 4
