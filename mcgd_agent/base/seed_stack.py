@@ -219,9 +219,9 @@ def stack_learners(learners: Sequence[Any]) -> Any:
         ValueError: fewer than two learners, or learners of different classes, configs or
             update counts.
     """
-    first = learners[0] if learners else None
     if len(learners) < 2:
         raise ValueError(f"a stack takes at least 2 learners, got {len(learners)}.")
+    first = learners[0]
     for learner in learners[1:]:
         if type(learner) is not type(first) or learner.config != first.config:
             raise ValueError("the learners of a stack must share one algorithm and config.")
@@ -291,6 +291,12 @@ def _module_tensors(module: nn.Module) -> list[torch.Tensor]:
     return [*module.parameters(), *module.buffers()]
 
 
+STEP_FIELD = "step"
+"""The optimiser state field that counts steps (torch's Adam): one per parameter, equal in
+every seed of a stack; every other tensor of a parameter's state is per seed (a moment shaped
+like the parameter, 0-dim for a 0-dim parameter)."""
+
+
 def _stacked_optimizer_state(optimizers: Sequence[torch.optim.Optimizer]) -> dict[str, Any]:
     """The state dict of an optimiser over stacked parameters: each parameter's moments
     stacked over seeds, the step counts (equal in every seed) taken once."""
@@ -298,7 +304,7 @@ def _stacked_optimizer_state(optimizers: Sequence[torch.optim.Optimizer]) -> dic
     stacked = copy.deepcopy(states[0])
     for key, entry in stacked["state"].items():
         for field, value in entry.items():
-            if torch.is_tensor(value) and value.dim() > 0:
+            if torch.is_tensor(value) and field != STEP_FIELD:
                 entry[field] = torch.stack([state["state"][key][field] for state in states])
     return stacked
 
@@ -308,9 +314,9 @@ def _optimizer_state_of_seed(state: dict[str, Any], index: int) -> dict[str, Any
     seed_state = {"param_groups": copy.deepcopy(state["param_groups"]), "state": {}}
     for key, entry in state["state"].items():
         seed_state["state"][key] = {
-            field: value[index].clone()
-            if torch.is_tensor(value) and value.dim() > 0
-            else (value.clone() if torch.is_tensor(value) else value)
+            field: (value if field == STEP_FIELD else value[index]).clone()
+            if torch.is_tensor(value)
+            else value
             for field, value in entry.items()
         }
     return seed_state

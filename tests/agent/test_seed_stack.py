@@ -107,6 +107,35 @@ def test_each_seed_of_a_stack_equals_its_run_alone_for_50_updates(algo, float64)
         assert max(float(losses["critic_grad_norm"]) for losses in alone_losses[0]) > CLIP[algo]
 
 
+@pytest.mark.parametrize("algo", ["mcgd", "matd3bc"])
+def test_a_stack_of_trained_learners_continues_each_seeds_run(algo, float64):
+    """Stacking learners that have stepped already (a resumed stack) stacks their optimiser
+    moments too, the 0-dim parameters' (MCGD's edge weights) among them."""
+    task = random_task()
+
+    def batch(seed, step):
+        return {k: v.double() for k, v in random_batch(task, 16, 100 * seed + step).items()}
+
+    alone = {seed: make(algo, seed, task) for seed in SEEDS}
+    own = [make(algo, seed, task) for seed in SEEDS]
+    for seed, learner in zip(SEEDS, own, strict=True):
+        for step in range(3):
+            learner.update(batch(seed, step))
+            alone[seed].update(batch(seed, step))
+    stack = stack_learners(own)
+    for step in range(3, 8):
+        stack.update(
+            {key: torch.stack([batch(s, step)[key] for s in SEEDS]) for key in batch(0, 0)}
+        )
+        for seed in SEEDS:
+            alone[seed].update(batch(seed, step))
+    unstack_learners(stack, own)
+    for index, seed in enumerate(SEEDS):
+        expected, found = network_tensors(alone[seed]), network_tensors(own[index])
+        for name, value in expected.items():
+            torch.testing.assert_close(found[name], value, rtol=1e-9, atol=1e-12, msg=name)
+
+
 def test_a_stack_clips_each_seeds_gradient_by_its_own_norm():
     torch.manual_seed(0)
     modules = [nn.Linear(3, 2) for _ in range(2)]
