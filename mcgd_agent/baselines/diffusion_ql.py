@@ -35,6 +35,7 @@ from mcgd_agent.base.learning import (
     with_q_gap,
 )
 from mcgd_agent.base.noise import integers, standard_normal
+from mcgd_agent.base.seed_stack import per_seed
 from mcgd_agent.baselines.config import DiffusionQLConfig
 from mcgd_agent.baselines.diffusion_policy import (
     DiffusionQLPolicy,
@@ -86,9 +87,15 @@ class DiffusionQLLearner(BaselineLearner):
         """
         config = self.config
         batch = self.own_batch(batch)
+        inputs = per_seed(self.seed_stack, self.critics.inputs, batch["observations"])
         with trusted_values():  # steps the learner drew itself: no value read back
             losses, grad_norm = self.step(
-                self.critic_optimizer, self.critics, config.grad_clip, self._critic_loss, batch
+                self.critic_optimizer,
+                self.critics,
+                config.grad_clip,
+                self._critic_loss,
+                batch,
+                inputs,
             )
             denoiser_losses, denoiser_grad_norm = self.step(
                 self.denoiser_optimizer,
@@ -96,6 +103,7 @@ class DiffusionQLLearner(BaselineLearner):
                 config.grad_clip,
                 self._denoiser_loss,
                 batch,
+                inputs,
             )
         losses |= denoiser_losses
         losses |= {"critic_grad_norm": grad_norm, "policy_grad_norm": denoiser_grad_norm}
@@ -107,9 +115,10 @@ class DiffusionQLLearner(BaselineLearner):
         self.updates += 1
         return with_q_gap(losses)
 
-    def _critic_loss(self, batch: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor, Losses]:
+    def _critic_loss(
+        self, batch: Mapping[str, torch.Tensor], inputs: torch.Tensor
+    ) -> tuple[torch.Tensor, Losses]:
         config = self.config
-        inputs = self.critics.inputs(batch["observations"])
         with torch.no_grad():
             next_actions = reverse_chain(
                 self.ema_denoisers, self.nodes, batch["next_observations"], self.generator
@@ -119,10 +128,11 @@ class DiffusionQLLearner(BaselineLearner):
         )
         return loss, {"critic_loss": loss.detach(), "q_mean": q_values.mean().detach()}
 
-    def _denoiser_loss(self, batch: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor, Losses]:
+    def _denoiser_loss(
+        self, batch: Mapping[str, torch.Tensor], inputs: torch.Tensor
+    ) -> tuple[torch.Tensor, Losses]:
         config, nodes = self.config, self.nodes
         observations, actions = batch["observations"], batch["actions"]
-        inputs = self.critics.inputs(observations)
         steps = integers(
             1, nodes.schedule.num_steps + 1, (actions.shape[0],), self.generator, self.device
         )

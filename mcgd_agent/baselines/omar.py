@@ -28,6 +28,7 @@ import torch.nn.functional as F
 
 from mcgd_agent.base.learning import Losses, frozen, polyak_update, with_q_gap
 from mcgd_agent.base.noise import RandomStream, standard_normal, uniform
+from mcgd_agent.base.seed_stack import per_seed
 from mcgd_agent.baselines.config import OMARConfig
 from mcgd_agent.baselines.learner import ActorCriticLearner, td_critic_loss
 from mcgd_agent.baselines.networks import DecentralisedCritics
@@ -171,8 +172,9 @@ class OMARLearner(ActorCriticLearner):
         """
         config = self.config
         batch = self.own_batch(batch)
+        inputs = per_seed(self.seed_stack, self.critics.inputs, batch["observations"])
         losses, grad_norm = self.step(
-            self.critic_optimizer, self.critics, config.grad_clip, self._critic_loss, batch
+            self.critic_optimizer, self.critics, config.grad_clip, self._critic_loss, batch, inputs
         )
         losses["critic_grad_norm"] = grad_norm
         actor_losses, grad_norm = self.step(
@@ -181,6 +183,7 @@ class OMARLearner(ActorCriticLearner):
             config.grad_clip,
             self._actor_loss,
             batch["observations"],
+            inputs,
         )
         losses |= actor_losses | {"policy_grad_norm": grad_norm}
         polyak_update(self.target_actors, self.actors, self.config.tau)
@@ -188,9 +191,10 @@ class OMARLearner(ActorCriticLearner):
         self.updates += 1
         return with_q_gap(losses)
 
-    def _critic_loss(self, batch: Mapping[str, torch.Tensor]) -> tuple[torch.Tensor, Losses]:
+    def _critic_loss(
+        self, batch: Mapping[str, torch.Tensor], inputs: torch.Tensor
+    ) -> tuple[torch.Tensor, Losses]:
         config, actions = self.config, batch["actions"]
-        inputs = self.critics.inputs(batch["observations"])
         with torch.no_grad():
             next_actions = self.target_actors(batch["next_observations"])
         td_loss, q_values = td_critic_loss(
@@ -236,9 +240,10 @@ class OMARLearner(ActorCriticLearner):
         sampled_q = sampled_values(self.critics, inputs, actions)
         return importance_sampled_penalty(data_q, sampled_q, log_density)
 
-    def _actor_loss(self, observations: torch.Tensor) -> tuple[torch.Tensor, Losses]:
+    def _actor_loss(
+        self, observations: torch.Tensor, inputs: torch.Tensor
+    ) -> tuple[torch.Tensor, Losses]:
         config = self.config
-        inputs = self.critics.inputs(observations)
         policy_actions = self.actors(observations)
         with frozen(self.critics):
             policy_q = self.critics.first_head(inputs, policy_actions)
