@@ -180,7 +180,7 @@ def stacking_gains(
     Returns:
         ``(stack gain, ceiling)``, each a speed-up per seed.
     """
-    from mcgd_agent.base.seed_stack import stack_learners
+    from mcgd_agent.base.seed_stack import stack_learners, stack_values
 
     if as_trainer:
         prepare_like_the_trainer()
@@ -188,8 +188,7 @@ def stacking_gains(
     stack = stack_learners([make_learner(name, seed=s, device=device) for s in range(seeds)])
     one_batch = random_batch(device=device)
     bigger_batch = random_batch(batch_size=seeds * BATCH_SIZE, device=device)
-    batches = [random_batch(seed, device=device) for seed in range(seeds)]
-    stacked_batch = {key: torch.stack([batch[key] for batch in batches]) for key in one_batch}
+    stacked_batch = stack_values([random_batch(seed, device=device) for seed in range(seeds)])
     updates = (
         lambda: one.update(one_batch),
         lambda: bigger.update(bigger_batch),

@@ -22,7 +22,7 @@ and noise, and the same operations on a batched layout.
 from __future__ import annotations
 
 import copy
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import AbstractContextManager, contextmanager
 from typing import Any
 
@@ -271,8 +271,9 @@ def unstack_learners(stacked: Any, learners: Sequence[Any]) -> None:
             setattr(learner, name, value_of_seed(getattr(stacked, name), index))
 
 
-def stack_values(values: Sequence[dict[str, torch.Tensor]]) -> dict[str, torch.Tensor]:
-    """Dicts of ``()`` tensors, one per seed, as one dict of ``(S,)`` tensors."""
+def stack_values(values: Sequence[Mapping[str, Any]]) -> dict[str, torch.Tensor]:
+    """Dicts of tensors (or numbers), one per seed, as one dict of tensors with the seed axis
+    first: seeds' batches as the stack's batch, seeds' ``()`` losses as ``(S,)``."""
     return {name: torch.stack([torch.as_tensor(one[name]) for one in values]) for name in values[0]}
 
 

@@ -19,7 +19,12 @@ from typing import Any
 
 import torch
 
-from mcgd_agent.base.seed_stack import stack_learners, unstack_learners, value_of_seed
+from mcgd_agent.base.seed_stack import (
+    stack_learners,
+    stack_values,
+    unstack_learners,
+    value_of_seed,
+)
 from mcgd_agent.training.trainer import Trainer, train_together
 
 
@@ -73,9 +78,7 @@ class SeedStackTrainer:
         return train_together(self.trainers, self._update, self._settle, progress)
 
     def _update(self) -> list[Mapping[str, torch.Tensor]]:
-        batches = [trainer.batch() for trainer in self.trainers]
-        batch = {key: torch.stack([one[key] for one in batches]) for key in batches[0]}
-        losses = self.learner.update(batch)
+        losses = self.learner.update(stack_values([trainer.batch() for trainer in self.trainers]))
         return [value_of_seed(losses, index) for index in range(len(self.trainers))]
 
     def _settle(self) -> None:
